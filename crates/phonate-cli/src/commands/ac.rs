@@ -1,0 +1,89 @@
+//! `phonate ac GRAPH --out DIR`: transfer function, resonances and bandwidths.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+
+use super::{create_dir, load_graph, GraphArgs};
+use crate::CliError;
+use phonate_core::ac::{self, AcPorts};
+use phonate_core::circuit::Circuit;
+
+#[derive(Args, Debug)]
+pub struct AcArgs {
+    #[command(flatten)]
+    pub graph: GraphArgs,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Node driven by the unit volume velocity (default `glottis`).
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Probe name or NODE.OUTPUT measured (default `lips.flow`).
+    #[arg(long)]
+    pub output: Option<String>,
+    #[arg(long, default_value_t = 5000.0)]
+    pub f_max_hz: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub df_hz: f64,
+}
+
+/// An AC response and its resonances.
+pub struct AcOutputData {
+    pub f_hz: Vec<f64>,
+    pub magnitude_db: Vec<f64>,
+    pub phase_rad: Vec<f64>,
+    pub resonances: Vec<phonate_analysis::Resonance>,
+}
+
+/// Resolves `--input` and `--output` against a circuit.
+pub fn resolve_ports(c: &Circuit, input: Option<&str>, output: Option<&str>) -> Result<AcPorts, CliError> {
+    let input = input.unwrap_or("glottis");
+    let input_element = c.element_index(input).ok_or_else(|| CliError::BadInput(format!("--input: no node `{input}`; nodes: {}", c.element_names().join(", "))))?;
+    let output = output.unwrap_or("lips.flow");
+    let (oe, oi) = if let Some(p) = c.probes.iter().find(|p| p.name == output) {
+        (p.element, p.output)
+    } else {
+        let (node, out) = output.split_once('.').ok_or_else(|| CliError::BadInput(format!("--output `{output}`: not a probe name nor NODE.OUTPUT")))?;
+        let e = c.element_index(node).ok_or_else(|| CliError::BadInput(format!("--output: no node `{node}`; nodes: {}", c.element_names().join(", "))))?;
+        let outs = c.element(e).outputs();
+        let i = outs
+            .iter()
+            .position(|o| o.name == out)
+            .ok_or_else(|| CliError::BadInput(format!("--output: node `{node}` has no output `{out}`; outputs: {}", outs.iter().map(|o| o.name).collect::<Vec<_>>().join(", "))))?;
+        (e, i)
+    };
+    Ok(AcPorts { input_element, output_element: oe, output: oi })
+}
+
+/// The AC analysis on a uniform grid df..=f_max.
+pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Result<AcOutputData, CliError> {
+    if !(f_max_hz > 0.0 && df_hz > 0.0 && df_hz < f_max_hz) {
+        return Err(CliError::BadInput(format!("need 0 < df-hz < f-max-hz, got {df_hz}, {f_max_hz}")));
+    }
+    let n = (f_max_hz / df_hz).floor() as usize;
+    let f: Vec<f64> = (1..=n).map(|i| i as f64 * df_hz).collect();
+    let h = ac::transfer(c, ports, &f)?;
+    let magnitude_db: Vec<f64> = h.iter().map(|z| 10.0 * (z.re * z.re + z.im * z.im).max(1e-300).log10()).collect();
+    let phase_rad = h.iter().map(|z| z.im.atan2(z.re)).collect();
+    let resonances = phonate_analysis::resonances(&f, &magnitude_db, 1.0);
+    Ok(AcOutputData { f_hz: f, magnitude_db, phase_rad, resonances })
+}
+
+pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let g = load_graph(&a.graph)?;
+    let c = Circuit::build(&g)?;
+    let ports = resolve_ports(&c, a.input.as_deref(), a.output.as_deref())?;
+    let r = analyse(&c, &ports, a.f_max_hz, a.df_hz)?;
+    create_dir(&a.out)?;
+    let mut csv = String::from("f_hz,magnitude_db,phase_rad\n");
+    for i in 0..r.f_hz.len() {
+        csv.push_str(&format!("{},{:.9},{:.9}\n", r.f_hz[i], r.magnitude_db[i], r.phase_rad[i]));
+    }
+    std::fs::write(a.out.join("response.csv"), csv).map_err(|e| CliError::Failure(e.to_string()))?;
+    let res: Vec<_> = r.resonances.iter().map(|x| json!({"f_hz": x.f_hz, "bandwidth_hz": x.bandwidth_hz})).collect();
+    std::fs::write(a.out.join("resonances.json"), serde_json::to_string_pretty(&json!({"resonances": res})).unwrap()).map_err(|e| CliError::Failure(e.to_string()))?;
+    let _ = writeln!(out, "{}: resonances {}", g.file, r.resonances.iter().map(|x| format!("{:.1} Hz (bw {:.1})", x.f_hz, x.bandwidth_hz)).collect::<Vec<_>>().join(", "));
+    Ok(())
+}

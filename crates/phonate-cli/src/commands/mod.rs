@@ -1,0 +1,104 @@
+//! Subcommands of `phonate` (the contract is in DESIGN.md).
+
+pub mod ac;
+pub mod check;
+pub mod netlist;
+pub mod nodes;
+pub mod run;
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::CliError;
+
+#[derive(Parser, Debug)]
+#[command(name = "phonate", version, about = "Physics-based simulation of voice production (Childers A10 vocal fold models)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options shared by every command that loads a graph.
+#[derive(Args, Debug, Clone, Default)]
+pub struct GraphArgs {
+    /// The graph file (.ron).
+    pub graph: PathBuf,
+    /// Edit a node field: NODE.FIELD=RON_VALUE (repeatable).
+    #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
+    pub sets: Vec<String>,
+    /// Override the graph's duration, s.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Override the graph's sample rate, Hz.
+    #[arg(long)]
+    pub sample_rate_hz: Option<f64>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a transient simulation: signals.csv, WAVs, summary.json.
+    Run(run::RunArgs),
+    /// AC analysis: response.csv and resonances.json.
+    Ac(ac::AcArgs),
+    /// Validate a graph and report every problem.
+    Check(check::CheckArgs),
+    /// Print the linear part of a graph as an ngspice netlist.
+    Netlist(netlist::NetlistArgs),
+    /// List every registered node kind.
+    Nodes(nodes::NodesArgs),
+}
+
+pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run(a) => run::run(&a, out, err),
+        Command::Ac(a) => ac::run(&a, out),
+        Command::Check(a) => check::run(&a, out),
+        Command::Netlist(a) => netlist::run(&a, out),
+        Command::Nodes(a) => nodes::run(&a, out),
+    }
+}
+
+/// Turns `--set` strings into (path, RON value) pairs. A quoted path that exists
+/// relative to the working directory is made absolute, since graph-relative
+/// resolution would otherwise apply.
+pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, CliError> {
+    sets.iter()
+        .map(|s| {
+            let (k, v) = s.split_once('=').ok_or_else(|| CliError::BadInput(format!("--set `{s}`: expected NODE.FIELD=RON_VALUE")))?;
+            let v = v.trim();
+            let value = if v.len() >= 2 && v.starts_with('"') && v.ends_with('"') {
+                let inner = &v[1..v.len() - 1];
+                let (file, frag) = match inner.rsplit_once('#') {
+                    Some((f, c)) => (f, Some(c)),
+                    None => (inner, None),
+                };
+                let p = std::path::Path::new(file);
+                if p.is_relative() && p.exists() {
+                    let abs = std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf());
+                    let abs = abs.display().to_string().replace('\\', "\\\\").replace('"', "\\\"");
+                    match frag {
+                        Some(c) => format!("\"{abs}#{c}\""),
+                        None => format!("\"{abs}\""),
+                    }
+                } else {
+                    v.to_string()
+                }
+            } else {
+                v.to_string()
+            };
+            Ok((k.trim().to_string(), value))
+        })
+        .collect()
+}
+
+/// Loads a graph with the shared options.
+pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
+    let opts = phonate_core::LoadOptions { sets: parse_sets(&a.sets)?, sample_rate_hz: a.sample_rate_hz, duration_s: a.duration_s };
+    Ok(phonate_core::Graph::load(&a.graph, &opts)?)
+}
+
+pub fn create_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| CliError::Failure(format!("cannot create {}: {e}", dir.display())))
+}

@@ -1,0 +1,153 @@
+//! `phonate run GRAPH --out DIR`: a transient simulation.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+use serde_json::{json, Map, Value};
+
+use super::{create_dir, load_graph, GraphArgs};
+use crate::output;
+use crate::CliError;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub graph: GraphArgs,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The sampled probes of one run.
+pub struct RunOutput {
+    pub graph_file: String,
+    pub sample_rate_hz: f64,
+    pub duration_s: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub newton_iterations: u64,
+    /// (probe name, unit, audio, samples)
+    pub probes: Vec<(String, String, bool, Vec<f64>)>,
+    /// node → metadata
+    pub metadata: Vec<(String, Vec<(&'static str, String)>)>,
+}
+
+impl RunOutput {
+    pub fn probe(&self, name: &str) -> Option<&[f64]> {
+        self.probes.iter().find(|p| p.0 == name).map(|p| p.3.as_slice())
+    }
+}
+
+/// Builds and runs a loaded graph; `progress` shows a bar on a terminal.
+pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, CliError> {
+    let circuit = phonate_core::circuit::Circuit::build(g)?;
+    let metadata: Vec<(String, Vec<(&'static str, String)>)> =
+        (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
+    let mut tr = phonate_core::transient::Transient::new(circuit)?;
+    let fs = g.solver.sample_rate_hz;
+    let steps = (g.solver.duration_s * fs).round() as u64;
+    let n_probes = tr.circuit.probes.len();
+    let mut cols: Vec<Vec<f64>> = (0..n_probes).map(|_| Vec::with_capacity(steps as usize)).collect();
+    let bar = if progress && steps > 20_000 && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(steps);
+        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {eta}").unwrap());
+        Some(b)
+    } else {
+        None
+    };
+    let start = Instant::now();
+    for k in 0..steps {
+        tr.step()?;
+        for (c, v) in cols.iter_mut().zip(tr.probe_values()) {
+            c.push(*v);
+        }
+        if let Some(b) = &bar {
+            if k % 4096 == 0 {
+                b.set_position(k);
+            }
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let probes = tr.circuit.probes.iter().zip(cols).map(|(p, c)| (p.name.clone(), p.info.unit.to_string(), p.info.audio, c)).collect();
+    Ok(RunOutput {
+        graph_file: g.file.clone(),
+        sample_rate_hz: fs,
+        duration_s: steps as f64 / fs,
+        steps,
+        wall_time_s: wall,
+        newton_iterations: tr.newton_iterations,
+        probes,
+        metadata,
+    })
+}
+
+/// summary.json of a run (keys of the DESIGN.md contract).
+pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
+    let mut probes = Map::new();
+    for (name, unit, _, x) in &r.probes {
+        let (min, max, rms) = output::stats(x);
+        probes.insert(name.clone(), json!({"unit": unit, "min": min, "max": max, "rms": rms}));
+    }
+    let mut nodes = Map::new();
+    for (n, m) in &r.metadata {
+        nodes.insert(n.clone(), Value::Object(m.iter().map(|(k, v)| (k.to_string(), Value::String(v.clone()))).collect()));
+    }
+    let mut s = json!({
+        "graph": r.graph_file,
+        "sample_rate_hz": r.sample_rate_hz,
+        "duration_s": r.duration_s,
+        "steps": r.steps,
+        "wall_time_s": r.wall_time_s,
+        "realtime_factor": if r.wall_time_s > 0.0 { r.duration_s / r.wall_time_s } else { f64::INFINITY },
+        "newton_iterations_per_step": r.newton_iterations as f64 / r.steps.max(1) as f64,
+        "probes": probes,
+        "nodes": nodes,
+    });
+    if let Value::Object(o) = &mut s {
+        o.extend(extra);
+    }
+    s
+}
+
+/// Writes signals.csv, one WAV per audio probe and summary.json into `dir`.
+pub fn write_outputs(r: &RunOutput, dir: &Path, extra: Map<String, Value>) -> Result<Value, CliError> {
+    create_dir(dir)?;
+    let names: Vec<String> = r.probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
+    let cols: Vec<Vec<f64>> = r.probes.iter().map(|p| p.3.clone()).collect();
+    output::write_signals_csv(&dir.join("signals.csv"), 1.0 / r.sample_rate_hz, &names, &cols)?;
+    let mut wavs = Map::new();
+    for (name, unit, audio, x) in &r.probes {
+        if *audio {
+            let fs = output::write_wav(&dir.join(format!("{name}.wav")), r.sample_rate_hz, x)?;
+            wavs.insert(name.clone(), json!({"file": format!("{name}.wav"), "full_scale": fs, "unit": unit}));
+        }
+    }
+    let mut extra = extra;
+    extra.insert("wav".into(), Value::Object(wavs));
+    let s = summary_json(r, extra);
+    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap()).map_err(|e| CliError::Failure(format!("cannot write summary.json: {e}")))?;
+    Ok(s)
+}
+
+pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
+    let g = load_graph(&a.graph)?;
+    let r = simulate(&g, true)?;
+    let s = write_outputs(&r, &a.out, Map::new())?;
+    let _ = writeln!(
+        out,
+        "{}: {} steps ({:.3} s at {} Hz) in {:.3} s wall, {:.1}x real time -> {}",
+        g.file,
+        r.steps,
+        r.duration_s,
+        r.sample_rate_hz,
+        r.wall_time_s,
+        s["realtime_factor"].as_f64().unwrap_or(0.0),
+        a.out.display()
+    );
+    Ok(())
+}

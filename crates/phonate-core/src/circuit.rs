@@ -1,0 +1,229 @@
+//! Assembly: a validated [`Graph`] becomes one sparse system. Junctions become
+//! pressure unknowns, elements declare their internal unknowns and entries, and
+//! the sparsity pattern is frozen (CSC, in faer's layout) before any value is
+//! stamped.
+
+use crate::constants::PhysicalConstants;
+use crate::element::{Element, LinearStamp, OutputInfo, Quantity, Setup, Unknown, UnknownInfo};
+use crate::error::{Diagnostic, LoadError};
+use crate::graph::{Graph, PortRef, SolverSettings};
+use crate::spec::BuildCtx;
+
+/// A probe resolved to an element output.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    pub name: String,
+    pub element: usize,
+    pub output: usize,
+    pub info: OutputInfo,
+}
+
+impl Probe {
+    /// Column name in `signals.csv`: `name_unit`.
+    pub fn column(&self) -> String {
+        format!("{}_{}", self.name, self.info.unit)
+    }
+}
+
+/// The assembled system: elements, unknowns, the frozen pattern and the
+/// constant linear values.
+pub struct Circuit {
+    pub(crate) elements: Vec<Box<dyn Element>>,
+    pub(crate) element_names: Vec<String>,
+    pub(crate) element_ports: Vec<Vec<Unknown>>,
+    pub(crate) element_port_names: Vec<Vec<&'static str>>,
+    pub(crate) unknowns: Vec<UnknownInfo>,
+    /// SPICE-safe names of the pressure unknowns (index = unknown).
+    pub(crate) node_names: Vec<String>,
+    /// Number of junction pressures (unknowns 1..=n_junctions).
+    pub n_junctions: usize,
+    /// Entry handle → position in the value arrays; `nnz` is the trash slot.
+    pub(crate) pos: Vec<u32>,
+    pub(crate) col_ptr: Vec<usize>,
+    pub(crate) row_idx: Vec<usize>,
+    /// (row, col) of each stored value, in unknown numbering.
+    pub(crate) value_rc: Vec<(u32, u32)>,
+    pub(crate) g: Vec<f64>,
+    pub(crate) c: Vec<f64>,
+    /// Value positions written by nonlinear elements (deduplicated).
+    pub(crate) nonlinear_positions: Vec<u32>,
+    pub(crate) nonlinear_elements: Vec<usize>,
+    pub probes: Vec<Probe>,
+    pub constants: PhysicalConstants,
+    pub settings: SolverSettings,
+    pub graph_file: String,
+}
+
+impl Circuit {
+    /// Builds every element and freezes the pattern.
+    pub fn build(graph: &Graph) -> Result<Circuit, LoadError> {
+        let diag = |node: &str, message: String| Diagnostic { file: graph.file.clone(), line: 0, col: 0, node: Some(node.to_string()), field: None, message };
+        // Junction j is pressure unknown j+1 unless it holds ground.
+        let mut unknowns = vec![UnknownInfo { name: "ground".into(), element: None, quantity: Quantity::Pressure }];
+        let mut node_names = vec!["0".to_string()];
+        let mut junction_unknown = Vec::new();
+        for junction in &graph.junctions {
+            if junction.contains(&PortRef::Ground) {
+                junction_unknown.push(Unknown::GROUND);
+                continue;
+            }
+            let name = junction
+                .iter()
+                .find_map(|p| match p {
+                    PortRef::Port { node, port } => Some(format!("{}_{}", graph.nodes[*node].name, graph.nodes[*node].info.ports[*port].name)),
+                    PortRef::Ground => None,
+                })
+                .unwrap_or_default();
+            let spice: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+            junction_unknown.push(Unknown(unknowns.len() as u32));
+            unknowns.push(UnknownInfo { name: format!("p({name})"), element: None, quantity: Quantity::Pressure });
+            node_names.push(spice);
+        }
+        let n_junctions = unknowns.len() - 1;
+        let mut elements: Vec<Box<dyn Element>> = Vec::new();
+        let mut element_ports = Vec::new();
+        let mut errors = Vec::new();
+        for (i, node) in graph.nodes.iter().enumerate() {
+            let ctx = BuildCtx { constants: &graph.constants, base_dir: &graph.base_dir, sample_rate_hz: graph.solver.sample_rate_hz, node_name: &node.name, adjacent_area_cm2: &node.adjacent_area_cm2 };
+            match node.spec.build(&ctx) {
+                Ok(el) => elements.push(el),
+                Err(p) => {
+                    errors.extend(p.into_iter().map(|p| diag(&node.name, p.message)));
+                    continue;
+                }
+            }
+            let ports: Vec<Unknown> = (0..node.info.ports.len())
+                .map(|p| {
+                    let j = graph.junctions.iter().position(|j| j.contains(&PortRef::Port { node: i, port: p })).expect("validated: every port is connected");
+                    junction_unknown[j]
+                })
+                .collect();
+            element_ports.push(ports);
+        }
+        if !errors.is_empty() {
+            return Err(LoadError { diagnostics: errors });
+        }
+        let mut entries: Vec<(Unknown, Unknown)> = Vec::new();
+        let mut nonlinear_entries = Vec::new();
+        let mut nonlinear_elements = Vec::new();
+        for (i, el) in elements.iter_mut().enumerate() {
+            let nonlinear = el.is_nonlinear();
+            if nonlinear {
+                nonlinear_elements.push(i);
+            }
+            let mut s = Setup {
+                element_idx: i,
+                ports: &element_ports[i],
+                unknowns: &mut unknowns,
+                entries: &mut entries,
+                nonlinear_entries: &mut nonlinear_entries,
+                nonlinear,
+                constants: &graph.constants,
+            };
+            el.setup(&mut s);
+        }
+        let n = unknowns.len();
+        // Every unknown's diagonal is in the pattern, so the symbolic LU always sees a full structure.
+        let mut rc: Vec<(u32, u32)> = entries.iter().filter(|(r, c)| !r.is_ground() && !c.is_ground()).map(|(r, c)| (r.0, c.0)).collect();
+        rc.extend((1..n as u32).map(|i| (i, i)));
+        rc.sort_by_key(|&(r, c)| (c, r));
+        rc.dedup();
+        let nnz = rc.len();
+        let mut col_ptr = vec![0usize; n];
+        for &(_, c) in &rc {
+            col_ptr[c as usize] += 1; // column c (1-based) counts into col_ptr[c], shifted below
+        }
+        // Matrix index = unknown - 1.
+        let mut cp = vec![0usize; n];
+        for j in 1..n {
+            cp[j] = cp[j - 1] + col_ptr[j];
+        }
+        let row_idx: Vec<usize> = rc.iter().map(|&(r, _)| r as usize - 1).collect();
+        let pos: Vec<u32> = entries
+            .iter()
+            .map(|(r, c)| {
+                if r.is_ground() || c.is_ground() {
+                    nnz as u32
+                } else {
+                    rc.binary_search_by_key(&(c.0, r.0), |&(rr, cc)| (cc, rr)).expect("entry in pattern") as u32
+                }
+            })
+            .collect();
+        let mut nonlinear_positions: Vec<u32> = nonlinear_entries.iter().map(|&e| pos[e as usize]).filter(|&p| p as usize != nnz).collect();
+        nonlinear_positions.sort_unstable();
+        nonlinear_positions.dedup();
+        let mut g = vec![0.0; nnz + 1];
+        let mut c = vec![0.0; nnz + 1];
+        for el in &elements {
+            el.stamp_linear(&mut LinearStamp { pos: &pos, g: &mut g, c: &mut c });
+        }
+        g[nnz] = 0.0;
+        c[nnz] = 0.0;
+        let mut probes = Vec::new();
+        for p in &graph.probes {
+            let e = graph.node_index(&p.node).expect("validated probe node");
+            let outs = elements[e].outputs();
+            let o = outs.iter().position(|o| o.name == p.output).expect("validated probe output");
+            probes.push(Probe { name: p.name.clone(), element: e, output: o, info: outs[o].clone() });
+        }
+        Ok(Circuit {
+            elements,
+            element_names: graph.nodes.iter().map(|n| n.name.clone()).collect(),
+            element_ports,
+            element_port_names: graph.nodes.iter().map(|n| n.info.ports.iter().map(|p| p.name).collect()).collect(),
+            unknowns,
+            node_names,
+            n_junctions,
+            pos,
+            col_ptr: cp,
+            row_idx,
+            value_rc: rc,
+            g,
+            c,
+            nonlinear_positions,
+            nonlinear_elements,
+            probes,
+            constants: graph.constants.clone(),
+            settings: graph.solver.clone(),
+            graph_file: graph.file.clone(),
+        })
+    }
+
+    /// Number of unknowns, ground excluded.
+    pub fn n_unknowns(&self) -> usize {
+        self.unknowns.len() - 1
+    }
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+    pub fn is_linear(&self) -> bool {
+        self.nonlinear_elements.is_empty()
+    }
+    pub fn element_index(&self, name: &str) -> Option<usize> {
+        self.element_names.iter().position(|n| n == name)
+    }
+    pub fn element_names(&self) -> &[String] {
+        &self.element_names
+    }
+    pub fn element(&self, i: usize) -> &dyn Element {
+        self.elements[i].as_ref()
+    }
+    pub fn port_names(&self, i: usize) -> &[&'static str] {
+        &self.element_port_names[i]
+    }
+    pub fn element_ports(&self, i: usize) -> &[Unknown] {
+        &self.element_ports[i]
+    }
+    /// (node, unknown) names of an unknown, for error messages.
+    pub fn describe(&self, u: usize) -> (String, String) {
+        let info = &self.unknowns[u];
+        let node = match info.element {
+            Some(e) => self.element_names[e].clone(),
+            None => "junction".to_string(),
+        };
+        (node, info.name.clone())
+    }
+    pub(crate) fn scale(&self, u: usize) -> f64 {
+        self.unknowns[u].quantity.scale()
+    }
+}

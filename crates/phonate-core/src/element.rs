@@ -1,0 +1,414 @@
+//! The runtime side of a node: an [`Element`] declares its unknowns and matrix
+//! entries once ([`Setup`]) and afterwards only adds values through the handles it
+//! kept (two-phase stamping, as in SPICE-family simulators).
+//!
+//! The system is a differential-algebraic equation in residual form
+//! `F(x, t) + d/dt Q(x) = b(t)`, one row per unknown. Elements give their
+//! algebraic terms F, their storage terms Q and the Jacobians dF/dx, dQ/dx
+//! (Xyce's split); the solver owns the integrator and never tells an element which
+//! method runs. Linear elements stamp constant matrices G = dF/dx and C = dQ/dx
+//! once; nonlinear elements are loaded at every Newton iteration.
+//!
+//! Unknown 0 is the pressure reference (ground, the atmosphere): it always reads 0
+//! and every write to its row or column lands in a trash slot, so elements never
+//! branch on ground.
+
+use crate::constants::PhysicalConstants;
+
+/// An unknown of the system and the row of its equation: a node pressure
+/// (dyn/cm²), a branch volume velocity (cm³/s) or a mechanical state.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Unknown(pub(crate) u32);
+
+impl Unknown {
+    /// The pressure reference (the atmosphere).
+    pub const GROUND: Unknown = Unknown(0);
+    pub fn is_ground(self) -> bool {
+        self.0 == 0
+    }
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A matrix entry (row, column) declared at setup; values are added through it.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Entry(pub(crate) u32);
+
+/// The four entries of a two-terminal branch between unknowns `a` and `b`.
+#[derive(Copy, Clone, Debug)]
+pub struct Pair {
+    pub aa: Entry,
+    pub ab: Entry,
+    pub ba: Entry,
+    pub bb: Entry,
+}
+
+/// What an unknown measures; sets its Newton tolerance scale and its unit.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub enum Quantity {
+    /// Pressure, dyn/cm².
+    Pressure,
+    /// Volume velocity, cm³/s.
+    Flow,
+    /// Rate of change of volume velocity, cm³/s².
+    FlowRate,
+    /// Displacement, cm.
+    Displacement,
+    /// Velocity, cm/s.
+    Velocity,
+}
+
+impl Quantity {
+    /// Typical magnitude, used as the absolute part of the Newton tolerance.
+    pub fn scale(self) -> f64 {
+        match self {
+            Quantity::Pressure => 1e3,
+            Quantity::Flow => 1e2,
+            Quantity::FlowRate => 1e6,
+            Quantity::Displacement => 1e-2,
+            Quantity::Velocity => 1e1,
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::Pressure => "dyn_cm2",
+            Quantity::Flow => "cm3_s",
+            Quantity::FlowRate => "cm3_s2",
+            Quantity::Displacement => "cm",
+            Quantity::Velocity => "cm_s",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub(crate) struct UnknownInfo {
+    pub name: String,
+    pub element: Option<usize>,
+    pub quantity: Quantity,
+}
+
+/// Declarations made by one element at build time.
+pub struct Setup<'a> {
+    pub(crate) element_idx: usize,
+    pub(crate) ports: &'a [Unknown],
+    pub(crate) unknowns: &'a mut Vec<UnknownInfo>,
+    pub(crate) entries: &'a mut Vec<(Unknown, Unknown)>,
+    pub(crate) nonlinear_entries: &'a mut Vec<u32>,
+    pub(crate) nonlinear: bool,
+    pub(crate) constants: &'a PhysicalConstants,
+}
+
+impl Setup<'_> {
+    /// The pressure unknown at the element's port `i` (in [`crate::NodeInfo::ports`] order).
+    pub fn port(&self, i: usize) -> Unknown {
+        self.ports[i]
+    }
+    pub fn n_ports(&self) -> usize {
+        self.ports.len()
+    }
+    /// A new internal unknown with its own equation row.
+    pub fn unknown(&mut self, name: impl Into<String>, quantity: Quantity) -> Unknown {
+        let u = Unknown(self.unknowns.len() as u32);
+        self.unknowns.push(UnknownInfo { name: name.into(), element: Some(self.element_idx), quantity });
+        u
+    }
+    /// Declares the matrix entry (row, col); ground rows and columns go to the trash slot.
+    pub fn entry(&mut self, row: Unknown, col: Unknown) -> Entry {
+        let e = Entry(self.entries.len() as u32);
+        self.entries.push((row, col));
+        if self.nonlinear {
+            self.nonlinear_entries.push(e.0);
+        }
+        e
+    }
+    /// The four entries of a branch between `a` and `b`.
+    pub fn pair(&mut self, a: Unknown, b: Unknown) -> Pair {
+        Pair { aa: self.entry(a, a), ab: self.entry(a, b), ba: self.entry(b, a), bb: self.entry(b, b) }
+    }
+    pub fn constants(&self) -> &PhysicalConstants {
+        self.constants
+    }
+}
+
+/// Constant linear stamps: G = dF/dx and C = dQ/dx.
+pub struct LinearStamp<'a> {
+    pub(crate) pos: &'a [u32],
+    pub(crate) g: &'a mut [f64],
+    pub(crate) c: &'a mut [f64],
+}
+
+impl LinearStamp<'_> {
+    pub fn g(&mut self, e: Entry, v: f64) {
+        self.g[self.pos[e.0 as usize] as usize] += v;
+    }
+    pub fn c(&mut self, e: Entry, v: f64) {
+        self.c[self.pos[e.0 as usize] as usize] += v;
+    }
+    /// A conductance `g` between the two unknowns of `p` (KCL rows).
+    pub fn pair_g(&mut self, p: &Pair, g: f64) {
+        self.g(p.aa, g);
+        self.g(p.ab, -g);
+        self.g(p.ba, -g);
+        self.g(p.bb, g);
+    }
+    /// A compliance `c` between the two unknowns of `p`.
+    pub fn pair_c(&mut self, p: &Pair, c: f64) {
+        self.c(p.aa, c);
+        self.c(p.ab, -c);
+        self.c(p.ba, -c);
+        self.c(p.bb, c);
+    }
+}
+
+/// Time-dependent sources b(t) on the right-hand side.
+pub struct Excite<'a> {
+    pub(crate) t_s: f64,
+    pub(crate) dt_s: f64,
+    pub(crate) b: &'a mut [f64],
+}
+
+impl Excite<'_> {
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+    pub fn add(&mut self, row: Unknown, v: f64) {
+        self.b[row.index()] += v;
+    }
+}
+
+/// One Newton evaluation of a nonlinear element at the current iterate.
+pub struct Load<'a> {
+    pub(crate) x: &'a [f64],
+    pub(crate) t_s: f64,
+    pub(crate) pos: &'a [u32],
+    pub(crate) f: &'a mut [f64],
+    pub(crate) q: &'a mut [f64],
+    pub(crate) df: &'a mut [f64],
+    pub(crate) dq: &'a mut [f64],
+}
+
+impl Load<'_> {
+    pub fn x(&self, u: Unknown) -> f64 {
+        self.x[u.index()]
+    }
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    /// Adds to the algebraic term F of `row`.
+    pub fn f(&mut self, row: Unknown, v: f64) {
+        self.f[row.index()] += v;
+    }
+    /// Adds to the storage term Q of `row`.
+    pub fn q(&mut self, row: Unknown, v: f64) {
+        self.q[row.index()] += v;
+    }
+    /// Adds to dF/dx at `e`.
+    pub fn df(&mut self, e: Entry, v: f64) {
+        self.df[self.pos[e.0 as usize] as usize] += v;
+    }
+    /// Adds to dQ/dx at `e`.
+    pub fn dq(&mut self, e: Entry, v: f64) {
+        self.dq[self.pos[e.0 as usize] as usize] += v;
+    }
+}
+
+/// The state of the whole system at one instant, for outputs and step acceptance.
+pub struct View<'a> {
+    pub(crate) x: &'a [f64],
+    pub(crate) t_s: f64,
+}
+
+impl<'a> View<'a> {
+    pub fn new_for_tests(x: &'a [f64], t_s: f64) -> Self {
+        View { x, t_s }
+    }
+    pub fn x(&self, u: Unknown) -> f64 {
+        self.x[u.index()]
+    }
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+}
+
+/// A complex number for AC stamps (re, im).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct Complex {
+    pub re: f64,
+    pub im: f64,
+}
+
+/// Extra frequency-dependent admittance entries for AC analysis.
+pub struct AcStamp<'a> {
+    pub(crate) omega: f64,
+    pub(crate) pos: &'a [u32],
+    pub(crate) vals: &'a mut [faer::c64],
+}
+
+impl AcStamp<'_> {
+    /// Angular frequency ω, rad/s.
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+    pub fn add(&mut self, e: Entry, v: Complex) {
+        let p = self.pos[e.0 as usize] as usize;
+        self.vals[p] += faer::c64::new(v.re, v.im);
+    }
+}
+
+/// The output of an element as a linear combination of unknowns, for AC analysis.
+pub struct AcOutput<'a> {
+    pub(crate) omega: f64,
+    pub(crate) terms: &'a mut Vec<(Unknown, Complex)>,
+}
+
+impl AcOutput<'_> {
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+    pub fn term(&mut self, u: Unknown, coefficient: Complex) {
+        self.terms.push((u, coefficient));
+    }
+}
+
+/// How an output is computed from the solution.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OutputKind {
+    /// Read directly from the solution at each sample.
+    Instant,
+    /// `scale` × the time derivative of output `of` (backward difference at the
+    /// sample rate), e.g. the radiated pressure from the lip volume velocity.
+    Derivative { of: usize, scale: f64 },
+}
+
+/// A named quantity an element can report as a probe.
+#[derive(Clone, Debug)]
+pub struct OutputInfo {
+    pub name: &'static str,
+    /// Unit as it appears in column names, e.g. `cm3_s`.
+    pub unit: &'static str,
+    pub kind: OutputKind,
+    /// Whether the output is sound (written as a WAV when probed).
+    pub audio: bool,
+}
+
+impl OutputInfo {
+    pub fn instant(name: &'static str, unit: &'static str) -> Self {
+        OutputInfo { name, unit, kind: OutputKind::Instant, audio: false }
+    }
+}
+
+/// A SPICE netlist writer for the linear part of the graph.
+pub struct SpiceWriter<'a> {
+    pub(crate) prefix: String,
+    pub(crate) node_names: &'a [String],
+    pub(crate) lines: &'a mut Vec<String>,
+    pub(crate) measures: &'a mut Vec<(String, String)>,
+    pub(crate) counter: usize,
+}
+
+impl SpiceWriter<'_> {
+    /// The SPICE node name of a pressure unknown (`0` for ground).
+    pub fn node(&self, u: Unknown) -> String {
+        if u.is_ground() {
+            "0".to_string()
+        } else {
+            self.node_names[u.index()].clone()
+        }
+    }
+    /// A fresh internal node name private to this element.
+    pub fn internal(&mut self, hint: &str) -> String {
+        self.counter += 1;
+        format!("{}_{}{}", self.prefix, hint, self.counter)
+    }
+    fn name(&mut self, letter: char) -> String {
+        self.counter += 1;
+        format!("{}{}_{}", letter, self.prefix, self.counter)
+    }
+    pub fn resistor(&mut self, a: &str, b: &str, ohms: f64) {
+        let n = self.name('R');
+        self.lines.push(format!("{n} {a} {b} {ohms:.17e}"));
+    }
+    pub fn inductor(&mut self, a: &str, b: &str, henry: f64) {
+        let n = self.name('L');
+        self.lines.push(format!("{n} {a} {b} {henry:.17e}"));
+    }
+    pub fn capacitor(&mut self, a: &str, b: &str, farad: f64) {
+        let n = self.name('C');
+        self.lines.push(format!("{n} {a} {b} {farad:.17e}"));
+    }
+    /// A current source pushing `spec` (a SPICE source description) into node `into`.
+    pub fn current_source(&mut self, from: &str, into: &str, spec: &str) {
+        let n = self.name('I');
+        self.lines.push(format!("{n} {from} {into} {spec}"));
+    }
+    /// A voltage (pressure) source with `plus` at `spec` above `minus`.
+    pub fn voltage_source(&mut self, plus: &str, minus: &str, spec: &str) -> String {
+        let n = self.name('V');
+        self.lines.push(format!("{n} {plus} {minus} {spec}"));
+        n
+    }
+    /// Declares how output `output` of this element reads in ngspice (`i(Vx)`, `v(n)`).
+    pub fn measure(&mut self, output: &str, expr: String) {
+        self.measures.push((format!("{}.{}", self.prefix, output), expr));
+    }
+    pub fn comment(&mut self, text: &str) {
+        self.lines.push(format!("* {text}"));
+    }
+}
+
+/// A runtime node: built from a [`crate::NodeSpec`], never serialized.
+///
+/// Every method takes one context argument, so new solver features extend the
+/// contexts instead of breaking node crates.
+pub trait Element: Send {
+    /// Declares unknowns and matrix entries; keeps the handles.
+    fn setup(&mut self, s: &mut Setup);
+    /// Constant G and C values of the linear part (called once per build).
+    fn stamp_linear(&self, _s: &mut LinearStamp) {}
+    /// Time-dependent sources at `ctx.t_s()`.
+    fn excite(&self, _ctx: &mut Excite) {}
+    /// Whether [`Element::load`] must run at every Newton iteration.
+    fn is_nonlinear(&self) -> bool {
+        false
+    }
+    /// Nonlinear terms and their Jacobians at the current iterate.
+    fn load(&self, _ctx: &mut Load) {}
+    /// Called once per accepted time step (lagged state such as contact flags).
+    fn accept(&mut self, _view: &View) {}
+    /// Returns lagged state to its initial value before a new run.
+    fn reset(&mut self) {}
+    /// Whether the element can run in the time domain (an AC-only reference load cannot).
+    fn transient_capable(&self) -> bool {
+        true
+    }
+    /// Frequency-dependent admittance added to G + jωC in AC analysis.
+    fn stamp_ac(&self, _s: &mut AcStamp) {}
+    /// The outputs a probe may name.
+    fn outputs(&self) -> Vec<OutputInfo> {
+        Vec::new()
+    }
+    /// Value of an [`OutputKind::Instant`] output.
+    fn output(&self, _idx: usize, _view: &View) -> f64 {
+        f64::NAN
+    }
+    /// An output as a linear combination of unknowns (AC); false when not linear.
+    fn ac_output(&self, _idx: usize, _ctx: &mut AcOutput) -> bool {
+        false
+    }
+    /// Energy stored in the element, erg (for conservation tests).
+    fn stored_energy(&self, _view: &View) -> f64 {
+        0.0
+    }
+    /// Facts about the built element for summary.json (e.g. the geometry source).
+    fn metadata(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
+    /// Writes the element as SPICE lines; false when it has no linear netlist form.
+    fn netlist(&self, _w: &mut SpiceWriter) -> bool {
+        false
+    }
+}

@@ -1,0 +1,63 @@
+//! Typed errors: bad input ([`LoadError`], a list of [`Diagnostic`]s) and
+//! failures while running ([`SimError`]).
+
+use std::fmt;
+
+/// One problem in a graph file, located as precisely as the input allows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    pub file: String,
+    pub line: usize,
+    pub col: usize,
+    pub node: Option<String>,
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}: ", self.file, self.line, self.col)?;
+        if let Some(n) = &self.node {
+            write!(f, "node `{n}`: ")?;
+        }
+        if let Some(fl) = &self.field {
+            write!(f, "field `{fl}`: ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+/// Every problem found while loading a graph (bad input: exit code 2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadError {
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, d) in self.diagnostics.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{d}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// A failure while running a simulation (exit code 1).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("non-finite value {value} in unknown `{unknown}` of node `{node}` at t = {t_s:.6} s")]
+    NonFinite { t_s: f64, node: String, unknown: String, value: f64 },
+    #[error("diverged: unknown `{unknown}` of node `{node}` reached {value:e} at t = {t_s:.6} s")]
+    Diverged { t_s: f64, node: String, unknown: String, value: f64 },
+    #[error("Newton did not converge in {iterations} iterations at t = {t_s:.6} s; worst unknown `{unknown}` of node `{node}` (value {value:e}, last change {change:e})")]
+    NewtonFailed { t_s: f64, iterations: usize, node: String, unknown: String, value: f64, change: f64 },
+    #[error("singular system at t = {t_s:.6} s (pivot near unknown `{unknown}` of node `{node}`): {detail}")]
+    Singular { t_s: f64, node: String, unknown: String, detail: String },
+    #[error("{0}")]
+    Unsupported(String),
+}

@@ -1,0 +1,108 @@
+//! The serializable side of a node: a [`NodeSpec`] validates itself and builds
+//! an [`Element`].
+
+use std::path::{Path, PathBuf};
+
+use crate::constants::PhysicalConstants;
+use crate::element::Element;
+use crate::params::NodeInfo;
+
+/// What a spec may read while building.
+pub struct BuildCtx<'a> {
+    pub constants: &'a PhysicalConstants,
+    /// Directory of the graph file; relative paths in specs resolve against it.
+    pub base_dir: &'a Path,
+    pub sample_rate_hz: f64,
+    pub node_name: &'a str,
+    /// For each port, the cross-sectional area (cm²) offered by a tube on the
+    /// other side of its junction, if any (radiation loads and glottis models
+    /// read the lip and tract-inlet areas from here).
+    pub adjacent_area_cm2: &'a [Option<f64>],
+}
+
+impl BuildCtx<'_> {
+    pub fn resolve(&self, path: &str) -> PathBuf {
+        let p = Path::new(path);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+}
+
+/// A problem with one field (or the node as a whole when `field` is None).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FieldProblem {
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl FieldProblem {
+    pub fn field(field: &str, message: impl Into<String>) -> Self {
+        FieldProblem { field: Some(field.to_string()), message: message.into() }
+    }
+    pub fn node(message: impl Into<String>) -> Self {
+        FieldProblem { field: None, message: message.into() }
+    }
+}
+
+/// Collects every problem of a spec, so a user sees them all at once.
+#[derive(Default, Debug)]
+pub struct Checks {
+    pub problems: Vec<FieldProblem>,
+}
+
+impl Checks {
+    pub fn finite(&mut self, field: &str, v: f64) -> bool {
+        if !v.is_finite() {
+            self.problems.push(FieldProblem::field(field, format!("must be finite, got {v}")));
+            return false;
+        }
+        true
+    }
+    /// v > 0 (areas, lengths, masses, sample rates).
+    pub fn positive(&mut self, field: &str, v: f64) {
+        if self.finite(field, v) && v <= 0.0 {
+            self.problems.push(FieldProblem::field(field, format!("must be > 0, got {v}")));
+        }
+    }
+    /// v ≥ 0 (resistances, loss factors).
+    pub fn non_negative(&mut self, field: &str, v: f64) {
+        if self.finite(field, v) && v < 0.0 {
+            self.problems.push(FieldProblem::field(field, format!("must be >= 0, got {v}")));
+        }
+    }
+    pub fn range(&mut self, field: &str, v: f64, lo: f64, hi: f64) {
+        if self.finite(field, v) && !(lo..=hi).contains(&v) {
+            self.problems.push(FieldProblem::field(field, format!("must be between {lo} and {hi}, got {v}")));
+        }
+    }
+    pub fn push(&mut self, field: &str, message: impl Into<String>) {
+        self.problems.push(FieldProblem::field(field, message));
+    }
+    pub fn into_result(self) -> Result<(), Vec<FieldProblem>> {
+        if self.problems.is_empty() {
+            Ok(())
+        } else {
+            Err(self.problems)
+        }
+    }
+}
+
+/// A node kind as written in a `.ron` graph.
+///
+/// Implementations use `#[typetag::serde(name = "stable_tag")]`,
+/// `#[serde(deny_unknown_fields)]` and a unit in every field name. The trait has
+/// no generics or associated items so a compiled node set stays possible.
+#[typetag::serde]
+pub trait NodeSpec: Send + Sync + std::fmt::Debug {
+    /// The static parameter table (same as the registered [`crate::NodeKind`]).
+    fn info(&self) -> NodeInfo;
+    /// Validates every field and builds the runtime element, or lists every problem.
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>>;
+    /// The cross-sectional area this node offers at `port`, cm² (tubes only).
+    fn port_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
+        None
+    }
+}

@@ -1,0 +1,219 @@
+//! A lumped transmission-line ladder: series R-L branches between junctions and
+//! shunt C, G and yielding-wall R_w-L_w-C_w branches from junctions to the
+//! atmosphere (Childers Fig. A10.26/A10.27; Flanagan 1972 §3.8). Tube sections
+//! and area-function tracts both expand into one of these.
+
+use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View, AcOutput, Complex};
+
+/// A series branch between ladder nodes `from` and `to`: p_from − p_to = R·U + L·dU/dt.
+#[derive(Clone, Debug)]
+pub struct SeriesBranch {
+    pub from: usize,
+    pub to: usize,
+    pub r: f64,
+    pub l: f64,
+}
+
+/// A yielding-wall branch to the atmosphere: p = R_w·U_w + L_w·dU_w/dt + v_w,
+/// C_w·dv_w/dt = U_w; `c_w = None` is a wall without stiffness (k = 0).
+#[derive(Clone, Debug)]
+pub struct WallBranch {
+    pub r: f64,
+    pub l: f64,
+    pub c: Option<f64>,
+}
+
+/// Shunt elements at one ladder node.
+#[derive(Clone, Debug, Default)]
+pub struct Shunt {
+    pub c: f64,
+    pub g: f64,
+    pub wall: Option<WallBranch>,
+}
+
+/// The ladder description: nodes 0 and `n_nodes − 1` are the ports `in` and `out`.
+#[derive(Clone, Debug)]
+pub struct LadderSpec {
+    pub n_nodes: usize,
+    pub series: Vec<SeriesBranch>,
+    pub shunts: Vec<Shunt>,
+}
+
+struct SeriesHandles {
+    u: Unknown,
+    e_from_u: Entry,
+    e_to_u: Entry,
+    e_u_from: Entry,
+    e_u_to: Entry,
+    e_uu: Entry,
+}
+
+struct WallHandles {
+    u: Unknown,
+    v: Option<Unknown>,
+    e_p_u: Entry,
+    e_u_p: Entry,
+    e_uu: Entry,
+    e_u_v: Option<Entry>,
+    e_v_u: Option<Entry>,
+    e_vv: Option<Entry>,
+}
+
+/// The runtime ladder.
+pub struct Ladder {
+    pub spec: LadderSpec,
+    nodes: Vec<Unknown>,
+    series: Vec<SeriesHandles>,
+    shunt_diag: Vec<Entry>,
+    walls: Vec<Option<WallHandles>>,
+}
+
+impl Ladder {
+    pub fn new(spec: LadderSpec) -> Ladder {
+        Ladder { spec, nodes: Vec::new(), series: Vec::new(), shunt_diag: Vec::new(), walls: Vec::new() }
+    }
+    pub fn node(&self, i: usize) -> Unknown {
+        self.nodes[i]
+    }
+}
+
+impl Element for Ladder {
+    fn setup(&mut self, s: &mut Setup) {
+        let n = self.spec.n_nodes;
+        self.nodes = (0..n)
+            .map(|i| if i == 0 { s.port(0) } else if i == n - 1 { s.port(1) } else { s.unknown(format!("p[{i}]"), Quantity::Pressure) })
+            .collect();
+        for (k, b) in self.spec.series.iter().enumerate() {
+            let u = s.unknown(format!("u[{k}]"), Quantity::Flow);
+            let (f, t) = (self.nodes[b.from], self.nodes[b.to]);
+            self.series.push(SeriesHandles { u, e_from_u: s.entry(f, u), e_to_u: s.entry(t, u), e_u_from: s.entry(u, f), e_u_to: s.entry(u, t), e_uu: s.entry(u, u) });
+        }
+        for (i, sh) in self.spec.shunts.iter().enumerate() {
+            let p = self.nodes[i];
+            self.shunt_diag.push(s.entry(p, p));
+            let w = sh.wall.as_ref().map(|w| {
+                let u = s.unknown(format!("u_wall[{i}]"), Quantity::Flow);
+                let v = w.c.map(|_| s.unknown(format!("p_wall[{i}]"), Quantity::Pressure));
+                WallHandles {
+                    u,
+                    v,
+                    e_p_u: s.entry(p, u),
+                    e_u_p: s.entry(u, p),
+                    e_uu: s.entry(u, u),
+                    e_u_v: v.map(|v| s.entry(u, v)),
+                    e_v_u: v.map(|v| s.entry(v, u)),
+                    e_vv: v.map(|v| s.entry(v, v)),
+                }
+            });
+            self.walls.push(w);
+        }
+    }
+
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        for (b, h) in self.spec.series.iter().zip(&self.series) {
+            // KCL: U leaves `from`, enters `to`. Branch row: R·U + L·dU/dt − p_from + p_to = 0.
+            s.g(h.e_from_u, 1.0);
+            s.g(h.e_to_u, -1.0);
+            s.g(h.e_u_from, -1.0);
+            s.g(h.e_u_to, 1.0);
+            s.g(h.e_uu, b.r);
+            s.c(h.e_uu, b.l);
+        }
+        for (i, sh) in self.spec.shunts.iter().enumerate() {
+            s.g(self.shunt_diag[i], sh.g);
+            s.c(self.shunt_diag[i], sh.c);
+            if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
+                // Wall row: R_w·U_w + L_w·dU_w/dt + v_w − p = 0; compliance row: C_w·dv_w/dt − U_w = 0.
+                s.g(h.e_p_u, 1.0);
+                s.g(h.e_u_p, -1.0);
+                s.g(h.e_uu, w.r);
+                s.c(h.e_uu, w.l);
+                if let (Some(cw), Some(e_uv), Some(e_vu), Some(e_vv)) = (w.c, h.e_u_v, h.e_v_u, h.e_vv) {
+                    s.g(e_uv, 1.0);
+                    s.g(e_vu, -1.0);
+                    s.c(e_vv, cw);
+                }
+            }
+        }
+    }
+
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![
+            OutputInfo::instant("pressure_in", "dyn_cm2"),
+            OutputInfo::instant("pressure_out", "dyn_cm2"),
+            OutputInfo::instant("flow_first", "cm3_s"),
+            OutputInfo::instant("flow_last", "cm3_s"),
+        ]
+    }
+    fn output(&self, idx: usize, v: &View) -> f64 {
+        match idx {
+            0 => v.x(self.nodes[0]),
+            1 => v.x(self.nodes[self.nodes.len() - 1]),
+            2 => v.x(self.series[0].u),
+            _ => v.x(self.series[self.series.len() - 1].u),
+        }
+    }
+    fn ac_output(&self, idx: usize, ctx: &mut AcOutput) -> bool {
+        let u = match idx {
+            0 => self.nodes[0],
+            1 => self.nodes[self.nodes.len() - 1],
+            2 => self.series[0].u,
+            _ => self.series[self.series.len() - 1].u,
+        };
+        ctx.term(u, Complex { re: 1.0, im: 0.0 });
+        true
+    }
+
+    fn stored_energy(&self, v: &View) -> f64 {
+        let mut e = 0.0;
+        for (b, h) in self.spec.series.iter().zip(&self.series) {
+            e += 0.5 * b.l * v.x(h.u).powi(2);
+        }
+        for (i, sh) in self.spec.shunts.iter().enumerate() {
+            e += 0.5 * sh.c * v.x(self.nodes[i]).powi(2);
+            if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
+                e += 0.5 * w.l * v.x(h.u).powi(2);
+                if let (Some(cw), Some(vu)) = (w.c, h.v) {
+                    e += 0.5 * cw * v.x(vu).powi(2);
+                }
+            }
+        }
+        e
+    }
+
+    fn netlist(&self, w: &mut SpiceWriter) -> bool {
+        let names: Vec<String> = self.nodes.iter().enumerate().map(|(i, &u)| if i == 0 || i == self.nodes.len() - 1 { w.node(u) } else { w.internal("n") }).collect();
+        for b in &self.spec.series {
+            let (f, t) = (names[b.from].clone(), names[b.to].clone());
+            if b.r > 0.0 {
+                let mid = w.internal("s");
+                w.resistor(&f, &mid, b.r);
+                w.inductor(&mid, &t, b.l);
+            } else {
+                w.inductor(&f, &t, b.l);
+            }
+        }
+        for (i, sh) in self.spec.shunts.iter().enumerate() {
+            let p = names[i].clone();
+            if sh.c > 0.0 {
+                w.capacitor(&p, "0", sh.c);
+            }
+            if sh.g > 0.0 {
+                w.resistor(&p, "0", 1.0 / sh.g);
+            }
+            if let Some(wall) = &sh.wall {
+                let m1 = w.internal("w");
+                w.resistor(&p, &m1, wall.r);
+                match wall.c {
+                    Some(cw) => {
+                        let m2 = w.internal("w");
+                        w.inductor(&m1, &m2, wall.l);
+                        w.capacitor(&m2, "0", cw);
+                    }
+                    None => w.inductor(&m1, "0", wall.l),
+                }
+            }
+        }
+        true
+    }
+}

@@ -1,0 +1,160 @@
+//! Flanagan's radiation load: R_r = 128ρc/(9π²A) in parallel with
+//! L_r = 8ρ/(3π·sqrt(πA)) (Flanagan 1972 §3.4; Ishizaka & Flanagan 1972 p.1243;
+//! REFERENCE §7.1). Both elements are frequency independent, which makes it the
+//! usual choice for time-domain synthesis (Childers A10.5.3). It fits the
+//! baffled piston at low frequency: R ≈ (ρc/A)(ka)²/2 and the end correction
+//! 8a/(3π).
+
+use std::f64::consts::PI;
+
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, OutputKind, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
+use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
+use serde::{Deserialize, Serialize};
+
+use super::mouth_area;
+
+fn default_mic() -> f64 {
+    25.0
+}
+
+/// Flanagan's parallel R-L radiation load from `in` to the atmosphere.
+///
+/// Outputs: `flow` (the lip volume velocity U = p/R_r + U_L, cm³/s) and
+/// `radiated_pressure` (p = ρ/(4πr)·dU/dt at `mic_distance_cm`, the simple-source
+/// far field, Stevens 1998; IF72 p.1247), written as audio.
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `area_cm2` | cm² | > 0 | the area of the connected tube end |
+/// | `mic_distance_cm` | cm | > 0 | 25 |
+///
+/// ```ron
+/// {"flanagan_radiation": (mic_distance_cm: 25.0)}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FlanaganRadiationSpec {
+    #[serde(default)]
+    pub area_cm2: Option<f64>,
+    #[serde(default = "default_mic")]
+    pub mic_distance_cm: f64,
+}
+
+pub const RADIATION_PARAMS: &[ParamInfo] = &[
+    ParamInfo { name: "area_cm2", unit: "cm^2", range: "> 0", default: "area of the connected tube end", doc: "mouth area A" },
+    ParamInfo { name: "mic_distance_cm", unit: "cm", range: "> 0", default: "25", doc: "microphone distance r for the radiated pressure" },
+];
+
+pub const RADIATION_PORTS: &[PortInfo] = &[PortInfo { name: "in", doc: "lip end of the tract; flow into the load is the lip volume velocity", grounded: true }];
+
+pub fn flanagan_info() -> NodeInfo {
+    NodeInfo {
+        kind: "flanagan_radiation",
+        summary: "Flanagan radiation load: R_r = 128ρc/(9π²A) parallel L_r = 8ρ/(3π√(πA))",
+        citation: "Flanagan (1972) §3.4; Ishizaka & Flanagan (1972) p.1243",
+        ports: RADIATION_PORTS,
+        ports_conduct: true,
+        params: RADIATION_PARAMS,
+        example: r#"{"flanagan_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: flanagan_info } }
+
+/// R_r and L_r of Flanagan's load for mouth area `a` (cm²).
+pub fn flanagan_values(k: &PhysicalConstants, a: f64) -> (f64, f64) {
+    let r = 128.0 * k.rho_c() / (9.0 * PI * PI * a);
+    let l = 8.0 * k.rho_g_cm3 / (3.0 * PI * (PI * a).sqrt());
+    (r, l)
+}
+
+#[typetag::serde(name = "flanagan_radiation")]
+impl NodeSpec for FlanaganRadiationSpec {
+    fn info(&self) -> NodeInfo {
+        flanagan_info()
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        c.positive("mic_distance_cm", self.mic_distance_cm);
+        let a = mouth_area(self.area_cm2, ctx);
+        if let Err(p) = &a {
+            c.problems.push(p.clone());
+        }
+        c.into_result()?;
+        let a = a.unwrap();
+        let (r, l) = flanagan_values(ctx.constants, a);
+        let scale = ctx.constants.rho_g_cm3 / (4.0 * PI * self.mic_distance_cm);
+        Ok(Box::new(FlanaganRadiation { r, l, area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, u_l: Unknown::GROUND, e: [None; 5] }))
+    }
+}
+
+/// The runtime load; public so other radiation models can reuse its outputs.
+pub struct FlanaganRadiation {
+    pub r: f64,
+    pub l: f64,
+    pub area_cm2: f64,
+    pressure_scale: f64,
+    p: Unknown,
+    u_l: Unknown,
+    e: [Option<Entry>; 5],
+}
+
+impl Element for FlanaganRadiation {
+    fn setup(&mut self, s: &mut Setup) {
+        self.p = s.port(0);
+        self.u_l = s.unknown("u_inductor", Quantity::Flow);
+        self.e = [Some(s.entry(self.p, self.p)), Some(s.entry(self.p, self.u_l)), Some(s.entry(self.u_l, self.p)), Some(s.entry(self.u_l, self.u_l)), None];
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        let e = |i: usize| self.e[i].unwrap();
+        s.g(e(0), 1.0 / self.r);
+        s.g(e(1), 1.0);
+        // Inductor row: L_r dU_L/dt − p = 0.
+        s.g(e(2), -1.0);
+        s.c(e(3), self.l);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![
+            OutputInfo::instant("flow", "cm3_s"),
+            OutputInfo { name: "radiated_pressure", unit: "dyn_cm2", kind: OutputKind::Derivative { of: 0, scale: self.pressure_scale }, audio: true },
+            OutputInfo::instant("pressure", "dyn_cm2"),
+        ]
+    }
+    fn output(&self, idx: usize, v: &View) -> f64 {
+        match idx {
+            0 => v.x(self.p) / self.r + v.x(self.u_l),
+            _ => v.x(self.p),
+        }
+    }
+    fn ac_output(&self, idx: usize, ctx: &mut AcOutput) -> bool {
+        let k = match idx {
+            0 => Complex { re: 1.0, im: 0.0 },
+            1 => Complex { re: 0.0, im: ctx.omega() * self.pressure_scale },
+            _ => {
+                ctx.term(self.p, Complex { re: 1.0, im: 0.0 });
+                return true;
+            }
+        };
+        let g = 1.0 / self.r;
+        ctx.term(self.p, Complex { re: k.re * g, im: k.im * g });
+        ctx.term(self.u_l, k);
+        true
+    }
+    fn stored_energy(&self, v: &View) -> f64 {
+        0.5 * self.l * v.x(self.u_l).powi(2)
+    }
+    fn netlist(&self, w: &mut SpiceWriter) -> bool {
+        let p = w.node(self.p);
+        let x = w.internal("sense");
+        let v = w.voltage_source(&p, &x, "0");
+        w.resistor(&x, "0", self.r);
+        w.inductor(&x, "0", self.l);
+        w.measure("flow", format!("i({v})"));
+        w.measure("pressure", format!("v({p})"));
+        true
+    }
+    fn metadata(&self) -> Vec<(&'static str, String)> {
+        vec![("area_cm2", format!("{}", self.area_cm2)), ("r_dyn_s_cm5", format!("{}", self.r)), ("l_g_cm4", format!("{}", self.l))]
+    }
+}

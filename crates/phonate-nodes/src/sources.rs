@@ -1,0 +1,371 @@
+//! Sources: the lung pressure source and the volume-velocity source.
+//!
+//! The lung pressure is an ideal pressure source behind the trachea (Ishizaka &
+//! Flanagan 1972, p.1242: constant subglottal pressure P_s), with a raised-cosine
+//! onset ramp so the glottis starts from rest without a step. The volume-velocity
+//! source drives a tract at its glottal end (Childers A10.5: the glottal flow as the
+//! tract's source); its pulse train is Rosenberg's (1971) trigonometric pulse.
+
+use std::f64::consts::PI;
+
+use phonate_core::constants::DYN_CM2_PER_CMH2O;
+use phonate_core::element::{AcOutput, Complex, Element, Entry, Excite, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
+use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use serde::{Deserialize, Serialize};
+
+fn default_onset() -> f64 {
+    0.01
+}
+
+/// Lung pressure: an ideal pressure source from the atmosphere to `out`.
+///
+/// P(t) = P_L · r(t), r = ½(1 − cos(π (t − delay)/onset)) during the onset, 1 after.
+/// The flow out of the source is an unknown of the system (the subglottal flow).
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `pressure_cmh2o` | cm H2O | ≥ 0 | required |
+/// | `onset_s` | s | ≥ 0 | 0.01 |
+/// | `delay_s` | s | ≥ 0 | 0 |
+///
+/// ```ron
+/// {"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PressureSourceSpec {
+    pub pressure_cmh2o: f64,
+    #[serde(default = "default_onset")]
+    pub onset_s: f64,
+    #[serde(default)]
+    pub delay_s: f64,
+}
+
+pub fn pressure_source_info() -> NodeInfo {
+    NodeInfo {
+        kind: "pressure_source",
+        summary: "Lung pressure: ideal pressure source with a raised-cosine onset ramp",
+        citation: "Ishizaka & Flanagan (1972) p.1242 (constant subglottal pressure)",
+        ports: &[PortInfo { name: "out", doc: "pressure P(t) above the atmosphere", grounded: true }],
+        ports_conduct: true,
+        params: &[
+            ParamInfo { name: "pressure_cmh2o", unit: "cm H2O", range: ">= 0", default: "required", doc: "steady lung pressure" },
+            ParamInfo { name: "onset_s", unit: "s", range: ">= 0", default: "0.01", doc: "raised-cosine rise time (0 = step)" },
+            ParamInfo { name: "delay_s", unit: "s", range: ">= 0", default: "0", doc: "time before the rise starts" },
+        ],
+        example: r#"{"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}"#,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: pressure_source_info } }
+
+#[typetag::serde(name = "pressure_source")]
+impl NodeSpec for PressureSourceSpec {
+    fn info(&self) -> NodeInfo {
+        pressure_source_info()
+    }
+    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        c.non_negative("pressure_cmh2o", self.pressure_cmh2o);
+        c.non_negative("onset_s", self.onset_s);
+        c.non_negative("delay_s", self.delay_s);
+        c.into_result()?;
+        Ok(Box::new(PressureSource {
+            p_dyn_cm2: self.pressure_cmh2o * DYN_CM2_PER_CMH2O,
+            onset_s: self.onset_s,
+            delay_s: self.delay_s,
+            out: Unknown::GROUND,
+            i: Unknown::GROUND,
+            e_out_i: None,
+            e_i_out: None,
+        }))
+    }
+}
+
+struct PressureSource {
+    p_dyn_cm2: f64,
+    onset_s: f64,
+    delay_s: f64,
+    out: Unknown,
+    i: Unknown,
+    e_out_i: Option<Entry>,
+    e_i_out: Option<Entry>,
+}
+
+impl PressureSource {
+    fn value(&self, t: f64) -> f64 {
+        let tau = t - self.delay_s;
+        if tau <= 0.0 {
+            0.0
+        } else if tau >= self.onset_s {
+            self.p_dyn_cm2
+        } else {
+            self.p_dyn_cm2 * 0.5 * (1.0 - (PI * tau / self.onset_s).cos())
+        }
+    }
+}
+
+impl Element for PressureSource {
+    fn setup(&mut self, s: &mut Setup) {
+        self.out = s.port(0);
+        self.i = s.unknown("u_source", Quantity::Flow);
+        // KCL at `out`: the source pushes i into the node (−i leaves).
+        self.e_out_i = Some(s.entry(self.out, self.i));
+        // Branch row: p_out = P(t).
+        self.e_i_out = Some(s.entry(self.i, self.out));
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        s.g(self.e_out_i.unwrap(), -1.0);
+        s.g(self.e_i_out.unwrap(), 1.0);
+    }
+    fn excite(&self, ctx: &mut Excite) {
+        let v = self.value(ctx.t_s());
+        ctx.add(self.i, v);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![OutputInfo::instant("flow", "cm3_s"), OutputInfo::instant("pressure", "dyn_cm2")]
+    }
+    fn output(&self, idx: usize, v: &View) -> f64 {
+        match idx {
+            0 => v.x(self.i),
+            _ => v.x(self.out),
+        }
+    }
+    fn ac_output(&self, idx: usize, ctx: &mut AcOutput) -> bool {
+        ctx.term(if idx == 0 { self.i } else { self.out }, Complex { re: 1.0, im: 0.0 });
+        true
+    }
+    fn netlist(&self, w: &mut SpiceWriter) -> bool {
+        let out = w.node(self.out);
+        let mut pwl = String::from("PWL(0 0");
+        let n = 16;
+        for k in 0..=n {
+            let t = self.delay_s + self.onset_s * k as f64 / n as f64;
+            pwl.push_str(&format!(" {:.17e} {:.17e}", t + if k == 0 { 0.0 } else { 0.0 }, self.value(t)));
+        }
+        pwl.push(')');
+        let name = w.voltage_source(&out, "0", &pwl);
+        w.measure("flow", format!("-i({name})"));
+        w.measure("pressure", format!("v({out})"));
+        true
+    }
+}
+
+/// Waveform of the volume-velocity source.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum Waveform {
+    /// A discrete impulse at t = 0: volume `volume_cm3` delivered in one sample.
+    Impulse { volume_cm3: f64 },
+    /// Rosenberg (1971) pulses: rise ½(1 − cos(πt/Tp)), fall cos(π(t − Tp)/(2Tn)),
+    /// Tp = OQ·T·SQ/(1 + SQ), Tn = OQ·T/(1 + SQ).
+    PulseTrain { f0_hz: f64, amplitude_cm3_s: f64, open_quotient: f64, speed_quotient: f64 },
+    /// U = amplitude·sin(2πft + phase).
+    Sinusoid { f_hz: f64, amplitude_cm3_s: f64, phase_rad: f64 },
+    /// Samples from a CSV `t_s,flow_cm3_s` (header line, `#` comments), linearly
+    /// interpolated, zero outside the samples.
+    Samples { file: String },
+}
+
+/// Volume-velocity source into `out` (the glottal end of a tract).
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `waveform` | – | Impulse, PulseTrain, Sinusoid, Samples | required |
+/// | `onset_s` | s | ≥ 0 | 0 (raised-cosine fade-in) |
+///
+/// ```ron
+/// {"flow_source": (waveform: PulseTrain(f0_hz: 120.0, amplitude_cm3_s: 500.0, open_quotient: 0.6, speed_quotient: 2.0))}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FlowSourceSpec {
+    pub waveform: Waveform,
+    #[serde(default)]
+    pub onset_s: f64,
+}
+
+pub fn flow_source_info() -> NodeInfo {
+    NodeInfo {
+        kind: "flow_source",
+        summary: "Volume-velocity source: impulse, Rosenberg pulse train, sinusoid or CSV samples",
+        citation: "Rosenberg (1971) JASA 49:583 (pulse shape); Childers A10.5 (glottal flow drives the tract)",
+        ports: &[PortInfo { name: "out", doc: "volume velocity U(t) injected here", grounded: false }],
+        ports_conduct: false,
+        params: &[
+            ParamInfo { name: "waveform", unit: "-", range: "Impulse(volume_cm3) | PulseTrain(f0_hz, amplitude_cm3_s, open_quotient, speed_quotient) | Sinusoid(f_hz, amplitude_cm3_s, phase_rad) | Samples(file)", default: "required", doc: "source waveform" },
+            ParamInfo { name: "onset_s", unit: "s", range: ">= 0", default: "0", doc: "raised-cosine fade-in" },
+        ],
+        example: r#"{"flow_source": (waveform: PulseTrain(f0_hz: 120.0, amplitude_cm3_s: 500.0, open_quotient: 0.6, speed_quotient: 2.0))}"#,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: flow_source_info } }
+
+fn read_samples(path: &std::path::Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let (mut t, mut u) = (Vec::new(), Vec::new());
+    let mut header_seen = false;
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cols.len() < 2 {
+            return Err(format!("{}:{}: expected `t_s,flow_cm3_s`", path.display(), ln + 1));
+        }
+        match (cols[0].parse::<f64>(), cols[1].parse::<f64>()) {
+            (Ok(a), Ok(b)) if a.is_finite() && b.is_finite() => {
+                if let Some(&last) = t.last() {
+                    if a <= last {
+                        return Err(format!("{}:{}: time must increase", path.display(), ln + 1));
+                    }
+                }
+                t.push(a);
+                u.push(b);
+            }
+            _ if !header_seen && t.is_empty() => header_seen = true,
+            _ => return Err(format!("{}:{}: not two finite numbers", path.display(), ln + 1)),
+        }
+    }
+    if t.len() < 2 {
+        return Err(format!("{}: fewer than two samples", path.display()));
+    }
+    Ok((t, u))
+}
+
+#[typetag::serde(name = "flow_source")]
+impl NodeSpec for FlowSourceSpec {
+    fn info(&self) -> NodeInfo {
+        flow_source_info()
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        c.non_negative("onset_s", self.onset_s);
+        let mut samples = None;
+        match &self.waveform {
+            Waveform::Impulse { volume_cm3 } => {
+                c.finite("waveform", *volume_cm3);
+            }
+            Waveform::PulseTrain { f0_hz, amplitude_cm3_s, open_quotient, speed_quotient } => {
+                if !(f0_hz.is_finite() && *f0_hz > 0.0) {
+                    c.push("waveform", format!("PulseTrain f0_hz must be > 0, got {f0_hz}"));
+                }
+                if !amplitude_cm3_s.is_finite() {
+                    c.push("waveform", format!("PulseTrain amplitude_cm3_s must be finite, got {amplitude_cm3_s}"));
+                }
+                if !(open_quotient.is_finite() && *open_quotient > 0.0 && *open_quotient <= 1.0) {
+                    c.push("waveform", format!("PulseTrain open_quotient must be in (0, 1], got {open_quotient}"));
+                }
+                if !(speed_quotient.is_finite() && *speed_quotient > 0.0) {
+                    c.push("waveform", format!("PulseTrain speed_quotient must be > 0, got {speed_quotient}"));
+                }
+            }
+            Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => {
+                if !(f_hz.is_finite() && *f_hz > 0.0) || !amplitude_cm3_s.is_finite() || !phase_rad.is_finite() {
+                    c.push("waveform", "Sinusoid needs f_hz > 0 and finite amplitude_cm3_s and phase_rad");
+                }
+            }
+            Waveform::Samples { file } => match read_samples(&ctx.resolve(file)) {
+                Ok(s) => samples = Some(s),
+                Err(m) => c.push("waveform", m),
+            },
+        }
+        c.into_result()?;
+        Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s: 1.0 / ctx.sample_rate_hz }))
+    }
+}
+
+struct FlowSource {
+    waveform: Waveform,
+    onset_s: f64,
+    samples: Option<(Vec<f64>, Vec<f64>)>,
+    out: Unknown,
+    dt_s: f64,
+}
+
+/// Rosenberg pulse value in [0, 1] at phase `tau` (s) within a period `period`.
+pub fn rosenberg(tau: f64, period: f64, oq: f64, sq: f64) -> f64 {
+    let tp = oq * period * sq / (1.0 + sq);
+    let tn = oq * period / (1.0 + sq);
+    if tau < tp {
+        0.5 * (1.0 - (PI * tau / tp).cos())
+    } else if tau < tp + tn {
+        (PI * (tau - tp) / (2.0 * tn)).cos()
+    } else {
+        0.0
+    }
+}
+
+impl FlowSource {
+    fn value(&self, t: f64, dt: f64) -> f64 {
+        let ramp = if self.onset_s > 0.0 && t < self.onset_s { 0.5 * (1.0 - (PI * t / self.onset_s).cos()) } else { 1.0 };
+        let v = match &self.waveform {
+            // Half a sample either side of 0 counts as t = 0.
+            Waveform::Impulse { volume_cm3 } => {
+                if t.abs() < 0.5 * dt {
+                    volume_cm3 / dt
+                } else {
+                    0.0
+                }
+            }
+            Waveform::PulseTrain { f0_hz, amplitude_cm3_s, open_quotient, speed_quotient } => {
+                let period = 1.0 / f0_hz;
+                let tau = t.rem_euclid(period);
+                amplitude_cm3_s * rosenberg(tau, period, *open_quotient, *speed_quotient)
+            }
+            Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => amplitude_cm3_s * (2.0 * PI * f_hz * t + phase_rad).sin(),
+            Waveform::Samples { .. } => {
+                let (ts, us) = self.samples.as_ref().expect("loaded at build");
+                if t < ts[0] || t > ts[ts.len() - 1] {
+                    0.0
+                } else {
+                    let k = ts.partition_point(|&x| x <= t).clamp(1, ts.len() - 1);
+                    let w = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
+                    us[k - 1] + w * (us[k] - us[k - 1])
+                }
+            }
+        };
+        ramp * v
+    }
+}
+
+impl Element for FlowSource {
+    fn setup(&mut self, s: &mut Setup) {
+        self.out = s.port(0);
+    }
+    fn excite(&self, ctx: &mut Excite) {
+        let v = self.value(ctx.t_s(), ctx.dt_s());
+        ctx.add(self.out, v);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![OutputInfo::instant("flow", "cm3_s")]
+    }
+    fn output(&self, _idx: usize, v: &View) -> f64 {
+        self.value(v.t_s(), self.dt_s)
+    }
+    fn netlist(&self, w: &mut SpiceWriter) -> bool {
+        let out = w.node(self.out);
+        let spec = match &self.waveform {
+            Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } if self.onset_s == 0.0 => {
+                format!("SIN(0 {amplitude_cm3_s:.17e} {f_hz:.17e} 0 0 {:.17e}) AC 1", phase_rad.to_degrees())
+            }
+            _ => {
+                // Sampled at the solver step: the same piecewise-linear input the trapezoid sees.
+                let dt = self.dt_s;
+                let n = (0.2 / dt) as usize;
+                let mut s = String::from("PWL(");
+                for k in 0..=n {
+                    let t = k as f64 * dt;
+                    s.push_str(&format!("{t:.17e} {:.17e} ", self.value(t, dt)));
+                }
+                s.push_str(") AC 1");
+                s
+            }
+        };
+        w.current_source("0", &out, &spec);
+        true
+    }
+}

@@ -1,0 +1,490 @@
+//! Vocal-tract tube sections and the area-function tract.
+//!
+//! Each section of length l and area A (perimeter S = 2·S_A·sqrt(πA)) has the
+//! elements of Childers Fig. A10.27 (Flanagan 1972 §3.8; REFERENCE §6.1):
+//! series L = ρl/A and R = (S·l/A²)·sqrt(ρμω/2) (viscous loss), shunt
+//! C = A·l/(ρc²) and G = (η−1)·S·l/(ρc²)·sqrt(λω/(2·c_p·ρ)) (heat conduction), and a
+//! yielding-wall branch. R and G are evaluated at one frequency
+//! (`loss_frequency_hz`), as in time-domain synthesis (IF72 p.1243).
+//!
+//! Wall units, resolved: Childers writes R_w = b/(S²l), L_w = m/(S²l),
+//! C_w = S²l/k, derived for m, b, k *per unit length* (A10.5.2.2.6), but tabulates
+//! per-unit-area values (Fig. A10.25: 1.5 g/cm², 1600 dyn·s/cm³). With
+//! per-unit-area parameters the force on a wall patch of area S·l is p·S·l, which
+//! gives R_w = b/(S·l), L_w = m/(S·l), C_w = S·l/k (dyn·s/cm⁵, g/cm⁴, cm⁵/dyn:
+//! REFERENCE §6.2, VocalTractLab TdsModel.cpp). phonate takes per-unit-area
+//! values and uses the S·l form; the wall's own resonance is then
+//! sqrt(k/m)/(2π), independent of the section, which a test checks.
+//!
+//! Sections are symmetric: Π (half shunts at both ends, the default) or T (half
+//! series arms on both sides); plain L-then-C sections shift F1 by about 1.5%.
+
+use std::path::Path;
+
+use phonate_core::element::{AcOutput, Element, OutputInfo, Setup, LinearStamp, SpiceWriter, View};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
+use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
+use serde::{Deserialize, Serialize};
+
+use crate::ladder::{Ladder, LadderSpec, SeriesBranch, Shunt, WallBranch};
+
+/// Section topology.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SectionTopology {
+    /// Half the shunt elements at each end of the section.
+    #[default]
+    Pi,
+    /// Half the series arm on each side of the shunt.
+    T,
+}
+
+/// Yielding-wall parameters per unit wall area (Childers Fig. A10.25).
+///
+/// Literature values: Ishizaka, French & Flanagan (1975) relaxed cheek 2.1 g/cm²,
+/// 800 dyn·s/cm³, 84 500 dyn/cm³; tense cheek 1.5, 1060, 33 300; Flanagan et al.
+/// (1975) 1.5, 1600, – (no stiffness); Maeda (1982) 1.5, 1400, 30 000.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    pub mass_g_cm2: f64,
+    pub resistance_dyn_s_cm3: f64,
+    /// 0 means no stiffness (no compliance in the wall branch).
+    #[serde(default)]
+    pub stiffness_dyn_cm3: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_loss_hz() -> f64 {
+    1000.0
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Loss switches shared by tube sections and tracts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Losses {
+    pub viscous: bool,
+    pub thermal: bool,
+    pub wall: Option<WallSpec>,
+    pub loss_frequency_hz: f64,
+    pub shape_factor: f64,
+}
+
+impl Losses {
+    fn check(&self, c: &mut Checks) {
+        c.positive("loss_frequency_hz", self.loss_frequency_hz);
+        c.positive("shape_factor", self.shape_factor);
+        if let Some(w) = &self.wall {
+            c.positive("wall", w.mass_g_cm2);
+            c.non_negative("wall", w.resistance_dyn_s_cm3);
+            c.non_negative("wall", w.stiffness_dyn_cm3);
+        }
+    }
+}
+
+/// Per-section element values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionValues {
+    pub r: f64,
+    pub l: f64,
+    pub c: f64,
+    pub g: f64,
+    /// Wall area S·l, cm².
+    pub wall_area_cm2: f64,
+}
+
+/// Childers Fig. A10.27 values for one section (totals, not half-arms).
+pub fn section_values(k: &PhysicalConstants, losses: &Losses, length_cm: f64, area_cm2: f64) -> SectionValues {
+    let s = 2.0 * losses.shape_factor * (std::f64::consts::PI * area_cm2).sqrt();
+    let omega = 2.0 * std::f64::consts::PI * losses.loss_frequency_hz;
+    let rho = k.rho_g_cm3;
+    let r = if losses.viscous { s * length_cm / (area_cm2 * area_cm2) * (rho * k.mu_poise * omega / 2.0).sqrt() } else { 0.0 };
+    let g = if losses.thermal {
+        (k.eta_adiabatic - 1.0) * s * length_cm / k.rho_c2() * (k.lambda_cal_cm_s_k * omega / (2.0 * k.cp_cal_g_k * rho)).sqrt()
+    } else {
+        0.0
+    };
+    SectionValues { r, l: rho * length_cm / area_cm2, c: area_cm2 * length_cm / k.rho_c2(), g, wall_area_cm2: s * length_cm }
+}
+
+fn wall_branch(w: &WallSpec, wall_area_cm2: f64) -> WallBranch {
+    WallBranch {
+        r: w.resistance_dyn_s_cm3 / wall_area_cm2,
+        l: w.mass_g_cm2 / wall_area_cm2,
+        c: if w.stiffness_dyn_cm3 > 0.0 { Some(wall_area_cm2 / w.stiffness_dyn_cm3) } else { None },
+    }
+}
+
+/// Expands sections into a ladder of the chosen topology.
+pub fn build_ladder(k: &PhysicalConstants, losses: &Losses, topology: SectionTopology, lengths_cm: &[f64], areas_cm2: &[f64]) -> LadderSpec {
+    let vals: Vec<SectionValues> = lengths_cm.iter().zip(areas_cm2).map(|(&l, &a)| section_values(k, losses, l, a)).collect();
+    let n = vals.len();
+    let merge = |parts: &[(f64, &SectionValues)]| -> Shunt {
+        let mut sh = Shunt::default();
+        let mut wall_area = 0.0;
+        for (w, v) in parts {
+            sh.c += w * v.c;
+            sh.g += w * v.g;
+            wall_area += w * v.wall_area_cm2;
+        }
+        // Walls of equal specific impedance in parallel are one wall of the summed area.
+        sh.wall = losses.wall.as_ref().map(|w| wall_branch(w, wall_area));
+        sh
+    };
+    match topology {
+        SectionTopology::Pi => {
+            let series = vals.iter().enumerate().map(|(i, v)| SeriesBranch { from: i, to: i + 1, r: v.r, l: v.l }).collect();
+            let shunts = (0..=n)
+                .map(|j| {
+                    let mut parts = Vec::new();
+                    if j > 0 {
+                        parts.push((0.5, &vals[j - 1]));
+                    }
+                    if j < n {
+                        parts.push((0.5, &vals[j]));
+                    }
+                    merge(&parts)
+                })
+                .collect();
+            LadderSpec { n_nodes: n + 1, series, shunts }
+        }
+        SectionTopology::T => {
+            // Nodes: 0 = in, 1..=n = section midpoints, n+1 = out.
+            let mut series = Vec::new();
+            for j in 0..=n {
+                let mut r = 0.0;
+                let mut l = 0.0;
+                if j > 0 {
+                    r += 0.5 * vals[j - 1].r;
+                    l += 0.5 * vals[j - 1].l;
+                }
+                if j < n {
+                    r += 0.5 * vals[j].r;
+                    l += 0.5 * vals[j].l;
+                }
+                series.push(SeriesBranch { from: j, to: j + 1, r, l });
+            }
+            let mut shunts = vec![Shunt::default()];
+            shunts.extend(vals.iter().map(|v| merge(&[(1.0, v)])));
+            shunts.push(Shunt::default());
+            LadderSpec { n_nodes: n + 2, series, shunts }
+        }
+    }
+}
+
+const TUBE_PORTS: &[PortInfo] = &[
+    PortInfo { name: "in", doc: "glottal side; positive flow runs in → out", grounded: true },
+    PortInfo { name: "out", doc: "lip side", grounded: true },
+];
+
+const LOSS_PARAMS: [ParamInfo; 6] = [
+    ParamInfo { name: "topology", unit: "-", range: "Pi | T", default: "Pi", doc: "symmetric section form" },
+    ParamInfo { name: "viscous_loss", unit: "bool", range: "true | false", default: "true", doc: "series R (viscous drag)" },
+    ParamInfo { name: "thermal_loss", unit: "bool", range: "true | false", default: "true", doc: "shunt G (heat conduction)" },
+    ParamInfo { name: "wall", unit: "-", range: "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)", default: "None", doc: "yielding wall per unit area (None = hard walls)" },
+    ParamInfo { name: "loss_frequency_hz", unit: "Hz", range: "> 0", default: "1000", doc: "frequency at which R and G are evaluated" },
+    ParamInfo { name: "shape_factor", unit: "-", range: "> 0", default: "1", doc: "perimeter factor S_A (1 circular, 2 elliptic)" },
+];
+
+/// One tube section (Childers Fig. A10.26) between `in` and `out`.
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `length_cm` | cm | > 0 | required |
+/// | `area_cm2` | cm² | > 0 | required |
+/// | `topology` | – | Pi, T | Pi |
+/// | `viscous_loss`, `thermal_loss` | bool | | true |
+/// | `wall` | – | None or (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3) | None |
+/// | `loss_frequency_hz` | Hz | > 0 | 1000 |
+/// | `shape_factor` | – | > 0 | 1 |
+///
+/// ```ron
+/// {"tube_section": (length_cm: 0.5, area_cm2: 5.0, wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TubeSectionSpec {
+    pub length_cm: f64,
+    pub area_cm2: f64,
+    #[serde(default)]
+    pub topology: SectionTopology,
+    #[serde(default = "yes")]
+    pub viscous_loss: bool,
+    #[serde(default = "yes")]
+    pub thermal_loss: bool,
+    #[serde(default)]
+    pub wall: Option<WallSpec>,
+    #[serde(default = "default_loss_hz")]
+    pub loss_frequency_hz: f64,
+    #[serde(default = "one")]
+    pub shape_factor: f64,
+}
+
+pub fn tube_section_info() -> NodeInfo {
+    static PARAMS: std::sync::OnceLock<Vec<ParamInfo>> = std::sync::OnceLock::new();
+    let params = PARAMS.get_or_init(|| {
+        let mut v = vec![
+            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "required", doc: "section length" },
+            ParamInfo { name: "area_cm2", unit: "cm^2", range: "> 0", default: "required", doc: "cross-sectional area" },
+        ];
+        v.extend(LOSS_PARAMS.iter().cloned());
+        v
+    });
+    NodeInfo {
+        kind: "tube_section",
+        summary: "One lossy tube section: series R-L, shunt C-G and a yielding-wall branch",
+        citation: "Childers A10.5.2, Figs. A10.26-A10.27; Flanagan (1972) §3.8; wall per unit area: Ishizaka, French & Flanagan (1975)",
+        ports: TUBE_PORTS,
+        ports_conduct: true,
+        params: params.as_slice(),
+        example: r#"{"tube_section": (length_cm: 0.5, area_cm2: 5.0, wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}"#,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: tube_section_info } }
+
+impl TubeSectionSpec {
+    fn losses(&self) -> Losses {
+        Losses { viscous: self.viscous_loss, thermal: self.thermal_loss, wall: self.wall.clone(), loss_frequency_hz: self.loss_frequency_hz, shape_factor: self.shape_factor }
+    }
+}
+
+#[typetag::serde(name = "tube_section")]
+impl NodeSpec for TubeSectionSpec {
+    fn info(&self) -> NodeInfo {
+        tube_section_info()
+    }
+    fn port_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
+        Some(self.area_cm2)
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        c.positive("length_cm", self.length_cm);
+        c.positive("area_cm2", self.area_cm2);
+        let losses = self.losses();
+        losses.check(&mut c);
+        c.into_result()?;
+        let spec = build_ladder(ctx.constants, &losses, self.topology, &[self.length_cm], &[self.area_cm2]);
+        Ok(Box::new(Tract { ladder: Ladder::new(spec), source: "inline".into(), n_sections: 1, length_cm: self.length_cm }))
+    }
+}
+
+/// An area-function tract expanded into N sections.
+///
+/// Geometry from `areas_cm2` plus `section_length_cm`, or from `areas_file`: a
+/// CSV `length_cm,area_cm2` (one row per section, glottis first), or one column
+/// of a LeTalker-style table selected by name after `#`
+/// (`data/story1996_letalker_44sections.csv#aa`, section length from
+/// `section_length_cm`, default 0.396825 cm = c/(2·44.1 kHz) as in LeTalker).
+/// `--set tract.areas_file=…` replaces whatever geometry the tract had.
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `areas_cm2` | cm² | each > 0 | None |
+/// | `section_length_cm` | cm | > 0 | required with `areas_cm2`; 0.396825 for tables |
+/// | `areas_file` | path | CSV | None |
+/// | loss fields | | as `tube_section` | |
+///
+/// ```ron
+/// {"area_function": (areas_file: "../data/story1996_letalker_44sections.csv#aa", wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AreaFunctionSpec {
+    #[serde(default)]
+    pub areas_cm2: Option<Vec<f64>>,
+    #[serde(default)]
+    pub section_length_cm: Option<f64>,
+    #[serde(default)]
+    pub areas_file: Option<String>,
+    #[serde(default)]
+    pub topology: SectionTopology,
+    #[serde(default = "yes")]
+    pub viscous_loss: bool,
+    #[serde(default = "yes")]
+    pub thermal_loss: bool,
+    #[serde(default)]
+    pub wall: Option<WallSpec>,
+    #[serde(default = "default_loss_hz")]
+    pub loss_frequency_hz: f64,
+    #[serde(default = "one")]
+    pub shape_factor: f64,
+}
+
+pub fn area_function_info() -> NodeInfo {
+    static PARAMS: std::sync::OnceLock<Vec<ParamInfo>> = std::sync::OnceLock::new();
+    let params = PARAMS.get_or_init(|| {
+        let mut v = vec![
+            ParamInfo { name: "areas_cm2", unit: "cm^2", range: "each > 0", default: "None", doc: "areas glottis → lips (with section_length_cm)" },
+            ParamInfo { name: "section_length_cm", unit: "cm", range: "> 0", default: "None (0.396825 for tables)", doc: "length of every section" },
+            ParamInfo { name: "areas_file", unit: "path", range: "CSV `length_cm,area_cm2`, or TABLE.csv#column", default: "None", doc: "geometry file (replaces areas_cm2 when set)" },
+        ];
+        v.extend(LOSS_PARAMS.iter().cloned());
+        v
+    });
+    NodeInfo {
+        kind: "area_function",
+        summary: "Vocal tract from an area function: N lossy sections glottis → lips",
+        citation: "Childers A10.5.2 (Figs. A10.26-A10.27); Story, Titze & Hoffman (1996) JASA 100:537 (area functions via LeTalker)",
+        ports: TUBE_PORTS,
+        ports_conduct: true,
+        params: params.as_slice(),
+        example: r#"{"area_function": (areas_cm2: [2.0, 4.0, 6.0], section_length_cm: 1.0)}"#,
+        set_replaces: &[("areas_file", &["areas_cm2"]), ("areas_cm2", &["areas_file"])],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: area_function_info } }
+
+/// Table section length of LeTalker: c/(2·fs) = 35000/(2·44100) cm.
+pub const LETALKER_SECTION_LENGTH_CM: f64 = 35000.0 / (2.0 * 44100.0);
+
+/// Reads a geometry file: `length_cm,area_cm2` rows, or `TABLE.csv#column`.
+pub fn read_area_file(path: &Path, column: Option<&str>, section_length_cm: Option<f64>) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((_, header)) = rows.next() else { return Err(format!("{}: empty file", path.display())) };
+    let head: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+    let (lcol, acol) = match column {
+        Some(name) => {
+            let idx = head.iter().position(|h| h == name || h.split('(').next() == Some(name) || h.split('(').nth(1).map(|x| x.trim_end_matches(')')) == Some(name));
+            match idx {
+                Some(i) => (None, i),
+                None => return Err(format!("{}: no column `{name}`; columns: {}", path.display(), head.join(", "))),
+            }
+        }
+        None => {
+            let l = head.iter().position(|h| h == "length_cm");
+            let a = head.iter().position(|h| h == "area_cm2");
+            match (l, a) {
+                (Some(l), Some(a)) => (Some(l), a),
+                _ => return Err(format!("{}: expected a header `length_cm,area_cm2` (or select a table column with `#name`); found `{}`", path.display(), header.trim())),
+            }
+        }
+    };
+    let (mut lengths, mut areas) = (Vec::new(), Vec::new());
+    for (ln, line) in rows {
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        let get = |i: usize| cols.get(i).and_then(|s| s.parse::<f64>().ok()).filter(|v| v.is_finite());
+        let a = get(acol).ok_or_else(|| format!("{}:{}: area is not a finite number", path.display(), ln + 1))?;
+        let l = match lcol {
+            Some(i) => get(i).ok_or_else(|| format!("{}:{}: length is not a finite number", path.display(), ln + 1))?,
+            None => section_length_cm.unwrap_or(LETALKER_SECTION_LENGTH_CM),
+        };
+        if a <= 0.0 || l <= 0.0 {
+            return Err(format!("{}:{}: areas and lengths must be > 0 (got length {l}, area {a})", path.display(), ln + 1));
+        }
+        lengths.push(l);
+        areas.push(a);
+    }
+    if areas.is_empty() {
+        return Err(format!("{}: no sections", path.display()));
+    }
+    Ok((lengths, areas))
+}
+
+impl AreaFunctionSpec {
+    fn losses(&self) -> Losses {
+        Losses { viscous: self.viscous_loss, thermal: self.thermal_loss, wall: self.wall.clone(), loss_frequency_hz: self.loss_frequency_hz, shape_factor: self.shape_factor }
+    }
+    /// Section lengths and areas, glottis first, and a description of their source.
+    pub fn geometry(&self, ctx: &BuildCtx) -> Result<(Vec<f64>, Vec<f64>, String), Vec<FieldProblem>> {
+        match (&self.areas_cm2, &self.areas_file) {
+            (Some(_), Some(_)) => Err(vec![FieldProblem::field("areas_file", "give either areas_cm2 or areas_file, not both")]),
+            (None, None) => Err(vec![FieldProblem::node("the tract needs areas_cm2 (with section_length_cm) or areas_file")]),
+            (Some(a), None) => {
+                let mut c = Checks::default();
+                if a.is_empty() {
+                    c.push("areas_cm2", "needs at least one section");
+                }
+                for (i, &v) in a.iter().enumerate() {
+                    if !(v.is_finite() && v > 0.0) {
+                        c.push("areas_cm2", format!("section {i}: area must be > 0, got {v}"));
+                    }
+                }
+                match self.section_length_cm {
+                    None => c.push("section_length_cm", "required with areas_cm2"),
+                    Some(l) => c.positive("section_length_cm", l),
+                }
+                c.into_result()?;
+                let l = self.section_length_cm.unwrap();
+                Ok((vec![l; a.len()], a.clone(), "areas_cm2 (inline)".into()))
+            }
+            (None, Some(f)) => {
+                if let Some(l) = self.section_length_cm {
+                    let mut c = Checks::default();
+                    c.positive("section_length_cm", l);
+                    c.into_result()?;
+                }
+                let (file, column) = match f.rsplit_once('#') {
+                    Some((p, col)) => (p, Some(col)),
+                    None => (f.as_str(), None),
+                };
+                let path = ctx.resolve(file);
+                let (l, a) = read_area_file(&path, column, self.section_length_cm).map_err(|m| vec![FieldProblem::field("areas_file", m)])?;
+                Ok((l, a, f.clone()))
+            }
+        }
+    }
+}
+
+#[typetag::serde(name = "area_function")]
+impl NodeSpec for AreaFunctionSpec {
+    fn info(&self) -> NodeInfo {
+        area_function_info()
+    }
+    fn port_area_cm2(&self, ctx: &BuildCtx, port: usize) -> Option<f64> {
+        let (_, a, _) = self.geometry(ctx).ok()?;
+        Some(if port == 0 { a[0] } else { a[a.len() - 1] })
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        let losses = self.losses();
+        losses.check(&mut c);
+        let geometry = self.geometry(ctx);
+        if let Err(p) = &geometry {
+            c.problems.extend(p.iter().cloned());
+        }
+        c.into_result()?;
+        let (lengths, areas, source) = geometry.unwrap();
+        let spec = build_ladder(ctx.constants, &losses, self.topology, &lengths, &areas);
+        Ok(Box::new(Tract { ladder: Ladder::new(spec), source, n_sections: areas.len(), length_cm: lengths.iter().sum() }))
+    }
+}
+
+/// A ladder plus a record of where its geometry came from.
+struct Tract {
+    ladder: Ladder,
+    source: String,
+    n_sections: usize,
+    length_cm: f64,
+}
+
+impl Element for Tract {
+    fn setup(&mut self, s: &mut Setup) {
+        self.ladder.setup(s)
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        self.ladder.stamp_linear(s)
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        self.ladder.outputs()
+    }
+    fn output(&self, idx: usize, v: &View) -> f64 {
+        self.ladder.output(idx, v)
+    }
+    fn ac_output(&self, idx: usize, ctx: &mut AcOutput) -> bool {
+        self.ladder.ac_output(idx, ctx)
+    }
+    fn stored_energy(&self, v: &View) -> f64 {
+        self.ladder.stored_energy(v)
+    }
+    fn netlist(&self, w: &mut SpiceWriter) -> bool {
+        self.ladder.netlist(w)
+    }
+    fn metadata(&self) -> Vec<(&'static str, String)> {
+        vec![("geometry_source", self.source.clone()), ("n_sections", self.n_sections.to_string()), ("length_cm", format!("{:.6}", self.length_cm))]
+    }
+}
