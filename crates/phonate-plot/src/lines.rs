@@ -1,0 +1,96 @@
+//! Stacked line panels sharing one x axis (waveforms against time, responses
+//! against frequency).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::{ensure_font, PlotError};
+
+/// One curve of a panel.
+pub struct Series<'a> {
+    pub label: &'a str,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+}
+
+/// One panel: a y-axis label and its curves.
+pub struct Panel<'a> {
+    pub y_label: &'a str,
+    pub series: Vec<Series<'a>>,
+}
+
+const COLORS: [RGBColor; 6] = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA, RGBColor(230, 140, 0), BLACK];
+
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in v.filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-300 {
+        return (lo - 1.0, hi + 1.0);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// Draws panels stacked vertically into a PNG of `width` × `height` pixels.
+pub fn stacked_png(path: &Path, title: &str, x_label: &str, panels: &[Panel], width: u32, height: u32) -> Result<(), PlotError> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(PlotError::from_any)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(PlotError::from_any)?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()));
+        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.y.iter().copied()));
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(PlotError::from_any)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(panel.y_label)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(PlotError::from_any)?;
+        for (k, s) in panel.series.iter().enumerate() {
+            let color = COLORS[k % COLORS.len()];
+            let pts = s.x.iter().zip(s.y).map(|(&a, &b)| (a, b));
+            let drawn = chart.draw_series(LineSeries::new(pts, color.stroke_width(1))).map_err(PlotError::from_any)?;
+            if panel.series.len() > 1 {
+                drawn.label(s.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+            }
+        }
+        if panel.series.len() > 1 {
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 13)).draw().map_err(PlotError::from_any)?;
+        }
+    }
+    root.present().map_err(PlotError::from_any)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn when_plotting_a_sine_expect_a_png_file() {
+        let x: Vec<f64> = (0..200).map(|i| i as f64 / 200.0).collect();
+        let y: Vec<f64> = x.iter().map(|t| (6.28 * t).sin()).collect();
+        let dir = std::env::temp_dir().join("phonate_plot_test");
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("sine.png");
+        stacked_png(&p, "sine", "t (s)", &[Panel { y_label: "y", series: vec![Series { label: "sin", x: &x, y: &y }] }], 600, 300).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        // PNG signature.
+        assert_eq!(&bytes[..8], &[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]);
+    }
+}
