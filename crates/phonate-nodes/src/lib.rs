@@ -5,6 +5,7 @@
 //! handles ([`phonate_core::element`]).
 
 pub mod ends;
+pub mod glottis;
 pub mod ladder;
 pub mod primitives;
 pub mod radiation;
