@@ -71,7 +71,7 @@ impl Circuit {
                 .iter()
                 .find_map(|p| match p {
                     PortRef::Port { node, port } => Some(format!("{}_{}", graph.nodes[*node].name, graph.nodes[*node].info.ports[*port].name)),
-                    PortRef::Ground => None,
+                    _ => None,
                 })
                 .unwrap_or_default();
             let spice: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();

@@ -87,6 +87,8 @@ struct RawNode<'a> {
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum PortRef {
     Ground,
+    /// A port of a node that failed to load (only while validating).
+    Unchecked,
     Port { node: usize, port: usize },
 }
 
@@ -348,7 +350,8 @@ fn parse_port_ref(s: &str, names: &HashMap<String, usize>, infos: &[Option<NodeI
         return Err(format!("unknown node `{node}` in `{s}`; nodes: {}", known.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")));
     };
     let Some(info) = &infos[idx] else {
-        return Err(format!("node `{node}` did not load, so `{s}` cannot be checked"));
+        // The node's own problem is already reported; its ports are not checked.
+        return Ok(PortRef::Unchecked);
     };
     match info.ports.iter().position(|p| p.name == port) {
         Some(p) => Ok(PortRef::Port { node: idx, port: p }),
@@ -530,6 +533,7 @@ impl Graph {
                     }
                 };
                 match parse_port_ref(&s, &names, &infos) {
+                    Ok(PortRef::Unchecked) => {}
                     Ok(p) => {
                         if p != PortRef::Ground {
                             if let Some(prev) = port_use.insert(p.clone(), junctions.len()) {
@@ -627,12 +631,12 @@ impl Graph {
                         .iter()
                         .filter_map(|p| match p {
                             PortRef::Port { node, port } => Some(format!("{}.{}", raw.nodes[*node].name, infos[*node].as_ref().unwrap().ports[*port].name)),
-                            PortRef::Ground => None,
+                            _ => None,
                         })
                         .collect();
                     let first_node = match &junction[0] {
                         PortRef::Port { node, .. } => *node,
-                        PortRef::Ground => 0,
+                        _ => 0,
                     };
                     let off = raw.connections.get(j).and_then(|c| c.first()).map_or(0, |r| src.offset_of(r.get_ron()));
                     diags.push(src.diag(off, Some(&raw.nodes[first_node].name), None, format!(

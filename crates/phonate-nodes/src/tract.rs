@@ -436,8 +436,15 @@ impl NodeSpec for AreaFunctionSpec {
         area_function_info()
     }
     fn port_area_cm2(&self, ctx: &BuildCtx, port: usize) -> Option<f64> {
-        let (_, a, _) = self.geometry(ctx).ok()?;
-        Some(if port == 0 { a[0] } else { a[a.len() - 1] })
+        // The end areas even when other fields are invalid (reported by build),
+        // so neighbours do not report a second, derived problem.
+        let a = match (&self.areas_cm2, &self.areas_file) {
+            (Some(a), _) => a.clone(),
+            (None, Some(_)) => self.geometry(ctx).ok()?.1,
+            (None, None) => return None,
+        };
+        let v = if port == 0 { *a.first()? } else { *a.last()? };
+        (v.is_finite() && v > 0.0).then_some(v)
     }
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let mut c = Checks::default();

@@ -1,0 +1,148 @@
+//! Bad input: every error class exits with code 2 and names file, line:column,
+//! node and field; problems are reported all at once.
+
+use phonate_tests::*;
+
+fn check_text(name: &str, text: &str) -> (i32, String) {
+    let dir = scratch(&format!("errors_{name}"));
+    let p = dir.join("g.ron");
+    std::fs::write(&p, text).unwrap();
+    let (code, _, err) = cli(&["check", p.to_str().unwrap()]);
+    (code, err)
+}
+
+/// A valid graph; tests corrupt one piece of it.
+const GOOD: &str = r#"#![enable(implicit_some)]
+(
+    nodes: [
+        (name: "glottis", kind: {"flow_source": (waveform: Impulse(volume_cm3: 1.0))}),
+        (name: "tract", kind: {"area_function": (areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0)}),
+        (name: "lips", kind: {"flanagan_radiation": ()}),
+    ],
+    connections: [["glottis.out", "tract.in"], ["tract.out", "lips.in"]],
+    probes: [(name: "u", node: "lips", output: "flow")],
+)"#;
+
+fn expect_bad(name: &str, text: &str, pieces: &[&str]) {
+    let (code, err) = check_text(name, text);
+    assert_eq!(code, 2, "{name}: {err}");
+    for p in pieces {
+        assert!(err.contains(p), "{name}: expected `{p}` in:\n{err}");
+    }
+    assert!(!err.contains("panicked"));
+}
+
+#[test]
+fn when_graph_is_valid_expect_exit_zero() {
+    let (code, err) = check_text("good", GOOD);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn when_node_kind_unknown_expect_line_column_and_known_kinds() {
+    let t = GOOD.replace(r#"{"flanagan_radiation": ()}"#, r#"{"flanagan_radation": ()}"#);
+    let (_, err) = check_text("kind_once", &t);
+    assert!(!err.contains("did not load"), "one problem, one message: {err}");
+    expect_bad("kind", &t, &["g.ron:6:30:", "node `lips`", "unknown node kind `flanagan_radation`", "known kinds:", "flanagan_radiation", "area_function"]);
+}
+
+#[test]
+fn when_field_unknown_expect_line_column_node_and_field() {
+    let t = GOOD.replace("section_length_cm: 1.0", "section_length: 1.0");
+    expect_bad("unknown_field", &t, &["g.ron:5:", "node `tract`", "section_length"]);
+}
+
+#[test]
+fn when_field_missing_expect_node_and_field_named() {
+    let t = GOOD.replace("(volume_cm3: 1.0)", "()");
+    expect_bad("missing", &t, &["g.ron:4:", "node `glottis`", "volume_cm3"]);
+}
+
+#[test]
+fn when_values_out_of_range_expect_every_one_reported() {
+    // Two problems in one node and a non-finite value in another, all at once.
+    let t = GOOD
+        .replace("areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0", "areas_cm2: [1.0, 0.0, 3.0], section_length_cm: -1.0")
+        .replace(r#"{"flanagan_radiation": ()}"#, r#"{"flanagan_radiation": (mic_distance_cm: inf)}"#);
+    expect_bad("range", &t, &["g.ron:5:50: node `tract`: field `areas_cm2`: section 1: area must be > 0, got 0", "g.ron:5:78: node `tract`: field `section_length_cm`: must be > 0, got -1", "node `lips`: field `mic_distance_cm`: must be finite"]);
+}
+
+#[test]
+fn when_resistance_negative_expect_error() {
+    let t = GOOD.replace(r#"(name: "lips", kind: {"flanagan_radiation": ()}),"#, r#"(name: "lips", kind: {"flanagan_radiation": ()}),
+        (name: "leak", kind: {"resistance": (resistance_dyn_s_cm5: -5.0)}),"#)
+        .replace(r#"["tract.out", "lips.in"]"#, r#"["tract.out", "lips.in", "leak.a"], ["leak.b", "ground"]"#);
+    expect_bad("negative_r", &t, &["g.ron:7:", "node `leak`", "field `resistance_dyn_s_cm5`", "must be > 0, got -5"]);
+}
+
+#[test]
+fn when_port_dangling_expect_error_naming_the_port() {
+    let t = GOOD.replace(r#", ["tract.out", "lips.in"]"#, "");
+    expect_bad("dangling", &t, &["port `tract.out` is not connected", "port `lips.in` is not connected", "g.ron:5:", "g.ron:6:"]);
+}
+
+#[test]
+fn when_port_doubly_connected_expect_error() {
+    let t = GOOD.replace(r#"["tract.out", "lips.in"]"#, r#"["tract.out", "lips.in"], ["lips.in", "ground"]"#);
+    expect_bad("double", &t, &["g.ron:8:", "port `lips.in` is connected in two connections"]);
+}
+
+#[test]
+fn when_node_has_no_path_to_reference_expect_error() {
+    // A flow source into a closed end: nothing conducts to the atmosphere.
+    let t = r#"(
+    nodes: [
+        (name: "glottis", kind: {"flow_source": (waveform: Impulse(volume_cm3: 1.0))}),
+        (name: "end", kind: {"closed_end": ()}),
+    ],
+    connections: [["glottis.out", "end.in"]],
+)"#;
+    expect_bad("floating", t, &["g.ron:6:20:", "no path to the pressure reference", "glottis.out", "end.in"]);
+}
+
+#[test]
+fn when_probe_target_unknown_expect_error() {
+    let t = GOOD.replace(r#"(name: "u", node: "lips", output: "flow")"#, r#"(name: "u", node: "lip", output: "flow"), (name: "v", node: "lips", output: "velocity")"#);
+    expect_bad("probe", &t, &["g.ron:9:", "unknown node `lip`", "node `lips` has no output `velocity`; outputs: flow, radiated_pressure, pressure"]);
+}
+
+#[test]
+fn when_ron_syntax_broken_expect_line_column() {
+    let t = GOOD.replace("section_length_cm: 1.0)}),", "section_length_cm: 1.0}),");
+    expect_bad("syntax", &t, &["g.ron:5:"]);
+}
+
+#[test]
+fn when_set_names_unknown_field_expect_valid_fields_listed() {
+    let (code, _, err) = cli(&["check", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--set", "tract.area_file=\"x.csv\""]);
+    assert_eq!(code, 2);
+    assert!(err.contains("has no field `area_file`; valid fields: areas_cm2, section_length_cm, areas_file"), "{err}");
+    let (code, _, err) = cli(&["check", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--set", "trakt.areas_file=\"x.csv\""]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no node `trakt`; nodes: glottis, lips, tract"), "{err}");
+}
+
+#[test]
+fn when_set_replaces_tract_geometry_expect_new_file_and_lip_area_used() {
+    // `--set tract.areas_file=...` replaces whatever geometry the tract had, on
+    // every example graph, and the lips follow the new last area.
+    let dir = scratch("set_geometry");
+    std::fs::write(dir.join("v.csv"), "# two-tube /a/\nlength_cm,area_cm2\n8.0,1.0\n9.0,7.0\n").unwrap();
+    let v = format!("\"{}\"", dir.join("v.csv").display());
+    for graph in ["uniform_tube.ron", "vowel_a_tract.ron"] {
+        let out = dir.join(graph);
+        let (code, _, err) = cli(&["run", graph_path(graph).to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01", "--set", &format!("tract.areas_file={v}")]);
+        assert_eq!(code, 0, "{err}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        assert!(s["nodes"]["tract"]["geometry_source"].as_str().unwrap().ends_with("v.csv"));
+        assert_eq!(s["nodes"]["tract"]["n_sections"], "2");
+        assert_eq!(s["nodes"]["lips"]["area_cm2"], "7");
+    }
+}
+
+#[test]
+fn when_simulation_input_bad_at_run_expect_exit_two_not_panic() {
+    let (code, _, err) = cli(&["run", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", scratch("bad_rate").to_str().unwrap(), "--sample-rate-hz=-5"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("sample_rate_hz") && err.contains("must be > 0"), "{err}");
+}
