@@ -37,6 +37,9 @@ pub struct SolverSettings {
     /// Relative Newton tolerance; the absolute part is this times the unknown's typical scale.
     pub newton_rtol: f64,
     pub newton_max_iterations: usize,
+    /// Solve nonlinear graphs by a low-rank (Woodbury) update of the linear part
+    /// factored once, instead of refactoring at every Newton iteration.
+    pub fast_path: bool,
 }
 
 impl Default for SolverSettings {
@@ -47,6 +50,7 @@ impl Default for SolverSettings {
             integrator: Integrator::Trapezoidal,
             newton_rtol: 1e-10,
             newton_max_iterations: 50,
+            fast_path: true,
         }
     }
 }

@@ -7,11 +7,20 @@
 //! - backward Euler: α = 1/dt, h = −α·Q_{n−1};
 //! - BDF2: α = 3/(2dt), h = −(4·Q_{n−1} − Q_{n−2})/(2dt) (backward Euler first).
 //!
-//! Each step then solves `F(x) + α·Q(x) = b − h` by Newton. The linear part
+//! Each step then solves `R(x) = F(x) + α·Q(x) − (b − h) = 0`. The linear part
 //! `G + α·C` is constant, so a linear graph is factored once and each step is one
-//! sparse solve; nonlinear graphs refactor numerically (the symbolic LU is
-//! computed once per graph) at every Newton iteration. The step starts from a
-//! zero history: x = 0 at t = −dt, which is the zero initial state.
+//! sparse solve. Nonlinear graphs run Newton in delta form, `x ← x − J⁻¹R(x)`,
+//! so the converged point solves R = 0 exactly whatever the accuracy of J⁻¹:
+//! - the fast path factors A0 = G + αC + J_nl(x_ref) once and applies the change
+//!   of the nonlinear entries E = J_nl(x) − J_nl(x_ref), confined to the k rows
+//!   of the nonlinear elements, by the Woodbury identity:
+//!   J⁻¹R = y − Z(I + W·Z)⁻¹W·y, with y = A0⁻¹R, Z = A0⁻¹P_K (k precomputed
+//!   columns) and W the k rows of E: one sparse solve and a k×k dense solve per
+//!   iteration (the glottis seen from the tract as a Thevenin source);
+//! - the general path refactors J numerically at every iteration (the symbolic
+//!   LU is computed once per graph); it is the fallback when the k×k system is
+//!   singular or the fast Newton does not converge.
+//! The step starts from a zero history: x = 0 at t = −dt, the zero initial state.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu as splu;
@@ -48,6 +57,13 @@ pub struct Transient {
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
     factored_alpha: f64,
+    /// G + α·C at `lin_alpha`.
+    jac_lin: Vec<f64>,
+    lin_alpha: f64,
+    residual: Vec<f64>,
+    x_prev_step: Vec<f64>,
+    low_rank: Option<LowRank>,
+    numeric_general: splu::NumericLu<usize, f64>,
     probe_vals: Vec<f64>,
     probe_base_prev: Vec<f64>,
     /// Newton iterations summed over all steps.
@@ -95,6 +111,12 @@ impl Transient {
             factor_mem,
             solve_mem,
             factored_alpha: f64::NAN,
+            jac_lin: vec![0.0; nnz + 1],
+            lin_alpha: f64::NAN,
+            residual: vec![0.0; n],
+            x_prev_step: vec![0.0; n],
+            low_rank: LowRank::new(&circuit, n),
+            numeric_general: splu::NumericLu::new(),
             probe_vals: vec![0.0; n_probes],
             probe_base_prev: vec![0.0; n_probes],
             newton_iterations: 0,
@@ -175,21 +197,128 @@ impl Transient {
         }
     }
 
-    fn factor(&mut self, t_s: f64) -> Result<(), SimError> {
+    /// Factors `self.jac` into the main (`general = false`) or the general-path numeric LU.
+    fn factor(&mut self, t_s: f64, general: bool) -> Result<(), SimError> {
         let m = self.n - 1;
         let sym = SymbolicSparseColMatRef::new_checked(m, m, &self.circuit.col_ptr, None, &self.circuit.row_idx);
         let a = SparseColMatRef::new(sym, &self.jac[..self.nnz]);
+        let num = if general { &mut self.numeric_general } else { &mut self.numeric };
         self.symbolic
-            .factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default())
+            .factorize_numeric_lu(num, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default())
             .map(|_| ())
             .map_err(|e| SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: format!("{e:?}") })
     }
 
+    /// Solves in place with the main (`general = false`) or general-path LU.
+    fn solve(symbolic: &splu::SymbolicLu<usize>, numeric: &splu::NumericLu<usize, f64>, mem: &mut MemBuffer, v: &mut [f64]) {
+        let m = v.len() - 1;
+        let lu = splu::LuRef::new_unchecked(symbolic, numeric);
+        lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut v[1..], m, 1), Par::Seq, MemStack::new(mem));
+        v[0] = 0.0;
+    }
+
     fn solve_into_x(&mut self) {
+        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.x);
+    }
+
+    fn set_linear_jacobian(&mut self, alpha: f64) {
+        if alpha != self.lin_alpha {
+            for k in 0..self.nnz {
+                self.jac_lin[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
+            }
+            self.lin_alpha = alpha;
+        }
+    }
+
+    /// R(x_iter) = (G + αC)·x + F_nl + α·Q_nl − (b − h), after `load_nonlinear`.
+    fn compute_residual(&mut self, alpha: f64) {
+        for i in 0..self.n {
+            self.residual[i] = self.f_nl[i] + alpha * self.q_nl[i] - self.base_rhs[i];
+        }
+        for col in 1..self.n {
+            let xc = self.x_iter[col];
+            if xc == 0.0 {
+                continue;
+            }
+            for k in self.circuit.col_ptr[col - 1]..self.circuit.col_ptr[col] {
+                self.residual[self.circuit.row_idx[k] + 1] += self.jac_lin[k] * xc;
+            }
+        }
+        self.residual[0] = 0.0;
+    }
+
+    /// Factors A0 at the current iterate and precomputes Z = A0⁻¹·P_K.
+    fn prepare_low_rank(&mut self, t_s: f64, alpha: f64) -> Result<bool, SimError> {
+        let Some(lr) = self.low_rank.as_mut() else { return Ok(false) };
+        for k in 0..self.nnz {
+            self.jac[k] = self.jac_lin[k];
+        }
+        for (i, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            let p = p as usize;
+            lr.j0[i] = self.df_nl[p] + alpha * self.dq_nl[p];
+            self.jac[p] += lr.j0[i];
+        }
+        lr.alpha = alpha;
         let m = self.n - 1;
-        let lu = splu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut self.x[1..], m, 1), Par::Seq, MemStack::new(&mut self.solve_mem));
-        self.x[0] = 0.0;
+        let sym = SymbolicSparseColMatRef::new_checked(m, m, &self.circuit.col_ptr, None, &self.circuit.row_idx);
+        let a = SparseColMatRef::new(sym, &self.jac[..self.nnz]);
+        if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
+            return Ok(false);
+        }
+        let n = self.n;
+        let k = lr.rows.len();
+        for j in 0..k {
+            let col = &mut lr.z[j * n..(j + 1) * n];
+            col.iter_mut().for_each(|v| *v = 0.0);
+            col[lr.rows[j]] = 1.0;
+            Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, col);
+            if col.iter().any(|v| !v.is_finite()) {
+                let _ = t_s;
+                return Ok(false);
+            }
+        }
+        lr.ready = true;
+        Ok(true)
+    }
+
+    /// Δ = J⁻¹·R by the Woodbury identity, into `self.residual`; false if the
+    /// k×k capacitance matrix is singular.
+    fn low_rank_delta(&mut self, alpha: f64) -> bool {
+        let lr = self.low_rank.as_mut().expect("fast path prepared");
+        let n = self.n;
+        let k = lr.rows.len();
+        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.residual);
+        // M = I + W·Z, w = W·y.
+        lr.m.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..k {
+            lr.m[i * k + i] = 1.0;
+        }
+        lr.w.iter_mut().for_each(|v| *v = 0.0);
+        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            let p = p as usize;
+            let e = self.df_nl[p] + alpha * self.dq_nl[p] - lr.j0[idx];
+            if e == 0.0 {
+                continue;
+            }
+            let (i, c) = (lr.pos_row[idx], lr.pos_col[idx]);
+            lr.w[i] += e * self.residual[c];
+            for j in 0..k {
+                lr.m[i * k + j] += e * lr.z[j * n + c];
+            }
+        }
+        if !dense_solve(&mut lr.m, &mut lr.w, &mut lr.piv, k) {
+            return false;
+        }
+        for j in 0..k {
+            let s = lr.w[j];
+            if s != 0.0 {
+                let zc = &lr.z[j * n..(j + 1) * n];
+                for i in 1..n {
+                    self.residual[i] -= zc[i] * s;
+                }
+            }
+        }
+        true
     }
 
     fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
@@ -230,6 +359,61 @@ impl Transient {
         self.q_nl[0] = 0.0;
     }
 
+    /// Newton in delta form from `self.x`; the result is left in `self.x`.
+    fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), SimError> {
+        self.x_iter.copy_from_slice(&self.x);
+        let rtol = self.circuit.settings.newton_rtol;
+        let max_it = self.circuit.settings.newton_max_iterations;
+        let mut worst = (0usize, 0.0f64);
+        for _ in 0..max_it {
+            self.load_nonlinear(t_s);
+            self.compute_residual(alpha);
+            if fast {
+                if !self.low_rank_delta(alpha) {
+                    return Err(SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: "low-rank update singular".into() });
+                }
+            } else {
+                self.jac[..self.nnz].copy_from_slice(&self.jac_lin[..self.nnz]);
+                for &p in &self.circuit.nonlinear_positions {
+                    let p = p as usize;
+                    self.jac[p] += self.df_nl[p] + alpha * self.dq_nl[p];
+                }
+                self.factor(t_s, true)?;
+                Self::solve(&self.symbolic, &self.numeric_general, &mut self.solve_mem, &mut self.residual);
+            }
+            self.newton_iterations += 1;
+            let mut ok = true;
+            worst = (0, 0.0);
+            for i in 1..self.n {
+                let d = self.residual[i];
+                let xn = self.x_iter[i] - d;
+                let tol = rtol * (xn.abs() + self.circuit.scale(i));
+                if !(d.abs() <= tol) {
+                    ok = false;
+                    if !(d.abs() / tol <= worst.1) {
+                        worst = (i, d.abs() / tol);
+                    }
+                }
+                self.x[i] = xn;
+            }
+            self.x[0] = 0.0;
+            self.check_finite(t_s)?;
+            self.x_iter.copy_from_slice(&self.x);
+            if ok {
+                return Ok(());
+            }
+        }
+        let (node, unknown) = self.circuit.describe(worst.0);
+        Err(SimError::NewtonFailed {
+            t_s,
+            iterations: max_it,
+            node,
+            unknown,
+            value: self.x[worst.0],
+            change: worst.1 * rtol * (self.x[worst.0].abs() + self.circuit.scale(worst.0)),
+        })
+    }
+
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t_s = self.step_index as f64 * self.dt;
@@ -251,7 +435,7 @@ impl Transient {
                 for k in 0..self.nnz {
                     self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
                 }
-                self.factor(t_s)?;
+                self.factor(t_s, false)?;
                 self.factored_alpha = alpha;
             }
             self.x.copy_from_slice(&self.base_rhs);
@@ -259,62 +443,31 @@ impl Transient {
             self.newton_iterations += 1;
             self.check_finite(t_s)?;
         } else {
-            self.x_iter.copy_from_slice(&self.x);
-            let rtol = self.circuit.settings.newton_rtol;
-            let max_it = self.circuit.settings.newton_max_iterations;
-            let mut converged = false;
-            let mut worst = (0usize, 0.0f64);
-            for _ in 0..max_it {
-                self.load_nonlinear(t_s);
-                for k in 0..self.nnz {
-                    self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
-                }
-                // rhs = b − h + J_nl·x_k − F_nl(x_k) − α·Q_nl(x_k)
-                self.x.copy_from_slice(&self.base_rhs);
-                for i in 1..self.n {
-                    self.x[i] -= self.f_nl[i] + alpha * self.q_nl[i];
-                }
-                for &p in &self.circuit.nonlinear_positions {
-                    let p = p as usize;
-                    let j = self.df_nl[p] + alpha * self.dq_nl[p];
-                    self.jac[p] += j;
-                    let (r, c) = self.circuit.value_rc[p];
-                    self.x[r as usize] += j * self.x_iter[c as usize];
-                }
-                self.factor(t_s)?;
-                self.solve_into_x();
-                self.newton_iterations += 1;
-                self.check_finite(t_s)?;
-                let mut ok = true;
-                worst = (0, 0.0);
-                for i in 1..self.n {
-                    let d = (self.x[i] - self.x_iter[i]).abs();
-                    let tol = rtol * (self.x[i].abs() + self.circuit.scale(i));
-                    if d > tol {
-                        ok = false;
-                        if d / tol > worst.1 {
-                            worst = (i, d / tol);
-                        }
-                    }
-                }
+            self.set_linear_jacobian(alpha);
+            let fast = self.circuit.settings.fast_path && self.low_rank.is_some();
+            let mut use_fast = fast;
+            if fast && !(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha) {
                 self.x_iter.copy_from_slice(&self.x);
-                if ok {
-                    converged = true;
-                    break;
+                self.load_nonlinear(t_s);
+                use_fast = self.prepare_low_rank(t_s, alpha)?;
+                if !use_fast {
+                    // A0 is singular at this point: keep to the general path.
+                    self.low_rank = None;
                 }
             }
-            if !converged {
-                let (node, unknown) = self.circuit.describe(worst.0);
-                return Err(SimError::NewtonFailed {
-                    t_s,
-                    iterations: max_it,
-                    node,
-                    unknown,
-                    value: self.x[worst.0],
-                    change: worst.1 * rtol * (self.x[worst.0].abs() + self.circuit.scale(worst.0)),
-                });
+            self.x_prev_step.copy_from_slice(&self.x);
+            match self.newton(t_s, alpha, use_fast) {
+                Ok(()) => {}
+                Err(e) if use_fast => {
+                    // The low-rank Newton failed to converge: retry the step with refactoring.
+                    let _ = e;
+                    self.x.copy_from_slice(&self.x_prev_step);
+                    self.newton(t_s, alpha, false)?;
+                }
+                Err(e) => return Err(e),
             }
             // Storage terms at the accepted point, for the history.
+            self.x_iter.copy_from_slice(&self.x);
             self.load_nonlinear(t_s);
         }
 
@@ -357,4 +510,96 @@ impl Transient {
         self.step_index += 1;
         Ok(())
     }
+}
+
+/// The precomputed part of the low-rank (Woodbury) fast path.
+struct LowRank {
+    /// Unknowns whose rows hold nonlinear entries (the set K).
+    rows: Vec<usize>,
+    /// For each nonlinear value position: its row's index in `rows`, and its column.
+    pos_row: Vec<usize>,
+    pos_col: Vec<usize>,
+    /// Nonlinear Jacobian values at the reference point, per nonlinear position.
+    j0: Vec<f64>,
+    /// Z = A0⁻¹·P_K, column-major n × k.
+    z: Vec<f64>,
+    m: Vec<f64>,
+    w: Vec<f64>,
+    piv: Vec<usize>,
+    alpha: f64,
+    ready: bool,
+}
+
+impl LowRank {
+    /// Largest k for which the dense k×k solve beats a refactorization.
+    const MAX_RANK: usize = 64;
+
+    fn new(c: &Circuit, n: usize) -> Option<LowRank> {
+        if c.nonlinear_positions.is_empty() {
+            return None;
+        }
+        let mut rows: Vec<usize> = c.nonlinear_positions.iter().map(|&p| c.value_rc[p as usize].0 as usize).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        let k = rows.len();
+        if k > Self::MAX_RANK {
+            return None;
+        }
+        let pos_row = c.nonlinear_positions.iter().map(|&p| rows.binary_search(&(c.value_rc[p as usize].0 as usize)).unwrap()).collect();
+        let pos_col = c.nonlinear_positions.iter().map(|&p| c.value_rc[p as usize].1 as usize).collect();
+        Some(LowRank {
+            rows,
+            pos_row,
+            pos_col,
+            j0: vec![0.0; c.nonlinear_positions.len()],
+            z: vec![0.0; n * k],
+            m: vec![0.0; k * k],
+            w: vec![0.0; k],
+            piv: vec![0; k],
+            alpha: f64::NAN,
+            ready: false,
+        })
+    }
+}
+
+/// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
+/// elimination with partial pivoting; false when a pivot vanishes.
+fn dense_solve(m: &mut [f64], w: &mut [f64], piv: &mut [usize], k: usize) -> bool {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for col in 0..k {
+        let mut best = col;
+        for r in col + 1..k {
+            if m[r * k + col].abs() > m[best * k + col].abs() {
+                best = r;
+            }
+        }
+        piv[col] = best;
+        if !(m[best * k + col].abs() > 1e-14 * scale) {
+            return false;
+        }
+        if best != col {
+            for j in 0..k {
+                m.swap(col * k + j, best * k + j);
+            }
+            w.swap(col, best);
+        }
+        let d = m[col * k + col];
+        for r in col + 1..k {
+            let f = m[r * k + col] / d;
+            if f != 0.0 {
+                for j in col..k {
+                    m[r * k + j] -= f * m[col * k + j];
+                }
+                w[r] -= f * w[col];
+            }
+        }
+    }
+    for col in (0..k).rev() {
+        let mut v = w[col];
+        for j in col + 1..k {
+            v -= m[col * k + j] * w[j];
+        }
+        w[col] = v / m[col * k + col];
+    }
+    true
 }

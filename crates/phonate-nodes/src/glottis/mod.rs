@@ -1,4 +1,5 @@
 //! Glottis models: the glottal orifice flow law shared by every model, and the
 //! self-oscillating and kinematic glottis nodes built on it.
 
+pub mod fixed;
 pub mod orifice;

@@ -1,0 +1,157 @@
+//! A fixed glottal orifice: the Ishizaka–Flanagan flow law (`orifice.rs`) with
+//! constant areas, e.g. a glottal chink or a rigid constriction. Its steady flow
+//! under a constant pressure drop P solves k·U² + R_v·U = P in closed form
+//! (Bernoulli plus Poiseuille), which makes it the analytic check of the
+//! nonlinear solver.
+
+use phonate_core::element::{AcOutput, Complex, Element, Entry, Load, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
+use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use serde::{Deserialize, Serialize};
+
+use super::orifice::{orifice_terms, OrificeGeometry};
+
+fn default_length() -> f64 {
+    1.4
+}
+fn default_d1() -> f64 {
+    0.25
+}
+fn default_d2() -> f64 {
+    0.05
+}
+
+/// A rigid two-part orifice between `in` (upstream) and `out`:
+/// p_in − p_out = dp(U; A1, A2) + (L_g1 + L_g2)·dU/dt (IF72 eqs. 5–10).
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `area1_cm2` | cm² | > 0 | required (entry area A1) |
+/// | `area2_cm2` | cm² | > 0 | = area1_cm2 (exit area A2) |
+/// | `length_cm` | cm | > 0 | 1.4 (IF72 l_g) |
+/// | `d1_cm`, `d2_cm` | cm | > 0 | 0.25, 0.05 (IF72 thicknesses) |
+/// | `tract_area_cm2` | cm² | > 0 | area of the tube at `out` (pressure recovery) |
+///
+/// ```ron
+/// {"orifice": (area1_cm2: 0.05)}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FixedOrificeSpec {
+    pub area1_cm2: f64,
+    #[serde(default)]
+    pub area2_cm2: Option<f64>,
+    #[serde(default = "default_length")]
+    pub length_cm: f64,
+    #[serde(default = "default_d1")]
+    pub d1_cm: f64,
+    #[serde(default = "default_d2")]
+    pub d2_cm: f64,
+    #[serde(default)]
+    pub tract_area_cm2: Option<f64>,
+}
+
+pub fn fixed_orifice_info() -> NodeInfo {
+    NodeInfo {
+        kind: "orifice",
+        summary: "Rigid glottal orifice with the Ishizaka-Flanagan flow law (kinetic + viscous + inertance)",
+        citation: "Ishizaka & Flanagan (1972) eqs. (5)-(10), Childers Fig. A10.24",
+        ports: &[
+            PortInfo { name: "in", doc: "upstream (subglottal) side; positive flow runs in → out", grounded: false },
+            PortInfo { name: "out", doc: "downstream (tract) side", grounded: false },
+        ],
+        ports_conduct: true,
+        params: &[
+            ParamInfo { name: "area1_cm2", unit: "cm^2", range: "> 0", default: "required", doc: "entry area A1" },
+            ParamInfo { name: "area2_cm2", unit: "cm^2", range: "> 0", default: "area1_cm2", doc: "exit area A2" },
+            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "1.4", doc: "glottal length l_g" },
+            ParamInfo { name: "d1_cm", unit: "cm", range: "> 0", default: "0.25", doc: "entry thickness" },
+            ParamInfo { name: "d2_cm", unit: "cm", range: "> 0", default: "0.05", doc: "exit thickness" },
+            ParamInfo { name: "tract_area_cm2", unit: "cm^2", range: "> 0", default: "tube at `out`", doc: "area for the pressure recovery" },
+        ],
+        example: r#"{"orifice": (area1_cm2: 0.05, tract_area_cm2: 5.0)}"#,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: fixed_orifice_info } }
+
+#[typetag::serde(name = "orifice")]
+impl NodeSpec for FixedOrificeSpec {
+    fn info(&self) -> NodeInfo {
+        fixed_orifice_info()
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        c.positive("area1_cm2", self.area1_cm2);
+        if let Some(a) = self.area2_cm2 {
+            c.positive("area2_cm2", a);
+        }
+        c.positive("length_cm", self.length_cm);
+        c.positive("d1_cm", self.d1_cm);
+        c.positive("d2_cm", self.d2_cm);
+        let at = self.tract_area_cm2.or(ctx.adjacent_area_cm2.get(1).copied().flatten());
+        match at {
+            Some(a) => c.positive("tract_area_cm2", a),
+            None => c.push("tract_area_cm2", "not given, and no tube is connected at `out` to take it from"),
+        }
+        c.into_result()?;
+        let geometry = OrificeGeometry {
+            length_cm: self.length_cm,
+            d1_cm: self.d1_cm,
+            d2_cm: self.d2_cm,
+            tract_area_cm2: at.unwrap(),
+            rho_g_cm3: ctx.constants.rho_g_cm3,
+            mu_poise: ctx.constants.mu_poise,
+        };
+        Ok(Box::new(FixedOrifice { geometry, a1: self.area1_cm2, a2: self.area2_cm2.unwrap_or(self.area1_cm2), p_in: Unknown::GROUND, p_out: Unknown::GROUND, u: Unknown::GROUND, e: None }))
+    }
+}
+
+struct FixedOrifice {
+    geometry: OrificeGeometry,
+    a1: f64,
+    a2: f64,
+    p_in: Unknown,
+    p_out: Unknown,
+    u: Unknown,
+    e: Option<[Entry; 5]>,
+}
+
+impl Element for FixedOrifice {
+    fn setup(&mut self, s: &mut Setup) {
+        self.p_in = s.port(0);
+        self.p_out = s.port(1);
+        self.u = s.unknown("u", Quantity::Flow);
+        self.e = Some([s.entry(self.p_in, self.u), s.entry(self.p_out, self.u), s.entry(self.u, self.p_in), s.entry(self.u, self.p_out), s.entry(self.u, self.u)]);
+    }
+    fn is_nonlinear(&self) -> bool {
+        true
+    }
+    fn load(&self, ctx: &mut Load) {
+        let e = self.e.unwrap();
+        let u = ctx.x(self.u);
+        let t = orifice_terms(&self.geometry, u, self.a1, self.a2);
+        // KCL: U leaves `in`, enters `out`.
+        ctx.f(self.p_in, u);
+        ctx.f(self.p_out, -u);
+        ctx.df(e[0], 1.0);
+        ctx.df(e[1], -1.0);
+        // Branch row: dp(U) + L·dU/dt − p_in + p_out = 0.
+        ctx.f(self.u, t.dp - ctx.x(self.p_in) + ctx.x(self.p_out));
+        ctx.df(e[2], -1.0);
+        ctx.df(e[3], 1.0);
+        ctx.df(e[4], t.ddp_du);
+        ctx.q(self.u, t.inertance * u);
+        ctx.dq(e[4], t.inertance);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![OutputInfo::instant("flow", "cm3_s")]
+    }
+    fn output(&self, _idx: usize, v: &View) -> f64 {
+        v.x(self.u)
+    }
+    fn ac_output(&self, _idx: usize, ctx: &mut AcOutput) -> bool {
+        ctx.term(self.u, Complex { re: 1.0, im: 0.0 });
+        true
+    }
+}

@@ -1,0 +1,63 @@
+//! The nonlinear solver: steady Bernoulli–Poiseuille flow through a fixed
+//! orifice against its closed form, and the low-rank fast path against the
+//! general refactoring path.
+
+use phonate_tests::*;
+
+fn orifice_graph(fast: bool, tract: bool) -> String {
+    let (tract_node, conn) = if tract {
+        (
+            r#"(name: "tract", kind: {"area_function": (areas_file: "../data/story1996_letalker_44sections.csv#aa", wall: (mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0))}),
+        (name: "lips", kind: {"flanagan_radiation": ()}),"#,
+            r#"["glottis.out", "tract.in"], ["tract.out", "lips.in"]"#,
+        )
+    } else {
+        (r#"(name: "lips", kind: {"open_end": ()}),"#, r#"["glottis.out", "lips.in"]"#)
+    };
+    format!(
+        r#"#![enable(implicit_some)]
+(
+    solver: (duration_s: 0.05, fast_path: {fast}, newton_rtol: 1e-12),
+    nodes: [
+        (name: "lungs", kind: {{"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.005)}}),
+        (name: "glottis", kind: {{"orifice": (area1_cm2: 0.05, area2_cm2: 0.04, tract_area_cm2: 5.0)}}),
+        {tract_node}
+    ],
+    connections: [["lungs.out", "glottis.in"], {conn}],
+    probes: [(name: "ug", node: "glottis", output: "flow")],
+)"#
+    )
+}
+
+#[test]
+fn when_fixed_orifice_under_constant_pressure_expect_bernoulli_poiseuille_flow() {
+    // Steady state: P = k·U² + R_v·U with k = (ρ/2)[0.37/A1² + (1 − 2N(1 − N))/A2²],
+    // N = A2/A_t, R_v = 12μ·l²(d1/A1³ + d2/A2³) (IF72 eq. 9). Into an ideal open
+    // end the drop is the full lung pressure 8 cm H2O.
+    for fast in [true, false] {
+        let g = graph_from_text(&orifice_graph(fast, false), &[]);
+        let u = *run_probes(&g)[0].last().unwrap();
+        let (rho, mu) = (1.14e-3, 1.86e-4);
+        let (a1, a2, at, l, d1, d2) = (0.05f64, 0.04f64, 5.0f64, 1.4f64, 0.25, 0.05);
+        let n = a2 / at;
+        let k = 0.5 * rho * (0.37 / (a1 * a1) + (1.0 - 2.0 * n * (1.0 - n)) / (a2 * a2));
+        let rv = 12.0 * mu * l * l * (d1 / a1.powi(3) + d2 / a2.powi(3));
+        let p = 8.0 * 980.665;
+        let exact = (-rv + (rv * rv + 4.0 * k * p).sqrt()) / (2.0 * k);
+        println!("fast {fast}: U = {u:.6} cm³/s, closed form {exact:.6}");
+        // 45 ms after a 5 ms onset the flow has settled (L/R ≈ 0.1 ms) to rounding.
+        assert!(rel(u, exact) < 1e-9, "{u} vs {exact}");
+    }
+}
+
+#[test]
+fn when_fast_path_and_general_path_expect_same_samples() {
+    // Both converge Newton to rtol 1e-12 on the same equations; the samples agree
+    // to 1e-9 of the signal's peak (issue 8).
+    let a = run_probes(&graph_from_text(&orifice_graph(true, true), &[]));
+    let b = run_probes(&graph_from_text(&orifice_graph(false, true), &[]));
+    let peak = b[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = a[0].iter().zip(&b[0]).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak;
+    println!("fast vs general: worst difference {worst:.2e} of the peak flow {peak:.1} cm³/s");
+    assert!(worst < 1e-9);
+}
