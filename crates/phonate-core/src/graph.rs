@@ -40,6 +40,9 @@ pub struct SolverSettings {
     /// Solve nonlinear graphs by a low-rank (Woodbury) update of the linear part
     /// factored once, instead of refactoring at every Newton iteration.
     pub fast_path: bool,
+    /// Solve constant matrices with the compiled triangular kernel
+    /// (`kernel.rs`) instead of faer's general sparse solve.
+    pub compiled_kernel: bool,
 }
 
 impl Default for SolverSettings {
@@ -51,6 +54,7 @@ impl Default for SolverSettings {
             newton_rtol: 1e-10,
             newton_max_iterations: 50,
             fast_path: true,
+            compiled_kernel: true,
         }
     }
 }

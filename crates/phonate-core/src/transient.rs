@@ -31,6 +31,7 @@ use crate::circuit::Circuit;
 use crate::element::{Excite, Load, OutputKind, View};
 use crate::error::SimError;
 use crate::graph::Integrator;
+use crate::kernel::CompiledLu;
 
 /// The time-stepping engine of one circuit. Allocation-free after construction.
 pub struct Transient {
@@ -63,6 +64,12 @@ pub struct Transient {
     residual: Vec<f64>,
     x_prev_step: Vec<f64>,
     low_rank: Option<LowRank>,
+    /// The compiled kernel of the matrix in `numeric` (A or A0), when enabled.
+    compiled: Option<CompiledLu>,
+    kernel_work: Vec<f64>,
+    /// Nonzero storage entries (row, col, dQ/dx) of the linear part.
+    c_entries: Vec<(u32, u32, f64)>,
+    inv_scale: Vec<f64>,
     numeric_general: splu::NumericLu<usize, f64>,
     probe_vals: Vec<f64>,
     probe_base_prev: Vec<f64>,
@@ -116,6 +123,10 @@ impl Transient {
             residual: vec![0.0; n],
             x_prev_step: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
+            compiled: None,
+            kernel_work: vec![0.0; n],
+            c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
+            inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             numeric_general: splu::NumericLu::new(),
             probe_vals: vec![0.0; n_probes],
             probe_base_prev: vec![0.0; n_probes],
@@ -218,7 +229,47 @@ impl Transient {
     }
 
     fn solve_into_x(&mut self) {
-        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.x);
+        match &self.compiled {
+            Some(k) => {
+                k.solve(&mut self.x[1..], &mut self.kernel_work);
+                self.x[0] = 0.0;
+            }
+            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.x),
+        }
+    }
+
+    /// Compiles the factorization now in `numeric` (matrix values in `jac`);
+    /// keeps it only if it reproduces faer's solve.
+    fn compile_kernel(&mut self) {
+        self.compiled = None;
+        if !self.circuit.settings.compiled_kernel {
+            return;
+        }
+        let m = self.n - 1;
+        let lu = splu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
+        let rows: Vec<usize> = lu.row_perm().arrays().0.to_vec();
+        let cols: Vec<usize> = lu.col_perm().arrays().0.to_vec();
+        let Some(k) = CompiledLu::new(m, &self.circuit.col_ptr, &self.circuit.row_idx, &self.jac[..self.nnz], &rows, &cols) else { return };
+        // Check on a deterministic pseudo-random right-hand side.
+        let mut a = vec![0.0; self.n];
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        for v in a.iter_mut().skip(1) {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            *v = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        }
+        let mut b = a.clone();
+        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut a);
+        k.solve(&mut b[1..], &mut self.kernel_work);
+        let norm = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        if diff <= 1e-9 * norm {
+            if std::env::var_os("PHONATE_DEBUG_KERNEL").is_some() {
+                eprintln!("kernel: m = {m}, nnz(A) = {}, nnz(L+U) = {}", self.nnz, k.nnz());
+            }
+            self.compiled = Some(k);
+        }
     }
 
     fn set_linear_jacobian(&mut self, alpha: f64) {
@@ -265,13 +316,21 @@ impl Transient {
         if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
             return Ok(false);
         }
+        self.compile_kernel();
+        let lr = self.low_rank.as_mut().expect("checked above");
         let n = self.n;
         let k = lr.rows.len();
         for j in 0..k {
             let col = &mut lr.z[j * n..(j + 1) * n];
             col.iter_mut().for_each(|v| *v = 0.0);
             col[lr.rows[j]] = 1.0;
-            Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, col);
+            match &self.compiled {
+                Some(kern) => {
+                    kern.solve(&mut col[1..], &mut self.kernel_work);
+                    col[0] = 0.0;
+                }
+                None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, col),
+            }
             if col.iter().any(|v| !v.is_finite()) {
                 let _ = t_s;
                 return Ok(false);
@@ -287,7 +346,13 @@ impl Transient {
         let lr = self.low_rank.as_mut().expect("fast path prepared");
         let n = self.n;
         let k = lr.rows.len();
-        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.residual);
+        match &self.compiled {
+            Some(kern) => {
+                kern.solve(&mut self.residual[1..], &mut self.kernel_work);
+                self.residual[0] = 0.0;
+            }
+            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.residual),
+        }
         // M = I + W·Z, w = W·y.
         lr.m.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..k {
@@ -322,6 +387,14 @@ impl Transient {
     }
 
     fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
+        // One pass: NaN fails the comparison, so it is caught with divergence.
+        let mut ok = true;
+        for (v, s) in self.x.iter().zip(&self.inv_scale) {
+            ok &= (v * s).abs() <= 1e12;
+        }
+        if ok {
+            return Ok(());
+        }
         for (i, v) in self.x.iter().enumerate().skip(1) {
             if !v.is_finite() {
                 let (node, unknown) = self.circuit.describe(i);
@@ -425,8 +498,8 @@ impl Transient {
             }
         }
         let alpha = self.alpha_and_history();
-        for i in 0..self.n {
-            self.base_rhs[i] = self.b[i] - self.hist[i];
+        for ((r, b), h) in self.base_rhs.iter_mut().zip(&self.b).zip(&self.hist) {
+            *r = b - h;
         }
         self.base_rhs[0] = 0.0;
 
@@ -436,6 +509,7 @@ impl Transient {
                     self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
                 }
                 self.factor(t_s, false)?;
+                self.compile_kernel();
                 self.factored_alpha = alpha;
             }
             self.x.copy_from_slice(&self.base_rhs);
@@ -473,23 +547,16 @@ impl Transient {
 
         // Q_n = C·x + Q_nl(x); Q̇_n = α·Q_n + h.
         std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
-        self.q_prev.iter_mut().for_each(|v| *v = 0.0);
-        for col in 1..self.n {
-            let xc = self.x[col];
-            if xc == 0.0 {
-                continue;
-            }
-            for k in self.circuit.col_ptr[col - 1]..self.circuit.col_ptr[col] {
-                self.q_prev[self.circuit.row_idx[k] + 1] += self.circuit.c[k] * xc;
-            }
+        if self.circuit.is_linear() {
+            self.q_prev.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            self.q_prev.copy_from_slice(&self.q_nl);
         }
-        if !self.circuit.is_linear() {
-            for i in 1..self.n {
-                self.q_prev[i] += self.q_nl[i];
-            }
+        for &(r, c, v) in &self.c_entries {
+            self.q_prev[r as usize] += v * self.x[c as usize];
         }
-        for i in 0..self.n {
-            self.qdot_prev[i] = alpha * self.q_prev[i] + self.hist[i];
+        for ((qd, q), h) in self.qdot_prev.iter_mut().zip(&self.q_prev).zip(&self.hist) {
+            *qd = alpha * q + h;
         }
         let view = View { x: &self.x, t_s };
         for e in &mut self.circuit.elements {

@@ -1,0 +1,145 @@
+//! A compiled triangular-solve kernel for constant matrices.
+//!
+//! faer computes the fill-reducing column order (COLAMD) and the partial-pivoting
+//! row order once; the factors of P·A·Q are then recomputed here densely (the
+//! matrices of acoustic graphs have a few hundred unknowns, so this costs
+//! milliseconds once) and stored as flat arrays of their nonzeros, with both
+//! permutations folded into gather/scatter indices. Each solve is then one pass
+//! over L and one over U with no dispatch, no permutation passes and no
+//! bounds-checked indirection beyond the index arrays, which is what the
+//! per-step cost of a ladder or tree network (fill-free under this order) is
+//! made of. A solve is checked against faer's at construction; any mismatch
+//! disables the kernel, and faer's solve is used instead.
+
+/// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q as flat lists of
+/// updates `y[target] -= value·y[source]`, ordered so every source is final
+/// when it is read: a branch-free loop per triangle.
+pub struct CompiledLu {
+    m: usize,
+    /// y[i] = b[gather[i]] (the row order).
+    gather: Vec<u32>,
+    /// x[scatter[j]] = y[j] (the column order).
+    scatter: Vec<u32>,
+    l_target: Vec<u32>,
+    l_source: Vec<u32>,
+    l_val: Vec<f64>,
+    u_target: Vec<u32>,
+    u_source: Vec<u32>,
+    u_val: Vec<f64>,
+    inv_diag: Vec<f64>,
+}
+
+/// Largest matrix the dense recomputation accepts (64 MB of doubles).
+pub const MAX_DIM: usize = 2800;
+
+impl CompiledLu {
+    /// `rows_fwd[i]` and `cols_fwd[j]` are faer's forward row and column
+    /// permutations; `col_ptr`, `row_idx`, `vals` the CSC matrix (m × m).
+    pub fn new(m: usize, col_ptr: &[usize], row_idx: &[usize], vals: &[f64], rows_fwd: &[usize], cols_fwd: &[usize]) -> Option<CompiledLu> {
+        if m == 0 || m > MAX_DIM {
+            return None;
+        }
+        let mut row_inv = vec![0usize; m];
+        for (i, &r) in rows_fwd.iter().enumerate() {
+            row_inv[r] = i;
+        }
+        // B[i][j] = A[rows_fwd[i]][cols_fwd[j]], row-major dense.
+        let mut b = vec![0.0f64; m * m];
+        for (j, &c) in cols_fwd.iter().enumerate() {
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                b[row_inv[row_idx[k]] * m + j] = vals[k];
+            }
+        }
+        let scale = b.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for k in 0..m {
+            let piv = b[k * m + k];
+            if !(piv.abs() > 1e-13 * scale) {
+                return None;
+            }
+            for i in k + 1..m {
+                let f = b[i * m + k];
+                if f == 0.0 {
+                    continue;
+                }
+                let f = f / piv;
+                b[i * m + k] = f;
+                let (top, bottom) = b.split_at_mut(i * m);
+                let rk = &top[k * m + k + 1..k * m + m];
+                let ri = &mut bottom[k + 1..m];
+                for (x, y) in ri.iter_mut().zip(rk) {
+                    *x -= f * y;
+                }
+            }
+        }
+        let mut c = CompiledLu {
+            m,
+            gather: rows_fwd.iter().map(|&r| r as u32).collect(),
+            scatter: cols_fwd.iter().map(|&c| c as u32).collect(),
+            l_target: Vec::new(),
+            l_source: Vec::new(),
+            l_val: Vec::new(),
+            u_target: Vec::new(),
+            u_source: Vec::new(),
+            u_val: Vec::new(),
+            inv_diag: (0..m).map(|j| 1.0 / b[j * m + j]).collect(),
+        };
+        // Forward: columns in increasing order.
+        for j in 0..m {
+            for i in j + 1..m {
+                let v = b[i * m + j];
+                if v != 0.0 {
+                    c.l_target.push(i as u32);
+                    c.l_source.push(j as u32);
+                    c.l_val.push(v);
+                }
+            }
+        }
+        // Backward on Ũ = D⁻¹U: columns in decreasing order.
+        for j in (0..m).rev() {
+            for i in 0..j {
+                let v = b[i * m + j];
+                if v != 0.0 {
+                    c.u_target.push(i as u32);
+                    c.u_source.push(j as u32);
+                    c.u_val.push(v / b[i * m + i]);
+                }
+            }
+        }
+        Some(c)
+    }
+
+    /// Nonzeros of L plus U (diagonal included).
+    pub fn nnz(&self) -> usize {
+        self.l_val.len() + self.u_val.len() + self.m
+    }
+
+    /// Solves A·x = v in place; `v` holds the m unknowns, `work` has length ≥ m.
+    pub fn solve(&self, v: &mut [f64], work: &mut [f64]) {
+        let m = self.m;
+        assert!(v.len() >= m && work.len() >= m);
+        let y = &mut work[..m];
+        for (yi, &g) in y.iter_mut().zip(&self.gather) {
+            *yi = v[g as usize];
+        }
+        // SAFETY: every target and source index was built below m in `new`,
+        // and y has length m; the hot loops skip the bounds checks.
+        for ((&t, &s), &l) in self.l_target.iter().zip(&self.l_source).zip(&self.l_val) {
+            unsafe {
+                let ys = *y.get_unchecked(s as usize);
+                *y.get_unchecked_mut(t as usize) -= l * ys;
+            }
+        }
+        for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
+            *yi *= d;
+        }
+        for ((&t, &s), &u) in self.u_target.iter().zip(&self.u_source).zip(&self.u_val) {
+            unsafe {
+                let ys = *y.get_unchecked(s as usize);
+                *y.get_unchecked_mut(t as usize) -= u * ys;
+            }
+        }
+        for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
+            v[s as usize] = yj;
+        }
+    }
+}
