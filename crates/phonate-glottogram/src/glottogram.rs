@@ -1,0 +1,239 @@
+//! Glottographic waveforms of a kinematic glottis (Childers App. A10.7): the
+//! projected glottal area (A10.7.1.3), the minimum glottal area (A10.7.1.4), the
+//! vocal fold contact area (A10.7.2.1) with the optional incompressibility
+//! correction of the contact thickness (A10.7.2.2), and the electroglottogram
+//! EGG = k1/(c + k2) (A10.7.3.1).
+//!
+//! Discrete forms on the [`Grid`] (duct j at y_j, level k at z_k, ξ⁺ = max(ξ, 0)):
+//!
+//! ```text
+//! projected  A_p(t) = (L/M) Σ_j 2 min_k ξ⁺_jk                (A10.7.1.3)
+//! minimum    A_m(t) = min_k (L/M) Σ_j 2 ξ⁺_jk                (A10.7.1.4)
+//! contact    A_c(t) = Σ_j Σ_k c_jk h_jk (L/M) w_k T          (A10.7.2.1)
+//! EGG(t)     = k1/(A_c(t) + k2)                               (A10.7.3.1)
+//! ```
+//!
+//! c_jk = 1 where ξ_jk ≤ 0 (the folds touch or overlap) and 0 elsewhere, w_k the
+//! trapezoid weights of the depth levels ([`Grid::z_weight`]), h_jk = 1 without
+//! the correction. Since ξ⁺ ≥ 0 both areas are ≥ 0, and A_p ≤ A_m (a sum of
+//! minima never exceeds the minimum of the sums). The brief applies the
+//! positive part per point ("All negative values of ξ are set to zero",
+//! A10.6.4); A10.7.1.4 is written without it, but a negative width cannot pass
+//! air, so we clip there too.
+//!
+//! **Incompressibility correction (A10.7.2.2).** The brief: "The incompressibility
+//! property requires that the total volume of the vocal folds remains the same.
+//! This implies that (x(t) − x0) d0 = (x_c(t) − x0) d(t), where x(t) is the
+//! lateral displacement of a unit area, x0 is the position of the boundary, d0 is
+//! the nominal unit contact area if there is no overlap, x_c(t) is the location
+//! where contact occurs, and d(t) the adjusted contact area." We read it for one
+//! grid cell in contact: x = ξ_jk ≤ 0 is where the kinematics would put the
+//! surface, x_c = 0 the midline where the opposite fold stops it, and x0 = D the
+//! lateral boundary of the vibrating tissue layer, a distance D from the midline
+//! (Childers A10.4.3: "the effective depth of vibration into the vocal fold is on
+//! the order of 1 mm", hence the default D = 0.1 cm). The tissue column keeps its
+//! volume, so it spreads vertically:
+//!
+//! ```text
+//! h_jk = d(t)/d0 = (x0 − x)/(x0 − x_c) = (D − ξ_jk)/D = 1 + |ξ_jk|/D      (ξ_jk ≤ 0)
+//! ```
+//!
+//! The contact area then keeps growing with the overlap after the first
+//! collision instead of saturating at the geometric L·T, which is what rounds the
+//! EGG minimum ("the electroglottographic (EGG) waveform in the vicinity of the
+//! EGG minimum is rounded rather than flat", A10.7.2.2).
+//!
+//! **EGG constants.** c is in cm², so k1 and k2 are in cm² and the EGG is the
+//! dimensionless impedance relative to k1/k2. k2 stands for the shunt impedance
+//! of the adjacent tissue and k1 is a scale (A10.7.3.1); the brief gives no
+//! values, so the defaults k1 = k2 = 1 cm² make EGG = 1 with the glottis open and
+//! give a 20–40% dip for a fully closed 1.4 × 0.3 cm fold (contact area up to 0.42
+//! cm² before the correction). EGG falls as the contact area rises, as the brief's
+//! impedance convention implies (dEGG/dc = −k1/(c + k2)² < 0).
+
+use serde::{Deserialize, Serialize};
+
+use crate::kinematics::{FoldDisplacement, Grid, ParamProblem};
+
+/// How the contact thickness is computed during collision.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ContactCorrection {
+    /// Each cell in contact counts its nominal area (A10.7.2.1 as written).
+    None,
+    /// A10.7.2.2 with the lateral tissue boundary at `boundary_cm` from the midline.
+    Incompressible { boundary_cm: f64 },
+}
+
+/// Default lateral tissue boundary D for [`ContactCorrection::Incompressible`], cm
+/// (the ~1 mm effective depth of vibration, Childers A10.4.3).
+pub const DEFAULT_BOUNDARY_CM: f64 = 0.1;
+
+impl ContactCorrection {
+    /// The contact-area weight h of a cell at displacement `xi_cm` (0 when open).
+    pub fn weight(&self, xi_cm: f64) -> f64 {
+        if xi_cm > 0.0 {
+            return 0.0;
+        }
+        match *self {
+            ContactCorrection::None => 1.0,
+            ContactCorrection::Incompressible { boundary_cm } => (boundary_cm - xi_cm) / boundary_cm,
+        }
+    }
+    pub fn problems(&self) -> Vec<ParamProblem> {
+        match *self {
+            ContactCorrection::Incompressible { boundary_cm } if !(boundary_cm.is_finite() && boundary_cm > 0.0) => {
+                vec![ParamProblem { field: "boundary_cm", message: format!("must be finite and > 0, got {boundary_cm}") }]
+            }
+            _ => Vec::new(),
+        }
+    }
+}
+
+/// EGG(t) = k1/(c(t) + k2), A10.7.3.1.
+///
+/// | field | unit | range | default |
+/// |---|---|---|---|
+/// | `k1_cm2` | cm² | > 0 (scale) | 1 |
+/// | `k2_cm2` | cm² | > 0 (shunt impedance of adjacent tissue) | 1 |
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EggParams {
+    pub k1_cm2: f64,
+    pub k2_cm2: f64,
+}
+
+impl Default for EggParams {
+    fn default() -> Self {
+        EggParams { k1_cm2: 1.0, k2_cm2: 1.0 }
+    }
+}
+
+impl EggParams {
+    pub fn egg(&self, contact_area_cm2: f64) -> f64 {
+        self.k1_cm2 / (contact_area_cm2 + self.k2_cm2)
+    }
+    pub fn problems(&self) -> Vec<ParamProblem> {
+        let mut p = Vec::new();
+        for (field, v) in [("egg_k1_cm2", self.k1_cm2), ("egg_k2_cm2", self.k2_cm2)] {
+            if !(v.is_finite() && v > 0.0) {
+                p.push(ParamProblem { field, message: format!("must be finite and > 0, got {v}") });
+            }
+        }
+        p
+    }
+}
+
+/// The three area measures at one instant, cm².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AreasAt {
+    pub projected_area_cm2: f64,
+    pub minimum_area_cm2: f64,
+    pub contact_area_cm2: f64,
+}
+
+/// Projected area (A10.7.1.3) and contact area (A10.7.2.1) at `t_s`; one pass
+/// over the grid, no allocation.
+pub fn projected_and_contact_cm2(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, t_s: f64) -> (f64, f64) {
+    let (l, th) = (kin.length_cm(), kin.thickness_cm());
+    let dy = l / grid.n_length as f64;
+    let (mut projected, mut contact_sum) = (0.0, 0.0);
+    for j in 0..grid.n_length {
+        let y = grid.y_cm(l, j);
+        let mut xi_min = f64::INFINITY;
+        for k in 0..grid.n_depth {
+            let xi = kin.displacement_cm(y, grid.z_cm(th, k), t_s);
+            xi_min = xi_min.min(xi);
+            contact_sum += contact.weight(xi) * grid.z_weight(k);
+        }
+        projected += 2.0 * xi_min.max(0.0);
+    }
+    (projected * dy, contact_sum * dy * th)
+}
+
+/// Minimum glottal area (A10.7.1.4) at `t_s`, cm²; no allocation.
+pub fn minimum_area_cm2(kin: &impl FoldDisplacement, grid: &Grid, t_s: f64) -> f64 {
+    let (l, th) = (kin.length_cm(), kin.thickness_cm());
+    let dy = l / grid.n_length as f64;
+    let mut best = f64::INFINITY;
+    for k in 0..grid.n_depth {
+        let z = grid.z_cm(th, k);
+        let mut level = 0.0;
+        for j in 0..grid.n_length {
+            level += 2.0 * kin.displacement_cm(grid.y_cm(l, j), z, t_s).max(0.0);
+        }
+        best = best.min(level * dy);
+    }
+    best
+}
+
+/// All three areas at `t_s`.
+pub fn areas_at(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, t_s: f64) -> AreasAt {
+    let (projected_area_cm2, contact_area_cm2) = projected_and_contact_cm2(kin, grid, contact, t_s);
+    AreasAt { projected_area_cm2, minimum_area_cm2: minimum_area_cm2(kin, grid, t_s), contact_area_cm2 }
+}
+
+/// A uniform sampling of an interval: `n_samples` instants t_i = t_start + i/fs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sampling {
+    pub t_start_s: f64,
+    pub sample_rate_hz: f64,
+    pub n_samples: usize,
+}
+
+impl Sampling {
+    /// `n_cycles` cycles of `f0_hz` starting at 0, `samples_per_cycle` each.
+    pub fn cycles(f0_hz: f64, n_cycles: usize, samples_per_cycle: usize) -> Sampling {
+        Sampling { t_start_s: 0.0, sample_rate_hz: f0_hz * samples_per_cycle as f64, n_samples: n_cycles * samples_per_cycle }
+    }
+    pub fn t_s(&self, i: usize) -> f64 {
+        self.t_start_s + i as f64 / self.sample_rate_hz
+    }
+    pub fn times_s(&self) -> Vec<f64> {
+        (0..self.n_samples).map(|i| self.t_s(i)).collect()
+    }
+}
+
+/// The glottographic waveforms sampled over an interval.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Glottograms {
+    pub t_s: Vec<f64>,
+    pub projected_area_cm2: Vec<f64>,
+    pub minimum_area_cm2: Vec<f64>,
+    pub contact_area_cm2: Vec<f64>,
+    /// EGG = k1/(c + k2), dimensionless.
+    pub egg: Vec<f64>,
+}
+
+/// Projected, minimum and contact areas and the EGG at every instant of `s`.
+pub fn glottograms(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, egg: &EggParams, s: &Sampling) -> Glottograms {
+    let mut g = Glottograms { t_s: s.times_s(), ..Default::default() };
+    for &t in &g.t_s {
+        let a = areas_at(kin, grid, contact, t);
+        g.projected_area_cm2.push(a.projected_area_cm2);
+        g.minimum_area_cm2.push(a.minimum_area_cm2);
+        g.contact_area_cm2.push(a.contact_area_cm2);
+        g.egg.push(egg.egg(a.contact_area_cm2));
+    }
+    g
+}
+
+/// The projected glottal area (A10.7.1.3) sampled over `s`, cm².
+pub fn projected_area_waveform_cm2(kin: &impl FoldDisplacement, grid: &Grid, s: &Sampling) -> Vec<f64> {
+    (0..s.n_samples).map(|i| projected_and_contact_cm2(kin, grid, &ContactCorrection::None, s.t_s(i)).0).collect()
+}
+
+/// The minimum glottal area (A10.7.1.4) sampled over `s`, cm².
+pub fn minimum_area_waveform_cm2(kin: &impl FoldDisplacement, grid: &Grid, s: &Sampling) -> Vec<f64> {
+    (0..s.n_samples).map(|i| minimum_area_cm2(kin, grid, s.t_s(i))).collect()
+}
+
+/// The contact area (A10.7.2.1, optionally corrected by A10.7.2.2) sampled over `s`, cm².
+pub fn contact_area_waveform_cm2(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, s: &Sampling) -> Vec<f64> {
+    (0..s.n_samples).map(|i| projected_and_contact_cm2(kin, grid, contact, s.t_s(i)).1).collect()
+}
+
+/// The EGG (A10.7.3.1) sampled over `s`.
+pub fn egg_waveform(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, egg: &EggParams, s: &Sampling) -> Vec<f64> {
+    contact_area_waveform_cm2(kin, grid, contact, s).into_iter().map(|c| egg.egg(c)).collect()
+}
