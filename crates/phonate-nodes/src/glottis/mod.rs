@@ -2,3 +2,4 @@
 //! self-oscillating and kinematic glottis nodes built on it.
 
 pub mod orifice;
+pub mod ribbon;

@@ -1,0 +1,456 @@
+//! The ribbon (kinematic) glottis: the Childers–Wu ribbon model (Childers
+//! App. A10.6, Fig. A10.30) or Titze's (1984) four-parameter model (Fig. A10.20)
+//! prescribes the fold motion; its minimum glottal area (A10.7.1.4) drives the
+//! flow through the same glottal orifice impedance as the two-mass model
+//! (Ishizaka & Flanagan 1972; [`super::orifice`]), coupled to the tract.
+//!
+//! The kinematics and glottograms live in `phonate-glottogram`; this node only
+//! turns the area into a flow branch of the circuit.
+
+use std::cell::Cell;
+use std::f64::consts::PI;
+
+use phonate_core::element::{Element, Entry, Load, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
+use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use phonate_glottogram::{areas_at, AreasAt, ContactCorrection, EggParams, FoldDisplacement, FoldKinematics, Grid, RibbonParams, TitzeParams};
+use serde::{Deserialize, Serialize};
+
+use super::orifice::{orifice_terms, OrificeGeometry};
+
+/// Which displacement function moves the folds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum RibbonVariant {
+    /// Childers–Wu, Fig. A10.30: uses `phi_v_rad`, `phi_h_rad`, `phi_m_rad`.
+    #[default]
+    ChildersWu,
+    /// Titze (1984, 1989), Fig. A10.20: bulging quotient `qb` and phase quotient
+    /// `qp` (vertical phase 2π·qp); no horizontal or adjustment phase.
+    Titze1984 { qb: f64, qp: f64 },
+}
+
+fn default_n_length() -> usize {
+    40
+}
+fn default_n_depth() -> usize {
+    20
+}
+fn yes() -> bool {
+    true
+}
+fn default_boundary() -> f64 {
+    phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM
+}
+fn one() -> f64 {
+    1.0
+}
+
+/// Kinematic glottis between `in` (trachea side) and `out` (tract inlet).
+///
+/// Displacement (Childers–Wu, Fig. A10.30; the sin(πy/L) factor of the figure is
+/// kept, see `phonate_glottogram::RibbonParams`):
+///
+/// ```text
+/// ξ(y,z,t) = ξm(1 − y/L)(Qa + Qs − Qs z/T) + ξm sin(πy/L) sin(2πft − φv z/T − φh y/L − φm)
+/// ```
+///
+/// Flow. With the minimum area A(t) = A_min(t) of A10.7.1.4 (the area "relevant
+/// for glottal airflow") taken as both the entry and the exit area of the IF72
+/// orifice, with d1 = d2 = T/2 (so the viscous and inertive lengths add to the
+/// fold thickness) and l_g = L, the volume velocity U (cm³/s, positive from `in`
+/// to `out`) obeys
+///
+/// ```text
+/// p_in − p_out = Δp(U, A(t), A(t)) + L_g(A(t))·dU/dt
+/// ```
+///
+/// with Δp the kinetic and viscous drop and L_g = ρ(d1 + d2)/A of
+/// `orifice_terms`. With A1 = A2 the kinetic part is van den Berg's
+/// (ρ/2)U|U|·[1.37 − 2N(1 − N)]/A², N = A/A_tract. The inertance multiplies dU/dt
+/// (IF72 p.1241), not d(L_g U)/dt: a flux storage term Q = L_g(t)U would add a
+/// spurious U·dL_g/dt, which is huge at closure. So the node has a second
+/// unknown w = dU/dt with the linear row w − dU/dt = 0 (F = w, Q = −U); the flow
+/// row is then algebraic, Δp(U, A) + L_g(A)·w − p_in + p_out = 0, and A(t) is a
+/// known function of time, so only ∂/∂U and ∂/∂w enter the Jacobian.
+///
+/// Outputs: `flow` (cm³/s), `projected_area`, `min_area`, `contact_area` (cm²,
+/// A10.7.1.3, A10.7.1.4, A10.7.2.1 with the A10.7.2.2 correction when
+/// `incompressible_contact`), `egg` (k1/(c + k2), dimensionless, A10.7.3.1).
+///
+/// | field | unit | range | default | doc |
+/// |---|---|---|---|---|
+/// | `f0_hz` | Hz | > 0 | required | vibration frequency f |
+/// | `xi_m_cm` | cm | > 0 | required | maximum excursion ξm |
+/// | `qa` | – | finite | required | abduction quotient ξ02/ξm |
+/// | `qs` | – | finite | required | shape quotient (ξ01 − ξ02)/ξm |
+/// | `phi_v_rad` | rad | finite | required (ChildersWu) | vertical phase delay φv |
+/// | `phi_h_rad` | rad | finite | required (ChildersWu) | horizontal phase delay φh |
+/// | `phi_m_rad` | rad | finite | π/4 (ChildersWu) | adjustment phasing φm |
+/// | `length_cm` | cm | > 0 | required | glottal length L |
+/// | `thickness_cm` | cm | > 0 | required | fold thickness T |
+/// | `variant` | – | ChildersWu, Titze1984(qb, qp) | ChildersWu | displacement function |
+/// | `n_length` | – | ≥ 1 | 40 | M ducts along the length |
+/// | `n_depth` | – | ≥ 2 | 20 | N levels through the depth |
+/// | `incompressible_contact` | – | bool | true | A10.7.2.2 thickness correction |
+/// | `tissue_boundary_cm` | cm | > 0 | 0.1 | lateral tissue boundary x0 of A10.7.2.2 |
+/// | `egg_k1_cm2` | cm² | > 0 | 1 | EGG scale k1 |
+/// | `egg_k2_cm2` | cm² | > 0 | 1 | EGG shunt k2 |
+/// | `tract_area_cm2` | cm² | > 0 | area of the tube at `out` | inlet area for the pressure recovery |
+///
+/// ```ron
+/// {"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}
+/// ```
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RibbonGlottisSpec {
+    pub f0_hz: f64,
+    pub xi_m_cm: f64,
+    pub qa: f64,
+    pub qs: f64,
+    #[serde(default)]
+    pub phi_v_rad: Option<f64>,
+    #[serde(default)]
+    pub phi_h_rad: Option<f64>,
+    #[serde(default)]
+    pub phi_m_rad: Option<f64>,
+    pub length_cm: f64,
+    pub thickness_cm: f64,
+    #[serde(default)]
+    pub variant: RibbonVariant,
+    #[serde(default = "default_n_length")]
+    pub n_length: usize,
+    #[serde(default = "default_n_depth")]
+    pub n_depth: usize,
+    #[serde(default = "yes")]
+    pub incompressible_contact: bool,
+    #[serde(default = "default_boundary")]
+    pub tissue_boundary_cm: f64,
+    #[serde(default = "one")]
+    pub egg_k1_cm2: f64,
+    #[serde(default = "one")]
+    pub egg_k2_cm2: f64,
+    #[serde(default)]
+    pub tract_area_cm2: Option<f64>,
+}
+
+const EXAMPLE: &str = r#"{"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}"#;
+
+pub fn ribbon_glottis_info() -> NodeInfo {
+    NodeInfo {
+        kind: "ribbon_glottis",
+        summary: "Kinematic (ribbon) glottis: prescribed fold motion, minimum area drives the IF72 orifice flow; area, contact and EGG outputs",
+        citation: "Childers App. A10.6-A10.7 (Fig. A10.30, eqs. A10.7.1.3-A10.7.3.1); Titze (1984); Ishizaka & Flanagan (1972) orifice",
+        ports: &[
+            PortInfo { name: "in", doc: "subglottal (trachea) side; flow U leaves here", grounded: false },
+            PortInfo { name: "out", doc: "supraglottal side (tract inlet); flow U enters here", grounded: false },
+        ],
+        ports_conduct: true,
+        params: &[
+            ParamInfo { name: "f0_hz", unit: "Hz", range: "> 0", default: "required", doc: "vibration frequency f" },
+            ParamInfo { name: "xi_m_cm", unit: "cm", range: "> 0", default: "required", doc: "maximum excursion amplitude ξm" },
+            ParamInfo { name: "qa", unit: "-", range: "finite (typ. -0.5 to 2)", default: "required", doc: "abduction quotient ξ02/ξm" },
+            ParamInfo { name: "qs", unit: "-", range: "finite (typ. -1 to 3)", default: "required", doc: "shape quotient (ξ01 - ξ02)/ξm" },
+            ParamInfo { name: "phi_v_rad", unit: "rad", range: "finite", default: "required for ChildersWu", doc: "vertical phase delay φv" },
+            ParamInfo { name: "phi_h_rad", unit: "rad", range: "finite", default: "required for ChildersWu", doc: "horizontal (posterior-to-anterior) phase delay φh" },
+            ParamInfo { name: "phi_m_rad", unit: "rad", range: "finite", default: "π/4 for ChildersWu", doc: "adjustment phasing φm (A10.6.3)" },
+            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "required", doc: "glottal length L (also the orifice l_g)" },
+            ParamInfo { name: "thickness_cm", unit: "cm", range: "> 0", default: "required", doc: "fold thickness T (orifice d1 = d2 = T/2)" },
+            ParamInfo { name: "variant", unit: "-", range: "ChildersWu | Titze1984(qb, qp)", default: "ChildersWu", doc: "displacement function (Fig. A10.30 or A10.20)" },
+            ParamInfo { name: "n_length", unit: "-", range: ">= 1", default: "40", doc: "M ducts along the length" },
+            ParamInfo { name: "n_depth", unit: "-", range: ">= 2", default: "20", doc: "N levels through the depth" },
+            ParamInfo { name: "incompressible_contact", unit: "-", range: "bool", default: "true", doc: "A10.7.2.2 contact thickness correction" },
+            ParamInfo { name: "tissue_boundary_cm", unit: "cm", range: "> 0", default: "0.1", doc: "lateral tissue boundary x0 from the midline (A10.7.2.2)" },
+            ParamInfo { name: "egg_k1_cm2", unit: "cm^2", range: "> 0", default: "1", doc: "EGG scale k1 (A10.7.3.1)" },
+            ParamInfo { name: "egg_k2_cm2", unit: "cm^2", range: "> 0", default: "1", doc: "EGG shunt k2 (A10.7.3.1)" },
+            ParamInfo { name: "tract_area_cm2", unit: "cm^2", range: "> 0", default: "area of the tube at out", doc: "tract inlet area A_t (pressure recovery)" },
+        ],
+        example: EXAMPLE,
+        set_replaces: &[],
+    }
+}
+phonate_core::inventory::submit! { NodeKind { info: ribbon_glottis_info } }
+
+impl RibbonGlottisSpec {
+    /// The kinematics, grid, contact model and EGG constants, or every problem.
+    pub fn glottograph(&self) -> Result<(FoldKinematics, Grid, ContactCorrection, EggParams), Vec<FieldProblem>> {
+        let mut c = Checks::default();
+        let kin = match &self.variant {
+            RibbonVariant::ChildersWu => {
+                for (name, v) in [("phi_v_rad", self.phi_v_rad), ("phi_h_rad", self.phi_h_rad)] {
+                    if v.is_none() {
+                        c.push(name, "required for variant ChildersWu");
+                    }
+                }
+                let p = RibbonParams {
+                    f0_hz: self.f0_hz,
+                    xi_m_cm: self.xi_m_cm,
+                    qa: self.qa,
+                    qs: self.qs,
+                    phi_v_rad: self.phi_v_rad.unwrap_or(0.0),
+                    phi_h_rad: self.phi_h_rad.unwrap_or(0.0),
+                    phi_m_rad: self.phi_m_rad.unwrap_or(PI / 4.0),
+                    length_cm: self.length_cm,
+                    thickness_cm: self.thickness_cm,
+                };
+                for q in p.problems() {
+                    c.push(q.field, q.message);
+                }
+                FoldKinematics::ChildersWu(p)
+            }
+            RibbonVariant::Titze1984 { qb, qp } => {
+                for (name, v) in [("phi_v_rad", self.phi_v_rad), ("phi_h_rad", self.phi_h_rad), ("phi_m_rad", self.phi_m_rad)] {
+                    if v.is_some() {
+                        c.push(name, "not used by variant Titze1984 (its vertical phase is 2π·qp); remove it");
+                    }
+                }
+                let p = TitzeParams { f0_hz: self.f0_hz, xi_m_cm: self.xi_m_cm, qa: self.qa, qs: self.qs, qb: *qb, qp: *qp, length_cm: self.length_cm, thickness_cm: self.thickness_cm };
+                for q in p.problems() {
+                    let field = if q.field == "qb" || q.field == "qp" { "variant" } else { q.field };
+                    c.push(field, format!("{}: {}", q.field, q.message));
+                }
+                FoldKinematics::Titze1984(p)
+            }
+        };
+        let grid = Grid { n_length: self.n_length, n_depth: self.n_depth };
+        for q in grid.problems() {
+            c.push(q.field, q.message);
+        }
+        let contact = if self.incompressible_contact { ContactCorrection::Incompressible { boundary_cm: self.tissue_boundary_cm } } else { ContactCorrection::None };
+        c.positive("tissue_boundary_cm", self.tissue_boundary_cm);
+        let egg = EggParams { k1_cm2: self.egg_k1_cm2, k2_cm2: self.egg_k2_cm2 };
+        for q in egg.problems() {
+            c.push(q.field, q.message);
+        }
+        c.into_result()?;
+        Ok((kin, grid, contact, egg))
+    }
+}
+
+#[typetag::serde(name = "ribbon_glottis")]
+impl NodeSpec for RibbonGlottisSpec {
+    fn info(&self) -> NodeInfo {
+        ribbon_glottis_info()
+    }
+    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut problems = match self.glottograph() {
+            Ok(_) => Vec::new(),
+            Err(p) => p,
+        };
+        let tract_area = match (self.tract_area_cm2, ctx.adjacent_area_cm2.get(1).copied().flatten()) {
+            (Some(a), _) => {
+                if !(a.is_finite() && a > 0.0) {
+                    problems.push(FieldProblem::field("tract_area_cm2", format!("must be finite and > 0, got {a}")));
+                }
+                a
+            }
+            (None, Some(a)) => a,
+            (None, None) => {
+                problems.push(FieldProblem::field("tract_area_cm2", "no tube is connected to `out`; give the tract inlet area"));
+                f64::NAN
+            }
+        };
+        if !problems.is_empty() {
+            return Err(problems);
+        }
+        let (kin, grid, contact, egg) = self.glottograph()?;
+        let k = ctx.constants;
+        let geometry = OrificeGeometry {
+            length_cm: kin.length_cm(),
+            d1_cm: 0.5 * kin.thickness_cm(),
+            d2_cm: 0.5 * kin.thickness_cm(),
+            tract_area_cm2: tract_area,
+            rho_g_cm3: k.rho_g_cm3,
+            mu_poise: k.mu_poise,
+        };
+        Ok(Box::new(RibbonGlottis {
+            kin,
+            grid,
+            contact,
+            egg,
+            geometry,
+            p_in: Unknown::GROUND,
+            p_out: Unknown::GROUND,
+            u: Unknown::GROUND,
+            w: Unknown::GROUND,
+            e: None,
+            cache: Cell::new((f64::NAN, AreasAt::default())),
+        }))
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Entries {
+    in_u: Entry,
+    out_u: Entry,
+    w_w: Entry,
+    w_u: Entry,
+    u_in: Entry,
+    u_out: Entry,
+    u_u: Entry,
+    u_w: Entry,
+}
+
+/// The runtime glottis.
+pub struct RibbonGlottis {
+    kin: FoldKinematics,
+    grid: Grid,
+    contact: ContactCorrection,
+    egg: EggParams,
+    geometry: OrificeGeometry,
+    p_in: Unknown,
+    p_out: Unknown,
+    u: Unknown,
+    w: Unknown,
+    e: Option<Entries>,
+    /// Areas at the last time asked for: Newton loads and the probes of one
+    /// step share one grid evaluation.
+    cache: Cell<(f64, AreasAt)>,
+}
+
+impl RibbonGlottis {
+    fn areas(&self, t_s: f64) -> AreasAt {
+        let (t, a) = self.cache.get();
+        if t == t_s {
+            return a;
+        }
+        let a = areas_at(&self.kin, &self.grid, &self.contact, t_s);
+        self.cache.set((t_s, a));
+        a
+    }
+}
+
+impl Element for RibbonGlottis {
+    fn setup(&mut self, s: &mut Setup) {
+        self.p_in = s.port(0);
+        self.p_out = s.port(1);
+        self.u = s.unknown("u_glottis", Quantity::Flow);
+        self.w = s.unknown("du_dt_glottis", Quantity::FlowRate);
+        self.e = Some(Entries {
+            in_u: s.entry(self.p_in, self.u),
+            out_u: s.entry(self.p_out, self.u),
+            w_w: s.entry(self.w, self.w),
+            w_u: s.entry(self.w, self.u),
+            u_in: s.entry(self.u, self.p_in),
+            u_out: s.entry(self.u, self.p_out),
+            u_u: s.entry(self.u, self.u),
+            u_w: s.entry(self.u, self.w),
+        });
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        let e = self.e.expect("setup before stamp");
+        // KCL: U leaves `in` and enters `out`.
+        s.g(e.in_u, 1.0);
+        s.g(e.out_u, -1.0);
+        // w − dU/dt = 0.
+        s.g(e.w_w, 1.0);
+        s.c(e.w_u, -1.0);
+        // Flow row: … − p_in + p_out.
+        s.g(e.u_in, -1.0);
+        s.g(e.u_out, 1.0);
+    }
+    fn is_nonlinear(&self) -> bool {
+        true
+    }
+    fn load(&self, ctx: &mut Load) {
+        let e = self.e.expect("setup before load");
+        let a = self.areas(ctx.t_s()).minimum_area_cm2;
+        let (u, w) = (ctx.x(self.u), ctx.x(self.w));
+        let o = orifice_terms(&self.geometry, u, a, a);
+        // Δp(U, A) + L_g(A)·w (the −p_in + p_out part is linear).
+        ctx.f(self.u, o.dp + o.inertance * w);
+        ctx.df(e.u_u, o.ddp_du);
+        ctx.df(e.u_w, o.inertance);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![
+            OutputInfo::instant("flow", "cm3_s"),
+            OutputInfo::instant("projected_area", "cm2"),
+            OutputInfo::instant("min_area", "cm2"),
+            OutputInfo::instant("contact_area", "cm2"),
+            OutputInfo::instant("egg", "rel"),
+        ]
+    }
+    fn output(&self, idx: usize, v: &View) -> f64 {
+        if idx == 0 {
+            return v.x(self.u);
+        }
+        let a = self.areas(v.t_s());
+        match idx {
+            1 => a.projected_area_cm2,
+            2 => a.minimum_area_cm2,
+            3 => a.contact_area_cm2,
+            _ => self.egg.egg(a.contact_area_cm2),
+        }
+    }
+    fn stored_energy(&self, v: &View) -> f64 {
+        let a = self.areas(v.t_s()).minimum_area_cm2;
+        0.5 * orifice_terms(&self.geometry, 0.0, a, a).inertance * v.x(self.u).powi(2)
+    }
+    fn metadata(&self) -> Vec<(&'static str, String)> {
+        let model = match self.kin {
+            FoldKinematics::ChildersWu(_) => "Childers-Wu ribbon (Fig. A10.30)",
+            FoldKinematics::Titze1984(_) => "Titze 1984 four-parameter (Fig. A10.20)",
+        };
+        vec![
+            ("model", model.to_string()),
+            ("grid", format!("{} x {}", self.grid.n_length, self.grid.n_depth)),
+            ("tract_area_cm2", format!("{}", self.geometry.tract_area_cm2)),
+            ("f0_hz", format!("{}", self.kin.f0_hz())),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> RibbonGlottisSpec {
+        RibbonGlottisSpec {
+            f0_hz: 120.0,
+            xi_m_cm: 0.1,
+            qa: 0.0,
+            qs: 0.5,
+            phi_v_rad: Some(1.0),
+            phi_h_rad: Some(0.5),
+            phi_m_rad: None,
+            length_cm: 1.4,
+            thickness_cm: 0.3,
+            variant: RibbonVariant::ChildersWu,
+            n_length: 40,
+            n_depth: 20,
+            incompressible_contact: true,
+            tissue_boundary_cm: 0.1,
+            egg_k1_cm2: 1.0,
+            egg_k2_cm2: 1.0,
+            tract_area_cm2: Some(2.0),
+        }
+    }
+
+    #[test]
+    fn when_fields_bad_expect_every_problem_reported() {
+        let mut s = spec();
+        s.f0_hz = -1.0;
+        s.phi_h_rad = None;
+        s.n_depth = 1;
+        s.egg_k2_cm2 = 0.0;
+        s.tissue_boundary_cm = f64::NAN;
+        let fields: Vec<String> = s.glottograph().unwrap_err().into_iter().filter_map(|p| p.field).collect();
+        for f in ["f0_hz", "phi_h_rad", "n_depth", "egg_k2_cm2", "tissue_boundary_cm"] {
+            assert!(fields.iter().any(|x| x == f), "{f} missing from {fields:?}");
+        }
+        let mut t = spec();
+        t.variant = RibbonVariant::Titze1984 { qb: 0.2, qp: f64::NAN };
+        let fields: Vec<String> = t.glottograph().unwrap_err().into_iter().filter_map(|p| p.field).collect();
+        assert_eq!(fields, ["phi_v_rad", "phi_h_rad", "variant"]);
+    }
+
+    #[test]
+    fn when_default_adjustment_phase_expect_quarter_pi() {
+        // A10.6.3: "The value of ϕm is set to π/4 in our model."
+        match spec().glottograph().unwrap().0 {
+            FoldKinematics::ChildersWu(p) => assert_eq!(p.phi_m_rad, PI / 4.0),
+            _ => unreachable!(),
+        }
+    }
+}
