@@ -1,6 +1,7 @@
 //! Subcommands of `phonate` (the contract is in DESIGN.md).
 
 pub mod ac;
+pub mod animate;
 pub mod check;
 pub mod netlist;
 pub mod nodes;
@@ -48,6 +49,8 @@ pub enum Command {
     Netlist(netlist::NetlistArgs),
     /// List every registered node kind.
     Nodes(nodes::NodesArgs),
+    /// Animate the vocal folds of a kinematic glottis: GIF, PNG frame, glottograms.
+    Animate(animate::AnimateArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -57,6 +60,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Check(a) => check::run(&a, out),
         Command::Netlist(a) => netlist::run(&a, out),
         Command::Nodes(a) => nodes::run(&a, out),
+        Command::Animate(a) => animate::run(&a, out),
     }
 }
 

@@ -1,0 +1,117 @@
+//! `phonate animate GRAPH --out DIR`: an animated GIF of the vocal folds of the
+//! graph's kinematic glottis (Childers A10.8: "the animation of vocal fold
+//! vibration"), with the projected/minimum area, contact area and EGG traces
+//! and a cursor at each frame's time.
+//!
+//! Writes `DIR/folds.gif` (all frames), `DIR/folds_frame.png` (the frame of
+//! widest minimum area) and `DIR/glottograms.csv` (the traces). The traces are
+//! the glottis's own kinematic glottograms (they do not depend on the tract),
+//! so no transient run is needed; the output is deterministic.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use phonate_glottogram::{displacement_grid_cm, glottograms, FoldDisplacement, Sampling};
+use phonate_nodes::glottis::ribbon::RibbonGlottisSpec;
+use phonate_plot::folds::{fold_gif, fold_png, FoldAnimation, Trace, TracePanel};
+
+use super::{create_dir, load_graph, GraphArgs};
+use crate::output;
+use crate::CliError;
+
+#[derive(Args, Debug)]
+pub struct AnimateArgs {
+    #[command(flatten)]
+    pub graph: GraphArgs,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Glottis node to animate (default: the only ribbon_glottis node).
+    #[arg(long)]
+    pub node: Option<String>,
+    /// Frames per vibratory cycle.
+    #[arg(long, default_value_t = 24)]
+    pub frames_per_cycle: usize,
+    /// Number of cycles.
+    #[arg(long, default_value_t = 1)]
+    pub cycles: usize,
+    /// Image width, pixels.
+    #[arg(long, default_value_t = 800)]
+    pub width: u32,
+    /// Image height, pixels.
+    #[arg(long, default_value_t = 600)]
+    pub height: u32,
+}
+
+/// Samples of the traces per cycle (smooth curves at any F0).
+const TRACE_SAMPLES_PER_CYCLE: usize = 400;
+
+pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if a.frames_per_cycle < 2 || a.cycles < 1 {
+        return Err(CliError::BadInput(format!("--frames-per-cycle must be >= 2 and --cycles >= 1, got {} and {}", a.frames_per_cycle, a.cycles)));
+    }
+    if a.width < 200 || a.height < 200 {
+        return Err(CliError::BadInput(format!("--width and --height must be >= 200 pixels, got {} x {}", a.width, a.height)));
+    }
+    let g = load_graph(&a.graph)?;
+    let ribbons: Vec<_> = g.nodes.iter().filter(|n| n.info.kind == "ribbon_glottis").collect();
+    let node = match &a.node {
+        Some(name) => g.nodes.iter().find(|n| &n.name == name).ok_or_else(|| CliError::BadInput(format!("{}: no node named `{name}`", g.file)))?,
+        None if ribbons.len() == 1 => ribbons[0],
+        None if ribbons.is_empty() => return Err(CliError::BadInput(format!("{}: animate needs a ribbon_glottis node (mass models are not animated yet)", g.file))),
+        None => return Err(CliError::BadInput(format!("{}: several ribbon_glottis nodes; choose one with --node", g.file))),
+    };
+    if node.info.kind != "ribbon_glottis" {
+        return Err(CliError::BadInput(format!("{}: node `{}` is a {}, animate needs a ribbon_glottis", g.file, node.name, node.info.kind)));
+    }
+    let opts = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let spec: std::collections::BTreeMap<String, RibbonGlottisSpec> =
+        opts.from_str(&node.ron).map_err(|e| CliError::BadInput(format!("{}: node `{}`: {e}", g.file, node.name)))?;
+    let spec = spec.into_values().next().ok_or_else(|| CliError::BadInput(format!("{}: node `{}` has no spec", g.file, node.name)))?;
+    let (kin, grid, contact, egg) = spec.glottograph().map_err(|p| {
+        let msgs: Vec<String> = p.iter().map(|q| format!("{}: {}", q.field.as_deref().unwrap_or("-"), q.message)).collect();
+        CliError::BadInput(format!("{}: node `{}`: {}", g.file, node.name, msgs.join("; ")))
+    })?;
+
+    let f0 = kin.f0_hz();
+    let traces = glottograms(&kin, &grid, &contact, &egg, &Sampling::cycles(f0, a.cycles, TRACE_SAMPLES_PER_CYCLE));
+    let n_frames = a.frames_per_cycle * a.cycles;
+    let frame_t_s: Vec<f64> = (0..n_frames).map(|i| i as f64 / (a.frames_per_cycle as f64 * f0)).collect();
+    let frames: Vec<Vec<f64>> = frame_t_s.iter().map(|&t| displacement_grid_cm(&kin, &grid, t)).collect();
+    let (l, th) = (kin.length_cm(), kin.thickness_cm());
+    let y_cm: Vec<f64> = (0..grid.n_length).map(|j| grid.y_cm(l, j)).collect();
+    let z_cm: Vec<f64> = (0..grid.n_depth).map(|k| grid.z_cm(th, k)).collect();
+    let title = format!("{} ({}): f = {f0} Hz", node.name, g.file.rsplit('/').next().unwrap_or(&g.file));
+    let anim = FoldAnimation {
+        title: &title,
+        y_cm: &y_cm,
+        z_cm: &z_cm,
+        length_cm: l,
+        thickness_cm: th,
+        frames_xi_cm: &frames,
+        frame_t_s: &frame_t_s,
+        t_s: &traces.t_s,
+        panels: vec![
+            TracePanel { y_label: "area (cm2)", traces: vec![Trace { label: "projected", values: &traces.projected_area_cm2 }, Trace { label: "minimum", values: &traces.minimum_area_cm2 }] },
+            TracePanel { y_label: "contact (cm2)", traces: vec![Trace { label: "contact area", values: &traces.contact_area_cm2 }] },
+            TracePanel { y_label: "EGG", traces: vec![Trace { label: "EGG = k1/(c + k2)", values: &traces.egg }] },
+        ],
+        lateral_scale: 4.0,
+    };
+    create_dir(&a.out)?;
+    let gif = a.out.join("folds.gif");
+    let png = a.out.join("folds_frame.png");
+    // Frame delay: the cycle is slowed to last about one second per cycle.
+    let delay_ms = (1000 / a.frames_per_cycle as u32).max(20);
+    fold_gif(&gif, &anim, a.width, a.height, delay_ms).map_err(|e| CliError::Failure(e.to_string()))?;
+    let widest = (0..n_frames)
+        .max_by(|&i, &j| phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[i]).total_cmp(&phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[j])))
+        .unwrap_or(0);
+    fold_png(&png, &anim, widest, a.width, a.height).map_err(|e| CliError::Failure(e.to_string()))?;
+    let names = ["projected_area_cm2", "minimum_area_cm2", "contact_area_cm2", "egg_rel"].map(String::from);
+    let cols = [traces.projected_area_cm2.clone(), traces.minimum_area_cm2.clone(), traces.contact_area_cm2.clone(), traces.egg.clone()];
+    output::write_signals_csv(&a.out.join("glottograms.csv"), 1.0 / (f0 * TRACE_SAMPLES_PER_CYCLE as f64), &names, &cols)?;
+    let _ = writeln!(out, "{}: {n_frames} frames of node `{}` -> {}, {}", g.file, node.name, gif.display(), png.display());
+    Ok(())
+}

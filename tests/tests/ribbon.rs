@@ -1,0 +1,168 @@
+//! The ribbon glottis through the whole program: graphs/ribbon_a.ron synthesizes
+//! /ɑ/ at the prescribed F0, its flow stops when the minimum area closes, and
+//! `phonate animate` writes a decodable, deterministic GIF and a PNG frame.
+
+use std::path::{Path, PathBuf};
+
+use phonate_glottogram::f0::f0_autocorrelation_hz;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("phonate-ribbon-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Runs the CLI in-process; returns (exit code, stdout, stderr).
+fn cli(args: &[&str]) -> (i32, String, String) {
+    let mut argv = vec!["phonate".to_string()];
+    argv.extend(args.iter().map(|s| s.to_string()));
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = phonate_cli::main_with(&argv, &mut out, &mut err);
+    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
+}
+
+/// The columns of signals.csv by name.
+fn signals(dir: &Path) -> Vec<(String, Vec<f64>)> {
+    let text = std::fs::read_to_string(dir.join("signals.csv")).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines.next().unwrap().split(',').map(|s| s.trim().to_string()).collect();
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
+    for l in lines {
+        for (c, v) in cols.iter_mut().zip(l.split(',')) {
+            c.push(v.trim().parse().unwrap());
+        }
+    }
+    header.into_iter().zip(cols).collect()
+}
+
+fn column<'a>(s: &'a [(String, Vec<f64>)], name: &str) -> &'a [f64] {
+    &s.iter().find(|c| c.0 == name).unwrap_or_else(|| panic!("no column {name}")).1
+}
+
+/// F0 of the glottal flow after the 10 ms onset and the first cycles (from 0.1 s).
+fn flow_f0_hz(s: &[(String, Vec<f64>)], fs: f64) -> f64 {
+    let flow = column(s, "glottal_flow_cm3_s");
+    f0_autocorrelation_hz(&flow[(0.1 * fs) as usize..], fs, 60.0, 500.0).expect("a periodic flow")
+}
+
+#[test]
+fn when_ribbon_a_runs_through_tract_expect_set_f0_and_closed_phase_without_flow() {
+    let graph = root().join("graphs/ribbon_a.ron");
+    let out = tmp("ribbon_a");
+    let (code, _, err) = cli(&["run", graph.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let fs = summary["sample_rate_hz"].as_f64().unwrap();
+    for (probe, unit) in [("projected_area", "cm2"), ("min_area", "cm2"), ("contact_area", "cm2"), ("egg", "rel"), ("glottal_flow", "cm3_s")] {
+        assert_eq!(summary["probes"][probe]["unit"], unit, "{probe}");
+    }
+    let s = signals(&out);
+    // F0 from the glottal flow by normalized autocorrelation with parabolic
+    // interpolation (phonate_glottogram::f0); the shared `voice` metrics are not
+    // on this branch. The kinematics impose f exactly, so 0.5% is generous: the
+    // estimator alone is good to 0.02% (its unit test).
+    let f0 = flow_f0_hz(&s, fs);
+    let f0_summary = summary["voice"]["f0_hz"].as_f64();
+    println!("ribbon_a: F0 from the flow {f0:.4} Hz (set 120 Hz); summary voice.f0_hz = {f0_summary:?}; peak flow {:.1} cm3/s", summary["probes"]["glottal_flow"]["max"]);
+    assert!((f0 / 120.0 - 1.0).abs() < 0.005, "F0 {f0}");
+    if let Some(f) = f0_summary {
+        assert!((f / 120.0 - 1.0).abs() < 0.005, "summary F0 {f}");
+    }
+    // The minimum area drives the orifice: whenever it is 0, the viscous term
+    // (∝ 1/A³ at the smoothing area ε/2 = 5e-7 cm²) leaves < 1e-6 cm³/s of flow
+    // (8 cm H2O / 5e15 dyn·s/cm⁵ ~ 1e-12); open, the flow reaches hundreds of cm³/s.
+    let (a, u) = (column(&s, "min_area_cm2"), column(&s, "glottal_flow_cm3_s"));
+    let closed: Vec<usize> = (0..a.len()).filter(|&i| a[i] == 0.0 && i as f64 > 0.05 * fs).collect();
+    assert!(closed.len() as f64 > 0.1 * a.len() as f64, "the glottis must close each cycle");
+    assert!(closed.iter().all(|&i| u[i].abs() < 1e-6), "flow through a closed glottis");
+    assert!(summary["probes"]["glottal_flow"]["max"].as_f64().unwrap() > 100.0);
+    // Glottograms: contact and EGG move in opposite directions (A10.7.3.1).
+    let (c, egg) = (column(&s, "contact_area_cm2"), column(&s, "egg_rel"));
+    assert!(c.iter().cloned().fold(0.0, f64::max) > 0.1 && egg.iter().cloned().fold(f64::INFINITY, f64::min) < 0.9);
+    assert!((1..c.len()).all(|i| (c[i] - c[i - 1]) * (egg[i] - egg[i - 1]) <= 0.0));
+}
+
+#[test]
+fn when_f0_and_amplitude_set_from_command_line_expect_new_f0() {
+    // The field names scripts rely on: glottis.f0_hz, glottis.xi_m_cm, glottis.qa, …
+    let graph = root().join("graphs/ribbon_a.ron");
+    let out = tmp("set_f0");
+    let (code, _, err) = cli(&[
+        "run", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.25",
+        "--set", "glottis.f0_hz=180.0", "--set", "glottis.xi_m_cm=0.08", "--set", "glottis.qa=0.05", "--set", "glottis.qs=0.4",
+        "--set", "glottis.phi_v_rad=1.0", "--set", "glottis.phi_h_rad=0.3", "--set", "glottis.phi_m_rad=0.7853981633974483",
+        "--set", "glottis.length_cm=1.2", "--set", "glottis.thickness_cm=0.25",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let f0 = flow_f0_hz(&signals(&out), 44100.0);
+    println!("ribbon_a with f0_hz = 180: F0 from the flow {f0:.4} Hz");
+    // Same estimator and tolerance as above.
+    assert!((f0 / 180.0 - 1.0).abs() < 0.005, "F0 {f0}");
+}
+
+#[test]
+fn when_ribbon_fields_bad_expect_exit_2_naming_each_field() {
+    let graph = root().join("graphs/ribbon_a.ron");
+    let (code, _, err) = cli(&["check", graph.to_str().unwrap(), "--set", "glottis.xi_m_cm=-0.1", "--set", "glottis.n_depth=1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("xi_m_cm") && err.contains("n_depth"), "{err}");
+}
+
+#[test]
+fn when_animating_ribbon_a_expect_gif_of_at_least_20_frames_png_and_determinism() {
+    let graph = root().join("graphs/ribbon_a.ron");
+    let (a, b) = (tmp("anim_a"), tmp("anim_b"));
+    for d in [&a, &b] {
+        let (code, _, err) = cli(&["animate", graph.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let file = std::fs::File::open(a.join("folds.gif")).unwrap();
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut dec = opts.read_info(file).unwrap();
+    let (w, h) = (dec.width(), dec.height());
+    let mut frames = 0;
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        assert!(f.width == w && f.height == h);
+        frames += 1;
+    }
+    println!("folds.gif: {frames} frames of {w} x {h}");
+    // One cycle at the default 24 frames per cycle (the issue asks for >= 20).
+    assert_eq!((frames, w, h), (24, 800, 600));
+    let png = std::fs::read(a.join("folds_frame.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    for f in ["folds.gif", "folds_frame.png", "glottograms.csv"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs between two runs");
+    }
+}
+
+#[test]
+fn when_graph_has_no_ribbon_expect_animate_bad_input() {
+    let graph = root().join("graphs/vowel_a_tract.ron");
+    let (code, _, err) = cli(&["animate", graph.to_str().unwrap(), "--out", tmp("no_ribbon").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("ribbon_glottis"), "{err}");
+}
+
+#[test]
+fn when_node_example_loaded_expect_valid_graph() {
+    // The RON example of `phonate nodes` (and the rustdoc) is a working spec.
+    let info = phonate_core::params::lookup("ribbon_glottis").expect("registered");
+    let text = format!(
+        r#"#![enable(implicit_some)]
+(solver: (sample_rate_hz: 44100.0, duration_s: 0.01),
+ nodes: [(name: "lungs", kind: {{"pressure_source": (pressure_cmh2o: 8.0)}}),
+         (name: "glottis", kind: {}),
+         (name: "lips", kind: {{"flanagan_radiation": (area_cm2: 2.0)}})],
+ connections: [["lungs.out", "glottis.in"], ["glottis.out", "lips.in"]],
+ probes: [(name: "egg", node: "glottis", output: "egg")])"#,
+        info.example
+    );
+    phonate_nodes::link();
+    let g = phonate_core::Graph::from_str("example.ron", &text, &root(), &phonate_core::LoadOptions::default()).expect("example loads");
+    phonate_core::circuit::Circuit::build(&g).expect("example builds");
+}
