@@ -166,3 +166,50 @@ fn when_node_example_loaded_expect_valid_graph() {
     let g = phonate_core::Graph::from_str("example.ron", &text, &root(), &phonate_core::LoadOptions::default()).expect("example loads");
     phonate_core::circuit::Circuit::build(&g).expect("example builds");
 }
+
+#[test]
+fn when_vibration_slow_expect_flow_to_obey_orifice_law_at_minimum_area() {
+    // At f = 2 Hz into a Flanagan load of 5 cm² (parallel R-L: at 2 Hz the
+    // inductor shorts the load, p_out ~ ρ/(…)·dU/dt < 1 dyn/cm²), the glottis is
+    // a slowly varying orifice: P_lung = Δp(U, A_min, A_min) + L_g(A_min) dU/dt.
+    // Independently of the solver, U must then be the root of that equation (IF72
+    // orifice with A1 = A2 = A_min, d1 = d2 = T/2, A_t = 2 cm²), with dU/dt
+    // from central differences of the flow itself. What is left is the neglected
+    // load pressure (< 1 dyn/cm², 1e-4 of P_lung) and the O(dt²) gap between
+    // central differences and the solver's trapezoid rule on an inertive term of
+    // ≤ 1% of P_lung; measured 3.6e-4 relative in U, so 1e-3 is the tolerance.
+    use phonate_nodes::glottis::orifice::{orifice_terms, OrificeGeometry};
+    let text = r#"#![enable(implicit_some)]
+(solver: (sample_rate_hz: 8000.0, duration_s: 0.5),
+ nodes: [(name: "lungs", kind: {"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}),
+         (name: "glottis", kind: {"ribbon_glottis": (f0_hz: 2.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236,
+                                                     length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}),
+         (name: "lips", kind: {"flanagan_radiation": (area_cm2: 5.0)})],
+ connections: [["lungs.out", "glottis.in"], ["glottis.out", "lips.in"]],
+ probes: [(name: "flow", node: "glottis", output: "flow"), (name: "a", node: "glottis", output: "min_area")])"#;
+    phonate_nodes::link();
+    let g = phonate_core::Graph::from_str("quasi_steady.ron", text, &root(), &phonate_core::LoadOptions::default()).unwrap();
+    let k = g.constants.clone();
+    let r = phonate_cli::commands::run::simulate(&g, false).unwrap_or_else(|e| panic!("{}", e.message()));
+    let (u, a) = (r.probe("flow").unwrap(), r.probe("a").unwrap());
+    let geom = OrificeGeometry { length_cm: 1.4, d1_cm: 0.15, d2_cm: 0.15, tract_area_cm2: 2.0, rho_g_cm3: k.rho_g_cm3, mu_poise: k.mu_poise };
+    let p_lung = 8.0 * phonate_core::constants::DYN_CM2_PER_CMH2O;
+    let (mut worst, mut checked) = (0.0f64, 0);
+    for i in (0.05 * 8000.0) as usize..u.len() - 1 {
+        if a[i] < 0.03 {
+            continue;
+        }
+        let du_dt = (u[i + 1] - u[i - 1]) * 8000.0 / 2.0;
+        let target = p_lung - orifice_terms(&geom, 0.0, a[i], a[i]).inertance * du_dt;
+        // Bisection on the monotone Δp(U): 60 halvings of [0, 2000] reach 1e-15 relative.
+        let (mut lo, mut hi) = (0.0, 2000.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if orifice_terms(&geom, mid, a[i], a[i]).dp < target { lo = mid } else { hi = mid }
+        }
+        worst = worst.max((u[i] / lo - 1.0).abs());
+        checked += 1;
+    }
+    println!("orifice law at the minimum area: {checked} samples, worst relative flow error {worst:.2e}");
+    assert!(checked > 500 && worst < 1e-3, "{checked} samples, worst {worst}");
+}
