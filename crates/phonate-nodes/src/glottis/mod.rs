@@ -3,3 +3,4 @@
 
 pub mod fixed;
 pub mod orifice;
+pub mod ribbon;
