@@ -158,3 +158,11 @@ impl Element for FlanaganRadiation {
         vec![("area_cm2", format!("{}", self.area_cm2)), ("r_dyn_s_cm5", format!("{}", self.r)), ("l_g_cm4", format!("{}", self.l))]
     }
 }
+
+/// The analytic impedance of Flanagan's load at the Laplace variable `s`:
+/// Z(s) = sL_r·R_r/(R_r + sL_r), dyn·s/cm⁵ (pass [`super::s_of_omega`] for the
+/// continuous response, [`super::s_trapezoidal`] for the discretized one).
+pub fn flanagan_impedance(r: f64, l: f64, s: Complex) -> Complex {
+    let sl = super::Cx::from(s) * super::Cx(l, 0.0);
+    super::parallel(sl, super::Cx(r, 0.0)).to()
+}
