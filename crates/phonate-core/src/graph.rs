@@ -335,6 +335,30 @@ pub fn set_field(kind_text: &str, field: &str, value: &str, replaces: &[&str]) -
     Ok(format!("{}{}{}", &kind_text[..=open], kept.join(", "), &kind_text[close..]))
 }
 
+/// Replaces the kind tag of node `node` in a graph's text by `new_kind`, keeping
+/// its fields (`--swap` in `phonate compare`: the radiation loads share field
+/// names, so a text-level swap of the tag is enough). The edited text still goes
+/// through [`Graph::from_str`], so fields the new kind does not accept are
+/// reported there. Errors name the unknown node or kind and list the valid ones.
+pub fn swap_node_kind(text: &str, node: &str, new_kind: &str) -> Result<String, String> {
+    let raw: RawGraph = ron_options().from_str(text).map_err(|e| format!("the graph does not parse: {}", e.code))?;
+    let Some(n) = raw.nodes.iter().find(|n| n.name == node) else {
+        let known: Vec<&str> = raw.nodes.iter().map(|n| n.name.as_str()).collect();
+        return Err(format!("no node `{node}`; nodes: {}", known.join(", ")));
+    };
+    if params::lookup(new_kind).is_none() {
+        let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
+        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}", known.join(", ")));
+    }
+    let kind = n.kind.get_ron();
+    let base = text.as_ptr() as usize;
+    let start = (kind.as_ptr() as usize).checked_sub(base).filter(|o| *o + kind.len() <= text.len()).ok_or("internal: node text outside the graph")?;
+    // The tag is the first string literal of `{"tag": (…)}`.
+    let open = kind.find('"').ok_or_else(|| format!("node `{node}`: a node kind is written `{{\"kind_name\": (…)}}`"))?;
+    let close = kind[open + 1..].find('"').map(|c| open + 1 + c).ok_or_else(|| format!("node `{node}`: unterminated kind tag"))?;
+    Ok(format!("{}{}{}", &text[..start + open + 1], new_kind, &text[start + close..]))
+}
+
 fn parse_port_ref(s: &str, names: &HashMap<String, usize>, infos: &[Option<NodeInfo>]) -> Result<PortRef, String> {
     if s == "ground" {
         return Ok(PortRef::Ground);
@@ -714,5 +738,19 @@ mod tests {
         let out = set_field(t, "d", "2.0", &["a"]).unwrap();
         assert_eq!(out, r#"{"k": (b: [1, 2], c: "x,y", d: 2.0)}"#);
         assert_eq!(field_offset(t, "c"), t.find("c:"));
+    }
+
+    fn swap_test_kind() -> NodeInfo {
+        NodeInfo { kind: "swap_test_kind", summary: "", citation: "", ports: &[], ports_conduct: true, params: &[], example: "", set_replaces: &[] }
+    }
+    inventory::submit! { crate::NodeKind { info: swap_test_kind } }
+
+    #[test]
+    fn when_swapping_a_node_kind_expect_only_its_tag_replaced() {
+        let t = r#"(nodes: [(name: "a", kind: {"x": (v: 1.0)}), (name: "b", kind: { "y" : ()})])"#;
+        let out = swap_node_kind(t, "b", "swap_test_kind").unwrap();
+        assert_eq!(out, t.replace(r#""y""#, r#""swap_test_kind""#));
+        assert!(swap_node_kind(t, "c", "swap_test_kind").unwrap_err().contains("no node `c`; nodes: a, b"));
+        assert!(swap_node_kind(t, "a", "no_such_kind").unwrap_err().contains("unknown node kind `no_such_kind`; known kinds: swap_test_kind"));
     }
 }
