@@ -1,6 +1,7 @@
 //! phonate-plot: PNG and GIF figures, drawn with plotters' pure-Rust bitmap
 //! backend and a bundled DejaVu Sans (no system fonts needed).
 
+pub mod compare;
 pub mod lines;
 
 use std::sync::Once;

@@ -2,6 +2,7 @@
 
 pub mod ac;
 pub mod check;
+pub mod compare;
 pub mod netlist;
 pub mod nodes;
 pub mod run;
@@ -48,6 +49,8 @@ pub enum Command {
     Netlist(netlist::NetlistArgs),
     /// List every registered node kind.
     Nodes(nodes::NodesArgs),
+    /// Run the same analyses on several graphs (or node kinds) and overlay them.
+    Compare(compare::CompareArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -57,6 +60,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Check(a) => check::run(&a, out),
         Command::Netlist(a) => netlist::run(&a, out),
         Command::Nodes(a) => nodes::run(&a, out),
+        Command::Compare(a) => compare::run(&a, out),
     }
 }
 

@@ -1,0 +1,261 @@
+//! `phonate compare A.ron B.ron … --out DIR [--swap NODE=KIND,KIND,…]`: the same
+//! analyses on each graph, overlaid.
+//!
+//! For each graph (or each swapped kind): the AC transfer function, its
+//! resonances and bandwidths, and their differences from the first graph; for
+//! every radiation load (a one-port node with `pressure` and `radiated_pressure`
+//! outputs) its RMS deviation from the exact baffled piston over 0–5 kHz,
+//! normalized by ρc/A; optionally (`--transient-s`) a short transient and the
+//! spectrum of its first audio probe. Writes `DIR/compare.json` and
+//! `DIR/compare.png`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use serde_json::{json, Value};
+
+use super::ac::{analyse, resolve_ports, AcOutputData};
+use super::{create_dir, parse_sets};
+use crate::CliError;
+use phonate_core::ac::{self as core_ac, AcPorts};
+use phonate_core::circuit::Circuit;
+use phonate_core::{Graph, LoadOptions};
+use phonate_nodes::radiation::piston::baffled_piston_impedance;
+use phonate_plot::compare::{compare_png, Curve};
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Graph files (.ron); the first is the reference for the differences.
+    #[arg(required = true)]
+    pub graphs: Vec<PathBuf>,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Run every graph once per kind, with node NODE's kind tag replaced: NODE=KIND,KIND,…
+    #[arg(long, value_name = "NODE=KIND,KIND,…")]
+    pub swap: Option<String>,
+    /// Edit a node field in every graph: NODE.FIELD=RON_VALUE (repeatable).
+    #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
+    pub sets: Vec<String>,
+    /// Node driven by the unit volume velocity (default `glottis`).
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Probe name or NODE.OUTPUT measured (default `lips.flow`).
+    #[arg(long)]
+    pub output: Option<String>,
+    #[arg(long, default_value_t = 5000.0)]
+    pub f_max_hz: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub df_hz: f64,
+    /// Also run a transient of this many seconds and overlay the spectra of the
+    /// first audio probe (0: no transient). AC-only graphs are skipped.
+    #[arg(long, default_value_t = 0.0)]
+    pub transient_s: f64,
+}
+
+/// Upper limit of the radiation-load deviation, Hz (the 0–5 kHz).
+const DEVIATION_F_MAX_HZ: f64 = 5000.0;
+
+/// One graph to analyse: a file, possibly with one node's kind swapped.
+struct Variant {
+    label: String,
+    file: PathBuf,
+    swap: Option<(String, String)>,
+    text: String,
+}
+
+/// Parses `NODE=KIND,KIND,…`.
+fn parse_swap(s: &str) -> Result<(String, Vec<String>), CliError> {
+    let bad = || CliError::BadInput(format!("--swap `{s}`: expected NODE=KIND,KIND,… (e.g. lips=flanagan_radiation,stevens_radiation)"));
+    let (node, kinds) = s.split_once('=').ok_or_else(bad)?;
+    let kinds: Vec<String> = kinds.split(',').map(|k| k.trim().to_string()).filter(|k| !k.is_empty()).collect();
+    if node.trim().is_empty() || kinds.is_empty() {
+        return Err(bad());
+    }
+    Ok((node.trim().to_string(), kinds))
+}
+
+fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
+    let swap = a.swap.as_deref().map(parse_swap).transpose()?;
+    let mut out = Vec::new();
+    for file in &a.graphs {
+        let text = std::fs::read_to_string(file).map_err(|e| CliError::BadInput(format!("{}: cannot read the graph: {e}", file.display())))?;
+        let stem = file.file_stem().map_or_else(|| file.display().to_string(), |s| s.to_string_lossy().into_owned());
+        match &swap {
+            None => out.push(Variant { label: stem, file: file.clone(), swap: None, text }),
+            Some((node, kinds)) => {
+                for kind in kinds {
+                    let t = phonate_core::graph::swap_node_kind(&text, node, kind).map_err(|m| CliError::BadInput(format!("{}: --swap {node}={kind}: {m}", file.display())))?;
+                    out.push(Variant { label: format!("{stem}[{node}={kind}]"), file: file.clone(), swap: Some((node.clone(), kind.clone())), text: t });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A radiation load of a graph and its deviation from the exact piston.
+struct LoadDeviation {
+    node: String,
+    kind: String,
+    area_cm2: f64,
+    rms: f64,
+}
+
+/// Z(f) = p/U of one node, through the AC solver: the node alone, driven by a
+/// unit flow, with its mouth area written out (it no longer sees the tube).
+fn node_impedance(g: &Graph, node: usize, area_cm2: f64, f_hz: &[f64]) -> Result<Vec<phonate_core::element::Complex>, CliError> {
+    let n = &g.nodes[node];
+    let kind = phonate_core::graph::set_field(&n.ron, "area_cm2", &format!("{area_cm2:?}"), &[]).map_err(CliError::Failure)?;
+    let constants = ron::to_string(&g.constants).map_err(|e| CliError::Failure(e.to_string()))?;
+    let text = format!(
+        "(constants: {constants}, nodes: [(name: \"src\", kind: {{\"flow_source\": (waveform: Impulse(volume_cm3: 1.0))}}), (name: \"load\", kind: {kind})], connections: [[\"src.out\", \"load.in\"]])"
+    );
+    let mini = Graph::from_str(&format!("{} (node {} alone)", g.file, n.name), &text, &g.base_dir, &LoadOptions::default())?;
+    let c = Circuit::build(&mini)?;
+    let load = c.element_index("load").expect("the mini graph has it");
+    let output = c.element(load).outputs().iter().position(|o| o.name == "pressure").expect("checked by the caller");
+    let ports = AcPorts { input_element: c.element_index("src").expect("the mini graph has it"), output_element: load, output };
+    Ok(core_ac::transfer(&c, &ports, f_hz)?)
+}
+
+/// The radiation loads of a graph (one port, `pressure` and `radiated_pressure`
+/// outputs, an `area_cm2` in their metadata) and their RMS deviation
+/// |Z − Z_piston|/(ρc/A) over 1 Hz steps up to 5 kHz.
+fn radiation_deviations(g: &Graph, c: &Circuit) -> Result<Vec<LoadDeviation>, CliError> {
+    let mut out = Vec::new();
+    for (i, n) in g.nodes.iter().enumerate() {
+        let Some(e) = c.element_index(&n.name) else { continue };
+        let el = c.element(e);
+        let outs = el.outputs();
+        let is_radiation = n.info.ports.len() == 1 && outs.iter().any(|o| o.name == "pressure") && outs.iter().any(|o| o.name == "radiated_pressure");
+        let area = el.metadata().iter().find(|(k, _)| *k == "area_cm2").and_then(|(_, v)| v.parse::<f64>().ok());
+        let (true, Some(area)) = (is_radiation, area) else { continue };
+        let f: Vec<f64> = (1..=DEVIATION_F_MAX_HZ as usize).map(|k| k as f64).collect();
+        let z = node_impedance(g, i, area, &f)?;
+        let z0 = g.constants.rho_c() / area;
+        let sum: f64 = f
+            .iter()
+            .zip(&z)
+            .map(|(&fi, zi)| {
+                let ex = baffled_piston_impedance(&g.constants, area, fi);
+                ((zi.re - ex.re).hypot(zi.im - ex.im) / z0).powi(2)
+            })
+            .sum();
+        out.push(LoadDeviation { node: n.name.clone(), kind: n.info.kind.to_string(), area_cm2: area, rms: (sum / f.len() as f64).sqrt() });
+    }
+    Ok(out)
+}
+
+/// The radiated spectrum of a short transient: Hann-windowed FFT of the second
+/// half of the first audio probe (after the onset), in dB, up to `f_max_hz`.
+fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<Option<(String, Vec<f64>, Vec<f64>)>, CliError> {
+    let r = super::run::simulate(g, false)?;
+    let Some((name, _, _, x)) = r.probes.iter().find(|p| p.2) else { return Ok(None) };
+    let tail = &x[x.len() / 2..];
+    if tail.len() < 16 {
+        return Ok(None);
+    }
+    let n_fft = phonate_analysis::spectrum::next_pow2(tail.len());
+    let db = phonate_analysis::spectrum::magnitude_db_hann(tail, n_fft);
+    let df = r.sample_rate_hz / n_fft as f64;
+    let (f, db): (Vec<f64>, Vec<f64>) = db.iter().enumerate().map(|(k, v)| (k as f64 * df, *v)).filter(|(fk, _)| *fk <= f_max_hz).unzip();
+    Ok(Some((name.clone(), f, db)))
+}
+
+pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if !(a.transient_s.is_finite() && a.transient_s >= 0.0) {
+        return Err(CliError::BadInput(format!("--transient-s must be >= 0, got {}", a.transient_s)));
+    }
+    let sets = parse_sets(&a.sets)?;
+    let vars = variants(a)?;
+    let mut results: Vec<(AcOutputData, Vec<LoadDeviation>, Option<(String, Vec<f64>, Vec<f64>)>, Option<String>)> = Vec::new();
+    for v in &vars {
+        let duration = (a.transient_s > 0.0).then_some(a.transient_s);
+        let opts = LoadOptions { sets: sets.clone(), duration_s: duration, ..Default::default() };
+        let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
+        let c = Circuit::build(&g)?;
+        let ports = resolve_ports(&c, a.input.as_deref(), a.output.as_deref())?;
+        let ac = analyse(&c, &ports, a.f_max_hz, a.df_hz)?;
+        let dev = radiation_deviations(&g, &c)?;
+        let capable = (0..c.element_names().len()).all(|i| c.element(i).transient_capable());
+        let (spec, note) = if a.transient_s == 0.0 {
+            (None, None)
+        } else if !capable {
+            (None, Some("skipped: the graph has an AC-only node".to_string()))
+        } else {
+            (transient_spectrum(&g, a.f_max_hz)?, None)
+        };
+        results.push((ac, dev, spec, note));
+    }
+
+    let first = &results[0].0.resonances;
+    let mut graphs = Vec::new();
+    let mut loads = Vec::new();
+    for (v, (ac, dev, spec, note)) in vars.iter().zip(&results) {
+        let res: Vec<Value> = ac.resonances.iter().map(|r| json!({"f_hz": r.f_hz, "bandwidth_hz": r.bandwidth_hz})).collect();
+        let diffs: Vec<Value> = ac
+            .resonances
+            .iter()
+            .zip(first.iter())
+            .enumerate()
+            .map(|(i, (r, r0))| {
+                json!({
+                    "resonance": format!("F{}", i + 1),
+                    "f_hz": r.f_hz - r0.f_hz,
+                    "f_relative": (r.f_hz - r0.f_hz) / r0.f_hz,
+                    "bandwidth_hz": r.bandwidth_hz - r0.bandwidth_hz,
+                    "bandwidth_relative": (r.bandwidth_hz - r0.bandwidth_hz) / r0.bandwidth_hz,
+                })
+            })
+            .collect();
+        let dv: Vec<Value> = dev
+            .iter()
+            .map(|d| json!({"node": d.node, "kind": d.kind, "area_cm2": d.area_cm2, "rms_deviation_from_baffled_piston": d.rms}))
+            .collect();
+        for d in dev {
+            loads.push(json!({"graph": v.label, "node": d.node, "kind": d.kind, "area_cm2": d.area_cm2, "rms_deviation_from_baffled_piston": d.rms}));
+        }
+        let mut entry = json!({
+            "label": v.label,
+            "file": v.file.display().to_string(),
+            "swap": v.swap.as_ref().map(|(n, k)| json!({"node": n, "kind": k})),
+            "resonances": res,
+            "differences_from_first": diffs,
+            "radiation_loads": dv,
+        });
+        if let Some(n) = note {
+            entry["transient"] = json!(n);
+        } else if let Some((probe, _, _)) = spec {
+            entry["transient"] = json!({"probe": probe, "duration_s": a.transient_s});
+        }
+        graphs.push(entry);
+    }
+    let doc = json!({
+        "f_max_hz": a.f_max_hz,
+        "df_hz": a.df_hz,
+        "input": a.input.as_deref().unwrap_or("glottis"),
+        "output": a.output.as_deref().unwrap_or("lips.flow"),
+        "deviation": "RMS over 1..=5000 Hz (1 Hz steps) of |Z_load - Z_exact_baffled_piston| / (rho c / A)",
+        "graphs": graphs,
+        "radiation_loads": loads,
+    });
+    create_dir(&a.out)?;
+    std::fs::write(a.out.join("compare.json"), serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| CliError::Failure(format!("cannot write compare.json: {e}")))?;
+    let transfer: Vec<Curve> = vars.iter().zip(&results).map(|(v, r)| Curve { label: v.label.clone(), f_hz: r.0.f_hz.clone(), y_db: r.0.magnitude_db.clone() }).collect();
+    let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();
+    compare_png(&a.out.join("compare.png"), "phonate compare", &transfer, &spectra).map_err(|e| CliError::Failure(e.to_string()))?;
+    for (v, (ac, dev, _, _)) in vars.iter().zip(&results) {
+        let _ = writeln!(
+            out,
+            "{}: {}{}",
+            v.label,
+            ac.resonances.iter().take(4).map(|r| format!("{:.1} Hz (bw {:.1})", r.f_hz, r.bandwidth_hz)).collect::<Vec<_>>().join(", "),
+            dev.iter().map(|d| format!("; {} {} RMS dev {:.4} ρc/A", d.node, d.kind, d.rms)).collect::<String>()
+        );
+    }
+    let _ = writeln!(out, "wrote {} and {}", a.out.join("compare.json").display(), a.out.join("compare.png").display());
+    Ok(())
+}

@@ -1,0 +1,48 @@
+//! `phonate compare` figures: transfer functions (and radiated spectra) of
+//! several graphs overlaid on shared axes.
+
+use std::path::Path;
+
+use crate::lines::{stacked_png, Panel, Series};
+use crate::PlotError;
+
+/// One graph's curve: a label and y(f).
+pub struct Curve {
+    pub label: String,
+    pub f_hz: Vec<f64>,
+    pub y_db: Vec<f64>,
+}
+
+fn series(cs: &[Curve]) -> Vec<Series<'_>> {
+    cs.iter().map(|c| Series { label: &c.label, x: &c.f_hz, y: &c.y_db }).collect()
+}
+
+/// Overlays `transfer` (panel 1) and, when not empty, `spectra` (panel 2)
+/// against frequency in a PNG.
+pub fn compare_png(path: &Path, title: &str, transfer: &[Curve], spectra: &[Curve]) -> Result<(), PlotError> {
+    let mut panels = vec![Panel { y_label: "transfer |H| (dB)", series: series(transfer) }];
+    if !spectra.is_empty() {
+        panels.push(Panel { y_label: "radiated spectrum (dB)", series: series(spectra) });
+    }
+    let height = 360 * panels.len() as u32 + 40;
+    stacked_png(path, title, "frequency (Hz)", &panels, 1000, height)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn when_overlaying_two_curves_expect_a_png_file() {
+        let f: Vec<f64> = (1..100).map(|i| i as f64 * 50.0).collect();
+        let a = Curve { label: "a".into(), f_hz: f.clone(), y_db: f.iter().map(|x| (x / 500.0).sin()).collect() };
+        let b = Curve { label: "b".into(), f_hz: f.clone(), y_db: f.iter().map(|x| (x / 400.0).cos()).collect() };
+        let dir = std::env::temp_dir().join("phonate_plot_compare_test");
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("compare.png");
+        compare_png(&p, "two", &[a, b], &[]).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        // PNG signature.
+        assert_eq!(&bytes[..8], &[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]);
+    }
+}
