@@ -3,7 +3,7 @@
 //! graphs (issue 5).
 
 use std::f64::consts::PI;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use phonate_core::ac::{self, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -14,6 +14,10 @@ use phonate_nodes::radiation::flanagan::{flanagan_impedance, flanagan_values};
 use phonate_nodes::radiation::piston::{baffled_piston_impedance, ka, low_frequency_piston_impedance, piston_radius_cm};
 use phonate_nodes::radiation::stevens::{stevens_impedance, stevens_values, BERANEK_C1_COEFFICIENT, FITTED_C1_COEFFICIENT};
 use phonate_nodes::radiation::{s_of_omega, s_trapezoidal};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
 
 fn sub(a: Complex, b: Complex) -> Complex {
     Complex { re: a.re - b.re, im: a.im - b.im }
@@ -266,4 +270,122 @@ fn when_radiation_examples_parse_expect_their_kinds_and_field_errors_named() {
     )"#;
     let e = Graph::from_str("t.ron", text, Path::new("."), &LoadOptions::default()).unwrap_err().to_string();
     assert!(e.contains("area_cm2") && e.contains("c1_coefficient"), "{e}");
+}
+
+fn run_cli(args: &[&str]) -> (i32, String, String) {
+    let args: Vec<String> = std::iter::once("phonate").chain(args.iter().copied()).map(String::from).collect();
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = phonate_cli::main_with(&args, &mut out, &mut err);
+    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("phonate_radiation_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn when_comparing_the_two_vowel_a_graphs_expect_bandwidths_differ_and_formants_within_5_percent() {
+    let r = repo();
+    let (fl, st) = (r.join("graphs/vowel_a_flanagan.ron"), r.join("graphs/vowel_a_stevens.ron"));
+    // The two graphs are identical but for the radiation node.
+    let (tf, ts) = (std::fs::read_to_string(&fl).unwrap(), std::fs::read_to_string(&st).unwrap());
+    let body = |t: &str| t.lines().filter(|l| !l.starts_with("//")).collect::<Vec<_>>().join("\n");
+    assert_eq!(body(&tf).replace("flanagan_radiation", "stevens_radiation"), body(&ts));
+    let dir = out_dir("compare");
+    let (code, out, err) = run_cli(&["compare", fl.to_str().unwrap(), st.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    print!("{out}");
+    let png = std::fs::read(dir.join("compare.png")).unwrap();
+    assert_eq!(&png[..4], &[0x89, b'P', b'N', b'G']);
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
+    let g = j["graphs"].as_array().unwrap();
+    assert_eq!(g.len(), 2);
+    let diffs = g[1]["differences_from_first"].as_array().unwrap();
+    let mut max_bw_change = 0.0f64;
+    for d in diffs.iter().take(3) {
+        let (fr, bw) = (d["f_relative"].as_f64().unwrap(), d["bandwidth_hz"].as_f64().unwrap());
+        println!("{}: Δf = {:+.2} Hz ({:+.4}%), Δbandwidth = {:+.2} Hz", d["resonance"].as_str().unwrap(), d["f_hz"].as_f64().unwrap(), 100.0 * fr, bw);
+        // 5%: the issue's bound; the loads differ only in their radiation
+        // resistance above ka ≈ 0.5, which moves formants far less than it damps them.
+        assert!(fr.abs() < 0.05, "{d}");
+        max_bw_change = max_bw_change.max(bw.abs());
+    }
+    // Different loads give different bandwidths: the radiation resistance is the
+    // main loss of F3 and above. 1 Hz is well above the resonance picker's
+    // parabolic-interpolation noise on a 1 Hz grid (≈ 0.01 Hz).
+    assert!(max_bw_change > 1.0, "bandwidths F1–F3 differ by at most {max_bw_change} Hz");
+    // Each radiation load's deviation from the exact piston, ordered as in the physics test.
+    let loads = j["radiation_loads"].as_array().unwrap();
+    let dev = |i: usize| loads[i]["rms_deviation_from_baffled_piston"].as_f64().unwrap();
+    assert_eq!(loads[0]["kind"], "flanagan_radiation");
+    assert_eq!(loads[1]["kind"], "stevens_radiation");
+    assert!(dev(1) < dev(0));
+}
+
+#[test]
+fn when_swapping_the_lips_kind_expect_one_entry_per_kind_and_the_piston_deviation_zero() {
+    let r = repo();
+    let dir = out_dir("swap");
+    let g = r.join("graphs/vowel_a_tract.ron");
+    let (code, out, err) = run_cli(&[
+        "compare",
+        g.to_str().unwrap(),
+        "--swap",
+        "lips=flanagan_radiation,stevens_radiation,piston_radiation",
+        "--transient-s",
+        "0.05",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
+    let g = j["graphs"].as_array().unwrap();
+    assert_eq!(g.len(), 3);
+    assert_eq!(g[2]["swap"]["kind"], "piston_radiation");
+    // The AC-only load cannot run the transient; the others do.
+    assert!(g[2]["transient"].as_str().unwrap().contains("AC-only"));
+    assert_eq!(g[0]["transient"]["probe"], "speech");
+    // The exact load against itself: zero up to rounding (1e-12 of ρc/A).
+    let d = g[2]["radiation_loads"][0]["rms_deviation_from_baffled_piston"].as_f64().unwrap();
+    assert!(d < 1e-12, "{d}");
+    // The swapped Flanagan run is the vowel_a_flanagan graph: the same formants.
+    let f1 = g[0]["resonances"][0]["f_hz"].as_f64().unwrap();
+    assert!((f1 - 828.41).abs() < 0.1, "{f1}");
+}
+
+#[test]
+fn when_swap_names_an_unknown_kind_or_node_expect_exit_2_and_a_clear_message() {
+    let r = repo();
+    let g = r.join("graphs/vowel_a_tract.ron");
+    let dir = out_dir("bad");
+    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "lips=flanagan_radiation,bogus_radiation", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown node kind `bogus_radiation`") && err.contains("stevens_radiation"), "{err}");
+    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "mouth=stevens_radiation", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no node `mouth`; nodes: glottis, tract, lips"), "{err}");
+    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "lips", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("expected NODE=KIND"), "{err}");
+    // A swap whose fields do not fit the new kind is reported by the loader.
+    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "tract=stevens_radiation", "--out", dir.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("areas_file"), "{err}");
+}
+
+#[test]
+fn when_vowel_a_graphs_run_in_the_time_domain_expect_speech() {
+    // Each graph is runnable: a short transient of both, with finite, non-silent speech.
+    for name in ["vowel_a_flanagan", "vowel_a_stevens"] {
+        let dir = out_dir(name);
+        let g = repo().join(format!("graphs/{name}.ron"));
+        let (code, out, err) = run_cli(&["run", g.to_str().unwrap(), "--duration-s", "0.05", "--out", dir.to_str().unwrap()]);
+        assert_eq!(code, 0, "{out}{err}");
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        let rms = s["probes"]["speech"]["rms"].as_f64().unwrap();
+        // Speech at 25 cm from a 500 cm³/s source is of order 1–10 dyn/cm²; 0.1 rules out silence.
+        assert!(rms.is_finite() && rms > 0.1, "{name}: {rms}");
+    }
 }
