@@ -95,6 +95,12 @@ fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
     Ok(out)
 }
 
+/// A radiated spectrum: probe name, f (Hz), magnitude (dB).
+type Spectrum = (String, Vec<f64>, Vec<f64>);
+
+/// The analyses of one variant: AC response, radiation loads, spectrum or a note why none.
+type VariantResult = (AcOutputData, Vec<LoadDeviation>, Option<Spectrum>, Option<String>);
+
 /// A radiation load of a graph and its deviation from the exact piston.
 struct LoadDeviation {
     node: String,
@@ -150,7 +156,7 @@ fn radiation_deviations(g: &Graph, c: &Circuit) -> Result<Vec<LoadDeviation>, Cl
 
 /// The radiated spectrum of a short transient: Hann-windowed FFT of the second
 /// half of the first audio probe (after the onset), in dB, up to `f_max_hz`.
-fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<Option<(String, Vec<f64>, Vec<f64>)>, CliError> {
+fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<Option<Spectrum>, CliError> {
     let r = super::run::simulate(g, false)?;
     let Some((name, _, _, x)) = r.probes.iter().find(|p| p.2) else { return Ok(None) };
     let tail = &x[x.len() / 2..];
@@ -170,7 +176,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let sets = parse_sets(&a.sets)?;
     let vars = variants(a)?;
-    let mut results: Vec<(AcOutputData, Vec<LoadDeviation>, Option<(String, Vec<f64>, Vec<f64>)>, Option<String>)> = Vec::new();
+    let mut results: Vec<VariantResult> = Vec::new();
     for v in &vars {
         let duration = (a.transient_s > 0.0).then_some(a.transient_s);
         let opts = LoadOptions { sets: sets.clone(), duration_s: duration, ..Default::default() };

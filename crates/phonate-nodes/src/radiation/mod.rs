@@ -56,7 +56,8 @@ impl std::ops::Mul for Cx {
 impl std::ops::Div for Cx {
     type Output = Cx;
     fn div(self, o: Cx) -> Cx {
-        self * o.inv()
+        let d = o.0 * o.0 + o.1 * o.1;
+        Cx((self.0 * o.0 + self.1 * o.1) / d, (self.1 * o.0 - self.0 * o.1) / d)
     }
 }
 
