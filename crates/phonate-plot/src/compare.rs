@@ -10,6 +10,7 @@ use crate::PlotError;
 pub struct Curve {
     pub label: String,
     pub f_hz: Vec<f64>,
+    /// The curve's values (dB for responses and spectra).
     pub y_db: Vec<f64>,
 }
 
@@ -17,12 +18,16 @@ fn series(cs: &[Curve]) -> Vec<Series<'_>> {
     cs.iter().map(|c| Series { label: &c.label, x: &c.f_hz, y: &c.y_db }).collect()
 }
 
-/// Overlays `transfer` (panel 1) and, when not empty, `spectra` (panel 2)
-/// against frequency in a PNG.
-pub fn compare_png(path: &Path, title: &str, transfer: &[Curve], spectra: &[Curve]) -> Result<(), PlotError> {
+/// Overlays `transfer` (panel 1) and, when not empty, `spectra` (radiated
+/// spectra, dB) and `resistance` (normalized radiation resistance R·A/(ρc) of
+/// each load with its references) in further panels, against frequency.
+pub fn compare_png(path: &Path, title: &str, transfer: &[Curve], spectra: &[Curve], resistance: &[Curve]) -> Result<(), PlotError> {
     let mut panels = vec![Panel { y_label: "transfer |H| (dB)", series: series(transfer) }];
     if !spectra.is_empty() {
         panels.push(Panel { y_label: "radiated spectrum (dB)", series: series(spectra) });
+    }
+    if !resistance.is_empty() {
+        panels.push(Panel { y_label: "radiation R·A/(ρc)", series: series(resistance) });
     }
     let height = 360 * panels.len() as u32 + 40;
     stacked_png(path, title, "frequency (Hz)", &panels, 1000, height)
@@ -40,7 +45,7 @@ mod tests {
         let dir = std::env::temp_dir().join("phonate_plot_compare_test");
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("compare.png");
-        compare_png(&p, "two", &[a, b], &[]).unwrap();
+        compare_png(&p, "two", &[a, b], &[], &[]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         // PNG signature.
         assert_eq!(&bytes[..8], &[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]);

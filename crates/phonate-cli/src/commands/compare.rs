@@ -22,6 +22,7 @@ use phonate_core::ac::{self as core_ac, AcPorts};
 use phonate_core::circuit::Circuit;
 use phonate_core::{Graph, LoadOptions};
 use phonate_nodes::radiation::piston::baffled_piston_impedance;
+use phonate_nodes::radiation::sphere::sphere_piston_impedance;
 use phonate_plot::compare::{compare_png, Curve};
 
 #[derive(Args, Debug)]
@@ -107,6 +108,8 @@ struct LoadDeviation {
     kind: String,
     area_cm2: f64,
     rms: f64,
+    /// R·A/(ρc) at 1..=5000 Hz, for the plot.
+    resistance_normalized: Vec<f64>,
 }
 
 /// Z(f) = p/U of one node, through the AC solver: the node alone, driven by a
@@ -141,6 +144,7 @@ fn radiation_deviations(g: &Graph, c: &Circuit) -> Result<Vec<LoadDeviation>, Cl
         let f: Vec<f64> = (1..=DEVIATION_F_MAX_HZ as usize).map(|k| k as f64).collect();
         let z = node_impedance(g, i, area, &f)?;
         let z0 = g.constants.rho_c() / area;
+        let resistance_normalized = z.iter().map(|zi| zi.re / z0).collect();
         let sum: f64 = f
             .iter()
             .zip(&z)
@@ -149,7 +153,7 @@ fn radiation_deviations(g: &Graph, c: &Circuit) -> Result<Vec<LoadDeviation>, Cl
                 ((zi.re - ex.re).hypot(zi.im - ex.im) / z0).powi(2)
             })
             .sum();
-        out.push(LoadDeviation { node: n.name.clone(), kind: n.info.kind.to_string(), area_cm2: area, rms: (sum / f.len() as f64).sqrt() });
+        out.push(LoadDeviation { node: n.name.clone(), kind: n.info.kind.to_string(), area_cm2: area, rms: (sum / f.len() as f64).sqrt(), resistance_normalized });
     }
     Ok(out)
 }
@@ -177,12 +181,14 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let sets = parse_sets(&a.sets)?;
     let vars = variants(a)?;
     let mut results: Vec<VariantResult> = Vec::new();
+    let mut constants = None;
     for v in &vars {
         let duration = (a.transient_s > 0.0).then_some(a.transient_s);
         let opts = LoadOptions { sets: sets.clone(), duration_s: duration, ..Default::default() };
         let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
         let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
         let c = Circuit::build(&g)?;
+        constants.get_or_insert_with(|| g.constants.clone());
         let ports = resolve_ports(&c, a.input.as_deref(), a.output.as_deref())?;
         let ac = analyse(&c, &ports, a.f_max_hz, a.df_hz)?;
         let dev = radiation_deviations(&g, &c)?;
@@ -252,7 +258,26 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     std::fs::write(a.out.join("compare.json"), serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| CliError::Failure(format!("cannot write compare.json: {e}")))?;
     let transfer: Vec<Curve> = vars.iter().zip(&results).map(|(v, r)| Curve { label: v.label.clone(), f_hz: r.0.f_hz.clone(), y_db: r.0.magnitude_db.clone() }).collect();
     let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();
-    compare_png(&a.out.join("compare.png"), "phonate compare", &transfer, &spectra).map_err(|e| CliError::Failure(e.to_string()))?;
+    // Radiation resistance of each load, with the exact baffled piston and the
+    // piston in a 9 cm sphere (tabulated for 1–8 cm²) at the first load's area.
+    let f_dev: Vec<f64> = (1..=DEVIATION_F_MAX_HZ as usize).map(|k| k as f64).collect();
+    let mut resistance: Vec<Curve> = Vec::new();
+    for (v, r) in vars.iter().zip(&results) {
+        for d in &r.1 {
+            resistance.push(Curve { label: format!("{} {}", v.label, d.node), f_hz: f_dev.clone(), y_db: d.resistance_normalized.clone() });
+        }
+    }
+    if let (Some(d), Some(k)) = (results.iter().flat_map(|r| r.1.iter()).next(), &constants) {
+        let z0 = k.rho_c() / d.area_cm2;
+        let exact = f_dev.iter().map(|&f| baffled_piston_impedance(k, d.area_cm2, f).re / z0).collect();
+        resistance.push(Curve { label: format!("exact baffled piston, A = {:.2} cm²", d.area_cm2), f_hz: f_dev.clone(), y_db: exact });
+        let sphere: Vec<(f64, f64)> = f_dev.iter().filter_map(|&f| sphere_piston_impedance(k, d.area_cm2, f).map(|z| (f, z.re / z0))).collect();
+        if !sphere.is_empty() {
+            let (f, y) = sphere.into_iter().unzip();
+            resistance.push(Curve { label: "piston in a 9 cm sphere (table)".into(), f_hz: f, y_db: y });
+        }
+    }
+    compare_png(&a.out.join("compare.png"), "phonate compare", &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
     for (v, (ac, dev, _, _)) in vars.iter().zip(&results) {
         let _ = writeln!(
             out,
