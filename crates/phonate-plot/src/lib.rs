@@ -2,6 +2,7 @@
 //! backend and a bundled DejaVu Sans (no system fonts needed).
 
 pub mod folds;
+pub mod compare;
 pub mod lines;
 
 use std::sync::Once;

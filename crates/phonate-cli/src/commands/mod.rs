@@ -3,6 +3,7 @@
 pub mod ac;
 pub mod animate;
 pub mod check;
+pub mod compare;
 pub mod netlist;
 pub mod nodes;
 pub mod run;
@@ -51,6 +52,8 @@ pub enum Command {
     Nodes(nodes::NodesArgs),
     /// Animate the vocal folds of a kinematic glottis: GIF, PNG frame, glottograms.
     Animate(animate::AnimateArgs),
+    /// Run the same analyses on several graphs (or node kinds) and overlay them.
+    Compare(compare::CompareArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -61,6 +64,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Netlist(a) => netlist::run(&a, out),
         Command::Nodes(a) => nodes::run(&a, out),
         Command::Animate(a) => animate::run(&a, out),
+        Command::Compare(a) => compare::run(&a, out),
     }
 }
 
