@@ -71,6 +71,8 @@ pub struct Transient {
     c_entries: Vec<(u32, u32, f64)>,
     inv_scale: Vec<f64>,
     numeric_general: splu::NumericLu<usize, f64>,
+    /// How often the low-rank reference point was refreshed.
+    pub low_rank_refreshes: u64,
     probe_vals: Vec<f64>,
     probe_base_prev: Vec<f64>,
     /// Newton iterations summed over all steps.
@@ -128,6 +130,7 @@ impl Transient {
             c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             numeric_general: splu::NumericLu::new(),
+            low_rank_refreshes: 0,
             probe_vals: vec![0.0; n_probes],
             probe_base_prev: vec![0.0; n_probes],
             newton_iterations: 0,
@@ -316,7 +319,12 @@ impl Transient {
         if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
             return Ok(false);
         }
-        self.compile_kernel();
+        // The dense compile costs O(m³) once; frequent refreshes use faer's solve.
+        if self.low_rank_refreshes <= 4 {
+            self.compile_kernel();
+        } else {
+            self.compiled = None;
+        }
         let lr = self.low_rank.as_mut().expect("checked above");
         let n = self.n;
         let k = lr.rows.len();
@@ -530,15 +538,26 @@ impl Transient {
                 }
             }
             self.x_prev_step.copy_from_slice(&self.x);
-            match self.newton(t_s, alpha, use_fast) {
-                Ok(()) => {}
-                Err(e) if use_fast => {
-                    // The low-rank Newton failed to converge: retry the step with refactoring.
-                    let _ = e;
-                    self.x.copy_from_slice(&self.x_prev_step);
+            if self.newton(t_s, alpha, use_fast).is_err() {
+                // The reference point of the low-rank update is too far from this
+                // state (the k×k system lost its conditioning, or Newton stalled):
+                // refresh A0 here and retry, then fall back to refactoring.
+                self.x.copy_from_slice(&self.x_prev_step);
+                let mut done = false;
+                if use_fast {
+                    self.low_rank_refreshes += 1;
+                    self.x_iter.copy_from_slice(&self.x);
+                    self.load_nonlinear(t_s);
+                    if self.prepare_low_rank(t_s, alpha)? {
+                        done = self.newton(t_s, alpha, true).is_ok();
+                    }
+                    if !done {
+                        self.x.copy_from_slice(&self.x_prev_step);
+                    }
+                }
+                if !done {
                     self.newton(t_s, alpha, false)?;
                 }
-                Err(e) => return Err(e),
             }
             // Storage terms at the accepted point, for the history.
             self.x_iter.copy_from_slice(&self.x);

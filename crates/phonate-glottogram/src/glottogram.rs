@@ -166,6 +166,80 @@ pub fn minimum_area_cm2(kin: &impl FoldDisplacement, grid: &Grid, t_s: f64) -> f
     best
 }
 
+/// A grid precomputed for a single-harmonic motion ξ = s + a·sin(ωt − θ):
+/// per point s, a·cos θ and a·sin θ, so ξ(t) = s + sin ωt·(a cos θ) − cos ωt·(a sin θ)
+/// costs two multiply-adds, and all three areas come from one pass. It gives
+/// the same values as [`areas_at`] (to rounding; a test checks 1e-12).
+pub struct GridEvaluator {
+    n_length: usize,
+    n_depth: usize,
+    omega: f64,
+    dy_cm: f64,
+    thickness_cm: f64,
+    s: Vec<f64>,
+    ac: Vec<f64>,
+    as_: Vec<f64>,
+    z_weight: Vec<f64>,
+    contact: ContactCorrection,
+    levels: std::cell::RefCell<Vec<f64>>,
+}
+
+impl GridEvaluator {
+    /// None when the motion has no single-harmonic form.
+    pub fn new(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection) -> Option<GridEvaluator> {
+        let (l, th) = (kin.length_cm(), kin.thickness_cm());
+        let n = grid.n_length * grid.n_depth;
+        let (mut s, mut ac, mut as_) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for j in 0..grid.n_length {
+            for k in 0..grid.n_depth {
+                let (st, a, theta) = kin.harmonic_cm(grid.y_cm(l, j), grid.z_cm(th, k))?;
+                s.push(st);
+                ac.push(a * theta.cos());
+                as_.push(a * theta.sin());
+            }
+        }
+        Some(GridEvaluator {
+            n_length: grid.n_length,
+            n_depth: grid.n_depth,
+            omega: 2.0 * std::f64::consts::PI * kin.f0_hz(),
+            dy_cm: l / grid.n_length as f64,
+            thickness_cm: th,
+            s,
+            ac,
+            as_,
+            z_weight: (0..grid.n_depth).map(|k| grid.z_weight(k)).collect(),
+            contact: *contact,
+            levels: std::cell::RefCell::new(vec![0.0; grid.n_depth]),
+        })
+    }
+
+    /// The three areas at `t_s`; allocation-free.
+    pub fn areas_at(&self, t_s: f64) -> AreasAt {
+        let (sn, cs) = (self.omega * t_s).sin_cos();
+        let mut levels = self.levels.borrow_mut();
+        levels.iter_mut().for_each(|v| *v = 0.0);
+        let (mut projected, mut contact_sum) = (0.0, 0.0);
+        for j in 0..self.n_length {
+            let row = j * self.n_depth;
+            let mut xi_min = f64::INFINITY;
+            for k in 0..self.n_depth {
+                let i = row + k;
+                let xi = self.s[i] + sn * self.ac[i] - cs * self.as_[i];
+                xi_min = xi_min.min(xi);
+                contact_sum += self.contact.weight(xi) * self.z_weight[k];
+                levels[k] += 2.0 * xi.max(0.0);
+            }
+            projected += 2.0 * xi_min.max(0.0);
+        }
+        let minimum = levels.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+        AreasAt {
+            projected_area_cm2: projected * self.dy_cm,
+            minimum_area_cm2: minimum * self.dy_cm,
+            contact_area_cm2: contact_sum * self.dy_cm * self.thickness_cm,
+        }
+    }
+}
+
 /// All three areas at `t_s`.
 pub fn areas_at(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, t_s: f64) -> AreasAt {
     let (projected_area_cm2, contact_area_cm2) = projected_and_contact_cm2(kin, grid, contact, t_s);
@@ -236,4 +310,30 @@ pub fn contact_area_waveform_cm2(kin: &impl FoldDisplacement, grid: &Grid, conta
 /// The EGG (A10.7.3.1) sampled over `s`.
 pub fn egg_waveform(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection, egg: &EggParams, s: &Sampling) -> Vec<f64> {
     contact_area_waveform_cm2(kin, grid, contact, s).into_iter().map(|c| egg.egg(c)).collect()
+}
+
+#[cfg(test)]
+mod evaluator_tests {
+    use super::*;
+    use crate::kinematics::{FoldKinematics, RibbonParams, TitzeParams};
+
+    #[test]
+    fn when_grid_precomputed_expect_same_areas_as_pointwise_evaluation() {
+        let ribbon = FoldKinematics::ChildersWu(RibbonParams { f0_hz: 130.0, xi_m_cm: 0.1, qa: 0.1, qs: 0.8, phi_v_rad: 1.0, phi_h_rad: 0.4, phi_m_rad: 0.785, length_cm: 1.4, thickness_cm: 0.3 });
+        let titze = FoldKinematics::Titze1984(TitzeParams { f0_hz: 100.0, xi_m_cm: 0.12, qa: 0.2, qs: 1.0, qb: 0.5, qp: 0.2, length_cm: 1.4, thickness_cm: 0.3 });
+        for kin in [ribbon, titze] {
+            for contact in [ContactCorrection::None, ContactCorrection::Incompressible { boundary_cm: 0.1 }] {
+                let grid = Grid { n_length: 17, n_depth: 9 };
+                let e = GridEvaluator::new(&kin, &grid, &contact).unwrap();
+                for i in 0..200 {
+                    let t = i as f64 * 3.7e-5;
+                    let (a, b) = (areas_at(&kin, &grid, &contact, t), e.areas_at(t));
+                    // Same sums in the same order; sin(ωt − θ) expanded: rounding only.
+                    for (x, y) in [(a.projected_area_cm2, b.projected_area_cm2), (a.minimum_area_cm2, b.minimum_area_cm2), (a.contact_area_cm2, b.contact_area_cm2)] {
+                        assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{x} vs {y}");
+                    }
+                }
+            }
+        }
+    }
 }

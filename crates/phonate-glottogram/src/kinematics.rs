@@ -43,6 +43,13 @@ pub trait FoldDisplacement {
     fn thickness_cm(&self) -> f64;
     /// Vibration frequency f, Hz (one cycle lasts 1/f).
     fn f0_hz(&self) -> f64;
+    /// The motion at (y, z) as ξ = s + a·sin(2πf·t − θ), returned as (s, a, θ)
+    /// in cm, cm, rad, when the model has that single-harmonic form (both the
+    /// Childers–Wu and Titze models do); lets a grid be evaluated with two
+    /// multiply-adds per point ([`crate::glottogram::GridEvaluator`]).
+    fn harmonic_cm(&self, _y_cm: f64, _z_cm: f64) -> Option<(f64, f64, f64)> {
+        None
+    }
 }
 
 /// The Childers–Wu ribbon model, Childers Fig. A10.30(b):
@@ -130,6 +137,12 @@ impl FoldDisplacement for RibbonParams {
         let phase = 2.0 * PI * self.f0_hz * t_s - self.phi_v_rad * v - self.phi_h_rad * u - self.phi_m_rad;
         self.xi_m_cm * (static_part + (PI * u).sin() * phase.sin())
     }
+    fn harmonic_cm(&self, y_cm: f64, z_cm: f64) -> Option<(f64, f64, f64)> {
+        let u = y_cm / self.length_cm;
+        let v = z_cm / self.thickness_cm;
+        let s = self.xi_m_cm * (1.0 - u) * (self.qa + self.qs - self.qs * v);
+        Some((s, self.xi_m_cm * (PI * u).sin(), self.phi_v_rad * v + self.phi_h_rad * u + self.phi_m_rad))
+    }
     fn length_cm(&self) -> f64 {
         self.length_cm
     }
@@ -199,6 +212,12 @@ impl FoldDisplacement for TitzeParams {
         // d = 2A(h0 + h1) is the glottal width; one fold moves by half of it.
         self.xi_m_cm * (h0 + h1)
     }
+    fn harmonic_cm(&self, y_cm: f64, z_cm: f64) -> Option<(f64, f64, f64)> {
+        let u = y_cm / self.length_cm;
+        let v = z_cm / self.thickness_cm;
+        let h0 = (self.qa + (self.qs - 4.0 * self.qb * v) * (1.0 - v)) * (1.0 - u);
+        Some((self.xi_m_cm * h0, self.xi_m_cm * (PI * u).sin(), 2.0 * PI * self.qp * v))
+    }
     fn length_cm(&self) -> f64 {
         self.length_cm
     }
@@ -222,6 +241,12 @@ impl FoldDisplacement for FoldKinematics {
         match self {
             FoldKinematics::ChildersWu(p) => p.displacement_cm(y_cm, z_cm, t_s),
             FoldKinematics::Titze1984(p) => p.displacement_cm(y_cm, z_cm, t_s),
+        }
+    }
+    fn harmonic_cm(&self, y_cm: f64, z_cm: f64) -> Option<(f64, f64, f64)> {
+        match self {
+            FoldKinematics::ChildersWu(p) => p.harmonic_cm(y_cm, z_cm),
+            FoldKinematics::Titze1984(p) => p.harmonic_cm(y_cm, z_cm),
         }
     }
     fn length_cm(&self) -> f64 {

@@ -28,6 +28,8 @@ pub struct RunOutput {
     pub steps: u64,
     pub wall_time_s: f64,
     pub newton_iterations: u64,
+    /// Refreshes of the low-rank fast path's reference factorization.
+    pub low_rank_refreshes: u64,
     /// (probe name, unit, audio, samples)
     pub probes: Vec<(String, String, bool, Vec<f64>)>,
     /// node → metadata
@@ -81,6 +83,7 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
         steps,
         wall_time_s: wall,
         newton_iterations: tr.newton_iterations,
+        low_rank_refreshes: tr.low_rank_refreshes,
         probes,
         metadata,
     })
@@ -105,6 +108,7 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
         "wall_time_s": r.wall_time_s,
         "realtime_factor": if r.wall_time_s > 0.0 { r.duration_s / r.wall_time_s } else { f64::INFINITY },
         "newton_iterations_per_step": r.newton_iterations as f64 / r.steps.max(1) as f64,
+        "low_rank_refreshes": r.low_rank_refreshes,
         "probes": probes,
         "nodes": nodes,
     });

@@ -13,10 +13,15 @@ use std::f64::consts::PI;
 use phonate_core::element::{Element, Entry, Load, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use phonate_glottogram::glottogram::GridEvaluator;
 use phonate_glottogram::{areas_at, AreasAt, ContactCorrection, EggParams, FoldDisplacement, FoldKinematics, Grid, RibbonParams, TitzeParams};
 use serde::{Deserialize, Serialize};
 
-use super::orifice::{orifice_terms, OrificeGeometry};
+use super::orifice::{orifice_terms, positive_area, OrificeGeometry};
+
+/// Area below which the flow row is scaled by (A/A_ref)³, cm² (a tenth of a
+/// typical open glottis).
+const ROW_SCALE_AREA_CM2: f64 = 0.01;
 
 /// Which displacement function moves the folds.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -275,6 +280,7 @@ impl NodeSpec for RibbonGlottisSpec {
             w: Unknown::GROUND,
             e: None,
             cache: Cell::new((f64::NAN, AreasAt::default())),
+            evaluator: GridEvaluator::new(&kin, &grid, &contact),
         }))
     }
 }
@@ -306,6 +312,8 @@ pub struct RibbonGlottis {
     /// Areas at the last time asked for: Newton loads and the probes of one
     /// step share one grid evaluation.
     cache: Cell<(f64, AreasAt)>,
+    /// The grid precomputed for the single-harmonic motion (two multiply-adds per point).
+    evaluator: Option<GridEvaluator>,
 }
 
 impl RibbonGlottis {
@@ -314,7 +322,10 @@ impl RibbonGlottis {
         if t == t_s {
             return a;
         }
-        let a = areas_at(&self.kin, &self.grid, &self.contact, t_s);
+        let a = match &self.evaluator {
+            Some(e) => e.areas_at(t_s),
+            None => areas_at(&self.kin, &self.grid, &self.contact, t_s),
+        };
         self.cache.set((t_s, a));
         a
     }
@@ -345,9 +356,7 @@ impl Element for RibbonGlottis {
         // w − dU/dt = 0.
         s.g(e.w_w, 1.0);
         s.c(e.w_u, -1.0);
-        // Flow row: … − p_in + p_out.
-        s.g(e.u_in, -1.0);
-        s.g(e.u_out, 1.0);
+        // The flow row is stamped whole in `load` (it is scaled by the area).
     }
     fn is_nonlinear(&self) -> bool {
         true
@@ -357,10 +366,18 @@ impl Element for RibbonGlottis {
         let a = self.areas(ctx.t_s()).minimum_area_cm2;
         let (u, w) = (ctx.x(self.u), ctx.x(self.w));
         let o = orifice_terms(&self.geometry, u, a, a);
-        // Δp(U, A) + L_g(A)·w (the −p_in + p_out part is linear).
-        ctx.f(self.u, o.dp + o.inertance * w);
-        ctx.df(e.u_u, o.ddp_du);
-        ctx.df(e.u_w, o.inertance);
+        // The row Δp(U, A) + L_g(A)·w − p_in + p_out = 0 is multiplied by
+        // σ = A⁺³/(A⁺³ + A_ref³), a function of time only (the area is
+        // prescribed): the same equation, but its Jacobian stays O(1) from open
+        // to closed (the viscous term alone grows as 1/A³), which keeps the
+        // solver's low-rank update well conditioned through closure.
+        let ap = positive_area(a).0;
+        let sigma = ap.powi(3) / (ap.powi(3) + ROW_SCALE_AREA_CM2.powi(3));
+        ctx.f(self.u, sigma * (o.dp + o.inertance * w - ctx.x(self.p_in) + ctx.x(self.p_out)));
+        ctx.df(e.u_u, sigma * o.ddp_du);
+        ctx.df(e.u_w, sigma * o.inertance);
+        ctx.df(e.u_in, -sigma);
+        ctx.df(e.u_out, sigma);
     }
     fn outputs(&self) -> Vec<OutputInfo> {
         vec![
