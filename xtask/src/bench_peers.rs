@@ -1,0 +1,183 @@
+//! `cargo xtask bench-peers`: phonate beside the simulators a user would pick
+//! instead, timed in one run on this machine (ratios, not absolute numbers):
+//! (a) ngspice on `phonate netlist graphs/vowel_a_tract.ron` with the same fixed
+//! step, (b) Praat's articulatory synthesis of a 1 s sustained vowel (Create
+//! Speaker, Create Artword, To Sound), (c) VocalTractLab's two-mass synthesis of
+//! 1 s of /a/ (PyPI `vocaltractlab-cython`). Praat and VocalTractLab run other
+//! models, so the comparison is the job (1 s of a sustained vowel), not the
+//! circuit. Missing peers are installed (apt-get, a venv under target/peers).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+
+const RUNS: usize = 3;
+
+fn sh(cmd: &mut Command) -> Result<String> {
+    let out = cmd.output().with_context(|| format!("cannot start {cmd:?}"))?;
+    if !out.status.success() {
+        bail!("{cmd:?} failed: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr))
+}
+
+fn have(tool: &str) -> bool {
+    Command::new("sh").arg("-c").arg(format!("command -v {tool}")).output().map(|o| o.status.success()).unwrap_or(false)
+}
+
+fn apt_install(pkg: &str) -> Result<()> {
+    eprintln!("installing {pkg} with apt-get");
+    sh(Command::new("apt-get").arg("update").arg("-qq"))?;
+    sh(Command::new("apt-get").args(["install", "-y", "-qq", pkg]).env("DEBIAN_FRONTEND", "noninteractive"))?;
+    Ok(())
+}
+
+fn min_time(mut f: impl FnMut() -> Result<f64>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..RUNS {
+        best = best.min(f()?);
+    }
+    Ok(best)
+}
+
+/// phonate's own wall time per audio second (summary.json, solver loop only).
+fn phonate(root: &Path, graph: &str, dir: &Path) -> Result<f64> {
+    let bin = root.join("target/release/phonate");
+    min_time(|| {
+        let out = dir.join(graph.replace(".ron", ""));
+        sh(Command::new(&bin).args(["run", &format!("graphs/{graph}"), "--out", out.to_str().unwrap(), "--duration-s", "1"]).current_dir(root))?;
+        let s: String = std::fs::read_to_string(out.join("summary.json"))?;
+        let wall = s.split("\"wall_time_s\":").nth(1).and_then(|r| r.split([',', '\n']).next()).and_then(|v| v.trim().parse::<f64>().ok()).context("no wall_time_s")?;
+        Ok(wall)
+    })
+}
+
+/// ngspice on the exported netlist, a fixed 1/44100 s step over 1 s. The source
+/// becomes a SIN (a PWL would add a breakpoint, and a step cut, per sample).
+fn ngspice(root: &Path, dir: &Path) -> Result<f64> {
+    if !have("ngspice") {
+        apt_install("ngspice")?;
+    }
+    let text = sh(Command::new(root.join("target/release/phonate")).args(["netlist", "graphs/vowel_a_tract.ron"]).current_dir(root))?;
+    let body: String = text.lines().take_while(|l| !l.starts_with(".options")).filter(|l| !l.starts_with("* measures")).map(|l| {
+        if l.starts_with("Iglottis") {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            format!("{} {} {} SIN(0 250 120)\n", f[0], f[1], f[2])
+        } else {
+            format!("{l}\n")
+        }
+    }).collect();
+    let dt = 1.0 / 44100.0;
+    let deck = format!("{body}.options method=trap trtol=1e9 noinit\n.control\ntran {dt:.17e} 1 0 {dt:.17e} uic\nquit\n.endc\n.end\n");
+    std::fs::write(dir.join("vowel_a.cir"), deck)?;
+    min_time(|| {
+        let t = Instant::now();
+        let _ = Command::new("ngspice").args(["-b", "vowel_a.cir"]).current_dir(dir).output()?;
+        Ok(t.elapsed().as_secs_f64())
+    })
+}
+
+const PRAAT_SCRIPT: &str = r#"# Praat articulatory synthesis of 1 s of a sustained vowel; prints the synthesis time.
+speaker = Create Speaker: "speaker", "Female", "2"
+artword = Create Artword: "vowel", 1.0
+Set target: 0.0, 0.1, "Lungs"
+Set target: 0.02, 0.0, "Lungs"
+Set target: 1.0, 0.0, "Lungs"
+Set target: 0.0, 0.5, "Interarytenoid"
+Set target: 1.0, 0.5, "Interarytenoid"
+Set target: 0.0, 0.4, "Hyoglossus"
+Set target: 1.0, 0.4, "Hyoglossus"
+selectObject: speaker, artword
+t0 = stopwatch
+To Sound: 22050, 25, 36, 0, 0, 0, 0, 0, 0, 0, 0
+t = stopwatch
+writeInfoLine: "synth_seconds=", fixed$(t, 4)
+"#;
+
+fn praat(dir: &Path) -> Result<f64> {
+    if !have("praat") {
+        apt_install("praat")?;
+    }
+    std::fs::write(dir.join("vowel.praat"), PRAAT_SCRIPT)?;
+    min_time(|| {
+        let out = sh(Command::new("praat").args(["--run", "vowel.praat"]).current_dir(dir))?;
+        out.split("synth_seconds=").nth(1).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok()).context("praat printed no synth_seconds")
+    })
+}
+
+const VTL_SCRIPT: &str = r#"# VocalTractLab two-mass synthesis of 1 s of /a/ at 120 Hz; prints the best time.
+import os, re, sys, tempfile, time
+import numpy as np
+import vocaltractlab_cython as vtl
+import vocaltractlab_cython.VocalTractLabApi as api
+text = open(api.DEFAULT_SPEAKER_PATH).read()
+text = re.sub(r'(<glottis_model type="([^"]+)" selected=")(\d)(")',
+              lambda m: m.group(1) + ('1' if m.group(2) == 'Two-mass model' else '0') + m.group(4), text)
+path = os.path.join(tempfile.mkdtemp(), 'twomass.speaker')
+open(path, 'w').write(text)
+api._close(); api._initialize(path)
+k = vtl.get_constants()
+frames = int(round(1.0 * k['sr_audio'] / k['n_samples_per_state'])) + 1
+tract = vtl.get_shape('a', params='tract')
+glottis = vtl.get_shape('modal', params='glottis')
+names = [d['name'] for d in vtl.get_param_info('glottis')]
+glottis[names.index('F0')] = 120.0
+best = min((lambda t0: (vtl.synth_block(np.tile(tract, (frames, 1)), np.tile(glottis, (frames, 1)), state_samples=k['n_samples_per_state']), time.perf_counter() - t0)[1])(time.perf_counter()) for _ in range(int(sys.argv[1])))
+print(f"synth_seconds={best:.4f}")
+"#;
+
+fn vtl(root: &Path, dir: &Path) -> Result<f64> {
+    let venv = root.join("target/peers/venv");
+    let py = venv.join("bin/python");
+    if !py.exists() {
+        eprintln!("installing vocaltractlab-cython into {}", venv.display());
+        sh(Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
+        sh(Command::new(venv.join("bin/pip")).args(["install", "-q", "vocaltractlab-cython", "numpy"]))?;
+    }
+    std::fs::write(dir.join("vtl_twomass.py"), VTL_SCRIPT)?;
+    let out = sh(Command::new(&py).args(["vtl_twomass.py", &RUNS.to_string()]).current_dir(dir))?;
+    out.split("synth_seconds=").nth(1).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok()).context("VTL printed no synth_seconds")
+}
+
+pub fn run(root: &Path) -> Result<()> {
+    sh(Command::new("cargo").args(["build", "--release", "-p", "phonate-cli"]).current_dir(root))?;
+    let dir: PathBuf = root.join("target/peers");
+    std::fs::create_dir_all(&dir)?;
+    let mut rows: Vec<(String, String, Result<f64>)> = Vec::new();
+    let ph_tract = phonate(root, "vowel_a_tract.ron", &dir);
+    let glottis_graph = ["two_mass_a.ron", "ribbon_a.ron"].into_iter().find(|g| root.join("graphs").join(g).exists());
+    let ph_voice = glottis_graph.map(|g| (g, phonate(root, g, &dir)));
+    rows.push(("phonate".into(), "vowel_a_tract.ron (44 sections, pulse train)".into(), ph_tract));
+    if let Some((g, t)) = ph_voice {
+        rows.push(("phonate".into(), format!("{g} (self-contained voice)"), t));
+    }
+    rows.push(("ngspice".into(), "netlist of vowel_a_tract.ron, fixed 1/44100 s".into(), ngspice(root, &dir)));
+    rows.push(("Praat".into(), "articulatory synthesis, Female, 2 masses, 1 s".into(), praat(&dir)));
+    rows.push(("VocalTractLab".into(), "two-mass synthesis of /a/, 1 s".into(), vtl(root, &dir)));
+    println!("{:<14} {:<52} {:>14}", "tool", "job (1 s of audio)", "s per audio s");
+    for (tool, job, t) in &rows {
+        match t {
+            Ok(v) => println!("{tool:<14} {job:<52} {v:>14.4}"),
+            Err(e) => println!("{tool:<14} {job:<52} {:>14}   ({e:#})", "failed"),
+        }
+    }
+    let get = |i: usize| rows.get(i).and_then(|r| r.2.as_ref().ok().copied());
+    let voice_idx = if rows.len() == 5 { Some(1) } else { None };
+    let peer = |name: &str| rows.iter().find(|r| r.0 == name).and_then(|r| r.2.as_ref().ok().copied());
+    println!();
+    if let (Some(p), Some(n)) = (get(0), peer("ngspice")) {
+        println!("ngspice / phonate on the same tract netlist and step: {:.0}x", n / p);
+    }
+    let voice = voice_idx.and_then(get).or(get(0));
+    for peer_name in ["Praat", "VocalTractLab"] {
+        if let (Some(p), Some(v)) = (voice, peer(peer_name)) {
+            println!("{peer_name} / phonate (1 s of a sustained vowel): {:.0}x", v / p);
+        }
+    }
+    if let Some(p) = voice {
+        println!("phonate real-time factor (voice job): {:.1}x faster than real time", 1.0 / p);
+    }
+    Ok(())
+}
