@@ -2,3 +2,5 @@
 //! self-oscillating and kinematic glottis nodes built on it.
 
 pub mod orifice;
+pub mod one_mass;
+pub mod two_mass;
