@@ -4,5 +4,6 @@
 
 pub mod resonance;
 pub mod spectrum;
+pub mod voice;
 
 pub use resonance::{resonances, Resonance};

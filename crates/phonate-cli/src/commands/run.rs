@@ -134,10 +134,73 @@ pub fn write_outputs(r: &RunOutput, dir: &Path, extra: Map<String, Value>) -> Re
     Ok(s)
 }
 
+/// The node whose probes feed the `voice` metrics of summary.json.
+pub const GLOTTIS_NODE: &str = "glottis";
+
+/// The `voice` object of summary.json (DESIGN.md), measured on the last half of
+/// the run, when the graph has a node named [`GLOTTIS_NODE`] with a probe of its
+/// `flow` output. The open quotient uses its `min_area` probe (else the smaller
+/// of `ag1`/`ag2`, else the flow); `phase_lag_deg` needs `ag1` and `ag2` probes.
+/// Without a sustained oscillation `f0_hz` and the per-period measures are null.
+pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
+    use phonate_analysis::voice;
+    let probe_of = |output: &str| g.probes.iter().find(|p| p.node == GLOTTIS_NODE && p.output == output).and_then(|p| r.probe(&p.name));
+    let flow_all = probe_of("flow")?;
+    let half = |x: &[f64]| x[x.len() / 2..].to_vec();
+    let flow = half(flow_all);
+    let (ag1, ag2) = (probe_of("ag1").map(half), probe_of("ag2").map(half));
+    let area = match (probe_of("min_area").map(half), &ag1, &ag2) {
+        (Some(a), _, _) => Some(a),
+        (None, Some(a), Some(b)) => Some(a.iter().zip(b).map(|(x, y)| x.min(*y)).collect()),
+        (None, Some(a), None) | (None, None, Some(a)) => Some(a.clone()),
+        _ => None,
+    };
+    let peak_flow = flow.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    // A sustained oscillation must modulate the flow by 5% of its peak (+1 cm³/s):
+    // the decaying tract ripple over a static glottis stays far below that.
+    let min_pp = 0.05 * peak_flow.abs() + 1.0;
+    let fs = r.sample_rate_hz;
+    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
+    let mut v = json!({
+        "f0_hz": null, "open_quotient": null, "speed_quotient": null,
+        "peak_flow_cm3_s": num(Some(peak_flow)), "max_flow_declination": null, "phase_lag_deg": null,
+        "steady_from_s": (flow_all.len() / 2) as f64 / fs,
+    });
+    if let Some(p) = voice::periods(&flow, min_pp) {
+        let oq = match &area {
+            Some(a) => voice::open_quotient(a, &p, 0.01),
+            None => {
+                let base = flow.iter().cloned().fold(f64::INFINITY, f64::min);
+                voice::open_quotient(&flow.iter().map(|x| x - base).collect::<Vec<_>>(), &p, 0.01)
+            }
+        };
+        v["f0_hz"] = num(Some(fs / p.period_samples));
+        v["open_quotient"] = num(Some(oq));
+        v["speed_quotient"] = num(voice::speed_quotient(&flow, &p, 0.01));
+        v["peak_flow_cm3_s"] = num(Some(voice::peak(&flow, &p)));
+        v["max_flow_declination"] = num(Some(voice::max_flow_declination(&flow, &p, fs)));
+        if let (Some(a), Some(b)) = (&ag1, &ag2) {
+            // Identical edges (a one-mass glottis) have no lag by construction.
+            let lag = if a == b { 0.0 } else { voice::phase_lag_deg(a, b, &p) };
+            v["phase_lag_deg"] = num(Some(lag));
+        }
+    }
+    Some(v)
+}
+
+/// Extra summary.json keys of a run of `g` (the `voice` object when there is a glottis).
+pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
+    let mut m = Map::new();
+    if let Some(v) = voice_summary(g, r) {
+        m.insert("voice".into(), v);
+    }
+    m
+}
+
 pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
     let r = simulate(&g, true)?;
-    let s = write_outputs(&r, &a.out, Map::new())?;
+    let s = write_outputs(&r, &a.out, summary_extra(&g, &r))?;
     let _ = writeln!(
         out,
         "{}: {} steps ({:.3} s at {} Hz) in {:.3} s wall, {:.1}x real time -> {}",

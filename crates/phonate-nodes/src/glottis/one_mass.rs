@@ -234,7 +234,9 @@ mod tests {
     fn when_differentiating_one_mass_residual_expect_central_differences() {
         let k = phonate_core::PhysicalConstants::default();
         let mut g = OneMassSpec::default().build_glottis(&ctx_with_tract(&k, &[None, Some(5.0)])).unwrap();
-        for contact in [false, true] {
+        for (lag, contact) in [(false, false), (false, true), (true, false), (true, true)] {
+            g.lag_areas = lag;
+            g.area_prev_cm2 = [0.04; 2];
             g.contact = [contact; 2];
             for s in [[7845.0, 300.0, 250.0, 0.02, 15.0, 0.0, 0.0], [7845.0, -50.0, -3.0, -0.03, -4.0, 0.0, 0.0]] {
                 check_jacobian(&g, &s);

@@ -200,6 +200,10 @@ pub struct MassGlottis {
     pub geometry: OrificeGeometry,
     /// Contact flags of the previous accepted step (lagged, see the module docs).
     pub contact: [bool; 2],
+    /// Raw areas (A_g1, A_g2) of the previous accepted step, cm².
+    pub area_prev_cm2: [f64; 2],
+    /// Whether the glottal elements use the previous step's areas (IF72 eq. 18).
+    pub lag_areas: bool,
     unknowns: [Unknown; N_LOCAL],
     entries: Vec<(usize, usize, Entry)>,
     kind: &'static str,
@@ -207,7 +211,7 @@ pub struct MassGlottis {
 
 impl MassGlottis {
     pub fn new(kind: &'static str, params: FoldParams, geometry: OrificeGeometry) -> Self {
-        let mut g = MassGlottis { params, geometry, contact: [false; 2], unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), kind };
+        let mut g = MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), kind };
         g.reset_contact();
         g
     }
@@ -217,6 +221,7 @@ impl MassGlottis {
         for j in 0..2 {
             self.contact[j] = self.params.rest_area_cm2[j] <= 0.0;
         }
+        self.area_prev_cm2 = if self.params.n_masses == 2 { self.params.rest_area_cm2 } else { [self.params.rest_area_cm2[0]; 2] };
     }
 
     /// Number of local unknowns (5 for one mass, 7 for two).
@@ -255,12 +260,14 @@ impl MassGlottis {
         let (ps, p1, u) = (s[IN], s[OUT], s[U]);
         let x1 = s[X1];
         let x2 = if two { s[X2] } else { x1 };
-        let (a1_raw, a2_raw) = self.areas(x1, x2);
+        let (a1_raw, a2_raw) = if self.lag_areas { (self.area_prev_cm2[0], self.area_prev_cm2[1]) } else { self.areas(x1, x2) };
+        // Lagged areas do not depend on this step's displacements.
+        let slope = if self.lag_areas { 0.0 } else { 2.0 * p.length_cm };
         // The air sees max(A, 0): beyond contact the flow law stays at its closed
         // value A⁺(0) = ε/2 instead of following A⁺(A) → ε²/(4|A|), whose 1/A⁺³
         // viscous term would reach 1e30 and ruin the conditioning of the step.
-        let (a1, da1) = if a1_raw > 0.0 { (a1_raw, 2.0 * p.length_cm) } else { (0.0, 0.0) };
-        let (a2, da2) = if a2_raw > 0.0 { (a2_raw, 2.0 * p.length_cm) } else { (0.0, 0.0) };
+        let (a1, da1) = if a1_raw > 0.0 { (a1_raw, slope) } else { (0.0, 0.0) };
+        let (a2, da2) = if a2_raw > 0.0 { (a2_raw, slope) } else { (0.0, 0.0) };
         // Columns of A1 and A2 (both x1 for one mass).
         let (c_a1, c_a2) = (X1, if two { X2 } else { X1 });
 
@@ -404,6 +411,8 @@ impl Element for MassGlottis {
         let s = self.state(view);
         let x2 = if self.params.n_masses == 2 { s[X2] } else { s[X1] };
         self.contact = [s[X1] <= self.params.x_min_cm(0), x2 <= self.params.x_min_cm(if self.params.n_masses == 2 { 1 } else { 0 })];
+        let (a1, a2) = self.areas(s[X1], x2);
+        self.area_prev_cm2 = [a1, a2];
     }
     fn reset(&mut self) {
         self.reset_contact();
@@ -777,10 +786,14 @@ pub(crate) mod tests {
             [7000.0, 900.0, -30.0, 0.01, -20.0, 0.03, 5.0],
             [7845.0, -200.0, 5.0, -0.025, -3.0, 0.004, 12.0],
         ];
-        for contact in [[false, false], [true, false], [false, true], [true, true]] {
-            g.contact = contact;
-            for s in &states {
-                check_jacobian(&g, s);
+        for lag in [false, true] {
+            g.lag_areas = lag;
+            g.area_prev_cm2 = [0.07, 0.03];
+            for contact in [[false, false], [true, false], [false, true], [true, true]] {
+                g.contact = contact;
+                for s in &states {
+                    check_jacobian(&g, s);
+                }
             }
         }
     }
