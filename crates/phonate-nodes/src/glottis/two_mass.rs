@@ -47,13 +47,26 @@
 //! trapezoidal rule, carries an undamped (−1)ⁿ mode that L_g ∝ 1/A amplifies into
 //! a divergence at the first closure (observed: p_out → 1e19 dyn/cm² at 17.5 ms).
 //!
-//! **Lagging decision.** The contact flags (x_j ≤ x_jmin), and with them the
-//! damping ratio switch and the closure table of the driving pressures, are
-//! evaluated at the previous accepted step, as IF72 themselves evaluate the
-//! glottal elements with previous-sample areas (eq. 18, p.1247). This keeps the
-//! residual smooth within a step, so Newton never chatters across a switch. The
-//! contact *spring* is not lagged: its force is continuous at x_jmin (only its
-//! slope jumps, by h_j ≪ m_j/Δt²), so it is evaluated at the current iterate.
+//! **Lagging decision.** Two things are evaluated at the previous accepted
+//! step, as IF72 themselves do (glottal elements from previous-sample areas,
+//! eq. 18, p.1247):
+//! 1. the contact flags (x_j ≤ x_jmin), and with them the damping-ratio switch
+//!    and the closure table of the driving pressures;
+//! 2. the areas inside the glottal elements (R_c, R_v, R_12, R_e, L_g and the
+//!    coefficients of P_m1, P_m2).
+//!
+//! U, x_j, v_j and the tract pressures remain unknowns of one Newton solve, so
+//! the flow responds within the step to the pressures and the masses to the flow;
+//! only the area-dependence of the coefficients is one sample (22.7 µs at
+//! 44.1 kHz) late. Reason for 2: with current areas, the step in which an edge
+//! closes extrapolates R_v ∝ 1/A³ across A = 0; the Newton iterate of U
+//! overshoots, R_v·U in P_m becomes ~1e17 dyn/cm² and Newton cycles (observed on
+//! `two_mass_a.ron` at 33.7 ms). On `two_mass_schwa.ron`, where both variants
+//! run, F0 differs by 0.2% (166.4 vs 166.0 Hz) and the duty ratio by 0.003.
+//! The current-area variant stays available as [`MassGlottis::lag_areas`] = false
+//! (its Jacobian is tested too). The contact *spring* is not lagged: its force is
+//! continuous at x_jmin (only its slope jumps, by h_j ≪ m_j/Δt²), so it is
+//! evaluated at the current iterate.
 //!
 //! # Tension parameter Q (IF72 p.1259–1260, REFERENCE §2.9)
 //!
