@@ -104,16 +104,19 @@ pub fn speed_quotient(flow: &[f64], p: &Periods, level: f64) -> Option<f64> {
         if b <= a {
             continue;
         }
-        let k = a + flow[a..b].iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)).map(|(i, _)| i)?;
-        peaks.push(k);
+        if let Some((i, _)) = flow[a..b].iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)) {
+            peaks.push(a + i);
+        }
     }
     let mut ratios = Vec::new();
     for w in peaks.windows(3) {
         let (prev, k, next) = (w[0], w[1], w[2]);
         let base = flow[prev..next].iter().cloned().fold(f64::INFINITY, f64::min);
         let thr = base + level * (flow[k] - base);
-        let rise = (prev..k).rev().find(|&i| flow[i] <= thr)?;
-        let fall = (k..next).find(|&i| flow[i] <= thr)?;
+        // A pulse that never falls to the level (a ripple peak) is skipped.
+        let (Some(rise), Some(fall)) = ((prev..k).rev().find(|&i| flow[i] <= thr), (k..next).find(|&i| flow[i] <= thr)) else {
+            continue;
+        };
         if fall > k && k > rise {
             ratios.push((k - rise) as f64 / (fall - k) as f64);
         }
