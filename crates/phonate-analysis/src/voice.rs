@@ -170,6 +170,34 @@ pub fn phase_lag_deg(lower: &[f64], upper: &[f64], p: &Periods) -> f64 {
     }
 }
 
+/// A magnitude spectrogram: `db[frame][bin]` at `times_s[frame]`, `freqs_hz[bin]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spectrogram {
+    pub times_s: Vec<f64>,
+    pub freqs_hz: Vec<f64>,
+    pub db: Vec<Vec<f64>>,
+}
+
+/// Short-time spectrum with a Hann window of `window_s` every `hop_s`, bins up to
+/// `f_max_hz`. A wideband spectrogram (formants, not harmonics) uses a window
+/// shorter than one glottal period, e.g. 4 ms (≈ 360 Hz resolution with Hann).
+pub fn spectrogram(x: &[f64], sample_rate_hz: f64, window_s: f64, hop_s: f64, f_max_hz: f64) -> Spectrogram {
+    let n_win = ((window_s * sample_rate_hz).round() as usize).max(8);
+    let hop = ((hop_s * sample_rate_hz).round() as usize).max(1);
+    let n_fft = crate::spectrum::next_pow2(4 * n_win);
+    let df = sample_rate_hz / n_fft as f64;
+    let n_bins = ((f_max_hz / df).floor() as usize + 1).min(n_fft / 2 + 1);
+    let mut sg = Spectrogram { times_s: Vec::new(), freqs_hz: (0..n_bins).map(|k| k as f64 * df).collect(), db: Vec::new() };
+    let mut start = 0;
+    while start + n_win <= x.len() {
+        let m = crate::spectrum::magnitude_db_hann(&x[start..start + n_win], n_fft);
+        sg.db.push(m[..n_bins].to_vec());
+        sg.times_s.push((start as f64 + 0.5 * n_win as f64) / sample_rate_hz);
+        start += hop;
+    }
+    sg
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -233,6 +261,17 @@ mod tests {
         let mfdr = max_flow_declination(&x, &p, FS);
         let expected = 500.0 * PI / (2.0 * tn / 125.0);
         assert!((mfdr / expected - 1.0).abs() < 0.02, "{mfdr} vs {expected}");
+    }
+
+    #[test]
+    fn when_spectrogram_of_a_1khz_tone_expect_peak_bin_at_1khz() {
+        let x: Vec<f64> = (0..4410).map(|i| (2.0 * PI * 1000.0 * i as f64 / FS).sin()).collect();
+        let sg = spectrogram(&x, FS, 0.004, 0.002, 5000.0);
+        assert!(sg.db.len() > 40);
+        let frame = &sg.db[10];
+        let k = (0..frame.len()).max_by(|&a, &b| frame[a].total_cmp(&frame[b])).unwrap();
+        // Bin spacing 44100/1024 = 43 Hz: the peak lies within one bin of 1 kHz.
+        assert!((sg.freqs_hz[k] - 1000.0).abs() < 43.1, "{}", sg.freqs_hz[k]);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! backend and a bundled DejaVu Sans (no system fonts needed).
 
 pub mod lines;
+pub mod voice_figure;
 
 use std::sync::Once;
 

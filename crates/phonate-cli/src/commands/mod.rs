@@ -4,7 +4,9 @@ pub mod ac;
 pub mod check;
 pub mod netlist;
 pub mod nodes;
+pub mod plot;
 pub mod run;
+pub mod sweep;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -48,6 +50,10 @@ pub enum Command {
     Netlist(netlist::NetlistArgs),
     /// List every registered node kind.
     Nodes(nodes::NodesArgs),
+    /// Run a graph over a grid of field values in parallel: sweep.csv.
+    Sweep(sweep::SweepArgs),
+    /// Run a voiced graph and draw glottal area, flow, speech and a spectrogram (Fig. A10.29).
+    Plot(plot::PlotArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -57,6 +63,8 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Check(a) => check::run(&a, out),
         Command::Netlist(a) => netlist::run(&a, out),
         Command::Nodes(a) => nodes::run(&a, out),
+        Command::Sweep(a) => sweep::run(&a, out, err),
+        Command::Plot(a) => plot::run(&a, out, err),
     }
 }
 
