@@ -29,6 +29,9 @@ pub struct VoiceFigure<'a> {
     pub spec_range_db: f64,
 }
 
+/// A waveform panel: y-axis label and (legend label, samples) series.
+type WavePanel<'a> = (&'a str, Vec<(&'a str, &'a [f64])>);
+
 fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     if !lo.is_finite() {
@@ -47,7 +50,7 @@ pub fn voice_figure_png(path: &Path, f: &VoiceFigure, width: u32, height: u32) -
     let rows = root.split_evenly((4, 1));
     let (t0, t1) = (f.t_ms.first().copied().unwrap_or(0.0), f.t_ms.last().copied().unwrap_or(1.0).max(f.t_ms.first().copied().unwrap_or(0.0) + 1e-9));
     let colors = [BLUE, RED, RGBColor(0, 140, 0)];
-    let panels: [(&str, Vec<(&str, &[f64])>); 3] = [
+    let panels: [WavePanel; 3] = [
         ("glottal area (cm²)", f.area_cm2.iter().map(|t| (t.label, t.y)).collect()),
         ("glottal flow (cm³/s)", vec![("U_g", f.flow_cm3_s)]),
         (f.speech_label, vec![("speech", f.speech)]),
@@ -70,7 +73,8 @@ pub fn voice_figure_png(path: &Path, f: &VoiceFigure, width: u32, height: u32) -
     // Wideband spectrogram: grey level from the dB value (black = maximum).
     let (s0, s1) = (f.spec_times_ms.first().copied().unwrap_or(0.0), f.spec_times_ms.last().copied().unwrap_or(1.0));
     let f_max = f.spec_freqs_hz.last().copied().unwrap_or(5000.0);
-    let mut chart = ChartBuilder::on(&rows[3]).margin(8).x_label_area_size(34).y_label_area_size(70).build_cartesian_2d(s0..s1.max(s0 + 1e-9), 0.0..f_max).map_err(PlotError::from_any)?;
+    let mut chart =
+        ChartBuilder::on(&rows[3]).margin(8).x_label_area_size(34).y_label_area_size(70).build_cartesian_2d(s0..s1.max(s0 + 1e-9), 0.0..f_max).map_err(PlotError::from_any)?;
     chart.configure_mesh().disable_mesh().x_desc("time (ms)").y_desc("frequency (Hz)").label_style(("sans-serif", 13)).draw().map_err(PlotError::from_any)?;
     let max_db = f.spec_db.iter().flatten().copied().filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, f64::max);
     let dt = if f.spec_times_ms.len() > 1 { f.spec_times_ms[1] - f.spec_times_ms[0] } else { 1.0 };

@@ -76,7 +76,10 @@ pub fn combinations(axes: &[Axis]) -> Vec<Vec<f64>> {
     out
 }
 
-fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, Option<f64>)>) {
+/// Numeric summary metrics of one run: (dotted key, value or null).
+type Metrics = Vec<(String, Option<f64>)>;
+
+fn flatten(prefix: &str, v: &Value, out: &mut Metrics) {
     match v {
         Value::Object(m) => {
             for (k, x) in m {
@@ -126,7 +129,7 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     } else {
         None
     };
-    let one = |values: &Vec<f64>| -> Result<Vec<(String, Option<f64>)>, String> {
+    let one = |values: &Vec<f64>| -> Result<Metrics, String> {
         let mut sets = fixed.clone();
         sets.extend(axes.iter().zip(values).map(|(ax, v)| (ax.path.clone(), format!("{v:?}"))));
         let g = phonate_core::Graph::load(&a.graph, &opts(sets)).map_err(|e| e.to_string())?;
@@ -136,7 +139,7 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
         flatten("", &s, &mut m);
         Ok(m)
     };
-    let work = || -> Vec<Result<Vec<(String, Option<f64>)>, String>> {
+    let work = || -> Vec<Result<Metrics, String>> {
         combos
             .par_iter()
             .map(|c| {

@@ -224,7 +224,8 @@ pub struct MassGlottis {
 
 impl MassGlottis {
     pub fn new(kind: &'static str, params: FoldParams, geometry: OrificeGeometry) -> Self {
-        let mut g = MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), kind };
+        let mut g =
+            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), kind };
         g.reset_contact();
         g
     }
@@ -324,7 +325,7 @@ impl MassGlottis {
             }
         };
 
-        for j in 0..p.n_masses {
+        for (j, &(c1, c2)) in inertive.iter().enumerate().take(p.n_masses) {
             let (xr, vr) = if j == 0 { (X1, V1) } else { (X2, V2) };
             let x = s[xr];
             let v = s[vr];
@@ -357,7 +358,6 @@ impl MassGlottis {
             l.df[vr][c_a2] -= force_area * pr.d_a2 * da2;
             if open {
                 // −l_g d_j P_mj ∋ +l_g d_j d/dt[(c1 L_g1 + c2 L_g2) U].
-                let (c1, c2) = inertive[j];
                 let li = c1 * t.l_g1 + c2 * t.l_g2;
                 l.q[vr] += force_area * li * u;
                 l.dq[vr][U] += force_area * li;
@@ -381,8 +381,8 @@ impl MassGlottis {
 
     fn state(&self, view: &View) -> [f64; N_LOCAL] {
         let mut s = [0.0; N_LOCAL];
-        for i in 0..self.n_local() {
-            s[i] = view.x(self.unknowns[i]);
+        for (v, &u) in s.iter_mut().zip(&self.unknowns).take(self.n_local()) {
+            *v = view.x(u);
         }
         s
     }
@@ -407,8 +407,8 @@ impl Element for MassGlottis {
     }
     fn load(&self, ctx: &mut phonate_core::element::Load) {
         let mut s = [0.0; N_LOCAL];
-        for i in 0..self.n_local() {
-            s[i] = ctx.x(self.unknowns[i]);
+        for (v, &u) in s.iter_mut().zip(&self.unknowns).take(self.n_local()) {
+            *v = ctx.x(u);
         }
         let l = self.local_load(&s);
         for i in 0..self.n_local() {
@@ -747,11 +747,12 @@ pub(crate) mod tests {
         let n = g.n_local();
         let base = g.local_load(s);
         for c in 0..n {
-            let h = 1e-6 * s[c].abs().max(match c {
-                X1 | X2 => 1e-3,
-                V1 | V2 => 1.0,
-                _ => 1.0,
-            });
+            let h = 1e-6
+                * s[c].abs().max(match c {
+                    X1 | X2 => 1e-3,
+                    V1 | V2 => 1.0,
+                    _ => 1.0,
+                });
             let mut sp = *s;
             sp[c] += h;
             let mut sm = *s;
@@ -794,11 +795,7 @@ pub(crate) mod tests {
     fn when_differentiating_two_mass_residual_expect_central_differences() {
         let mut g = element(&TwoMassSpec::default());
         // Open, reversed flow, lower edge closed (contact spring active), both flag states.
-        let states = [
-            [7845.0, 300.0, 250.0, 0.02, 15.0, -0.005, -8.0],
-            [7000.0, 900.0, -30.0, 0.01, -20.0, 0.03, 5.0],
-            [7845.0, -200.0, 5.0, -0.025, -3.0, 0.004, 12.0],
-        ];
+        let states = [[7845.0, 300.0, 250.0, 0.02, 15.0, -0.005, -8.0], [7000.0, 900.0, -30.0, 0.01, -20.0, 0.03, 5.0], [7845.0, -200.0, 5.0, -0.025, -3.0, 0.004, 12.0]];
         for lag in [false, true] {
             g.lag_areas = lag;
             g.area_prev_cm2 = [0.07, 0.03];
