@@ -211,3 +211,18 @@ fn when_sweeping_tension_expect_sweep_csv_rows_and_an_error_row_for_a_bad_value(
     assert!(lines[2].contains("tension_q"), "{}", lines[2]);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn when_tract_areas_file_is_set_expect_glottis_recovery_area_to_follow() {
+    // A_1 of the pressure recovery is the area of the tube at `glottis.out`.
+    let inlet = |sets: &[(&str, &str)]| {
+        let g = load("two_mass_schwa.ron", sets, Some(0.01), None);
+        let c = phonate_core::circuit::Circuit::build(&g).unwrap();
+        let i = c.element_names().iter().position(|n| n == "glottis").unwrap();
+        let m = c.element(i).metadata();
+        m.iter().find(|(k, _)| *k == "tract_inlet_area_cm2").unwrap().1.parse::<f64>().unwrap()
+    };
+    assert_eq!(inlet(&[]), 5.0);
+    // Story (1996) /i/, first section 0.4658 cm² (data/story1996_letalker_44sections.csv).
+    assert_eq!(inlet(&[("tract.areas_file", "\"../data/story1996_letalker_44sections.csv#ii\"")]), 0.4658);
+}

@@ -844,4 +844,22 @@ pub(crate) mod tests {
             assert!(fields.iter().any(|x| x == f), "{f} not reported: {fields:?}");
         }
     }
+
+    #[test]
+    fn when_tension_q_2_expect_if72_p1259_scaling_and_kc_exponent() {
+        // IF72 p.1259: m/Q, d/Q, k·Q, h·Q; kc·Q^e with e = 1 (default) or 2 (p.1260).
+        let g = element(&TwoMassSpec { tension_q: 2.0, ..Default::default() });
+        let p = &g.params;
+        assert_eq!(p.mass_g, [0.0625, 0.0125]);
+        assert_eq!(p.thickness_cm, [0.125, 0.025]);
+        assert_eq!(p.k_dyn_cm, [160_000.0, 16_000.0]);
+        assert_eq!(p.h_dyn_cm, [480_000.0, 48_000.0]);
+        assert_eq!(p.kc_dyn_cm, 50_000.0);
+        assert_eq!(g.geometry.d1_cm, 0.125);
+        let g2 = element(&TwoMassSpec { tension_q: 2.0, kc_tension_exponent: 2.0, ..Default::default() });
+        assert_eq!(g2.params.kc_dyn_cm, 100_000.0);
+        // Per-mass rest areas override the shared one.
+        let g3 = element(&TwoMassSpec { rest_area2_cm2: Some(0.02), ..Default::default() });
+        assert_eq!(g3.params.rest_area_cm2, [0.05, 0.02]);
+    }
 }
