@@ -4,6 +4,7 @@
 pub mod folds;
 pub mod compare;
 pub mod lines;
+pub mod voice_figure;
 
 use std::sync::Once;
 

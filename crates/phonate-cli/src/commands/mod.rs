@@ -6,7 +6,9 @@ pub mod check;
 pub mod compare;
 pub mod netlist;
 pub mod nodes;
+pub mod plot;
 pub mod run;
+pub mod sweep;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -54,6 +56,10 @@ pub enum Command {
     Animate(animate::AnimateArgs),
     /// Run the same analyses on several graphs (or node kinds) and overlay them.
     Compare(compare::CompareArgs),
+    /// Run a graph over a grid of field values in parallel: sweep.csv.
+    Sweep(sweep::SweepArgs),
+    /// Run a voiced graph and draw glottal area, flow, speech and a spectrogram (Fig. A10.29).
+    Plot(plot::PlotArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -65,6 +71,8 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Nodes(a) => nodes::run(&a, out),
         Command::Animate(a) => animate::run(&a, out),
         Command::Compare(a) => compare::run(&a, out),
+        Command::Sweep(a) => sweep::run(&a, out, err),
+        Command::Plot(a) => plot::run(&a, out, err),
     }
 }
 

@@ -4,3 +4,5 @@
 pub mod fixed;
 pub mod orifice;
 pub mod ribbon;
+pub mod one_mass;
+pub mod two_mass;
