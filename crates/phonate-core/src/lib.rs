@@ -11,6 +11,7 @@ pub mod constants;
 pub mod element;
 pub mod error;
 pub mod graph;
+pub mod harness;
 pub mod netlist;
 pub mod params;
 pub mod spec;
