@@ -260,3 +260,17 @@ fn when_linear_builtin_resistance_expect_jacobian_skipped_and_response_passes() 
     assert!(matches!(report.results[2].1, Ok(Outcome::Skipped(_))));
     assert!(matches!(report.results[5].1, Ok(Outcome::Passed(_))));
 }
+
+#[test]
+fn when_example_takes_its_area_from_an_adjacent_tube_expect_harness_adds_tubes_and_checks_pass() {
+    // The documented examples of the radiation load and the orifice read the
+    // mouth and tract-inlet areas from the connected tube.
+    for (kind, example) in [("flanagan_radiation", r#"{"flanagan_radiation": ()}"#), ("orifice", r#"{"orifice": (area1_cm2: 0.05)}"#)] {
+        let info = NodeInfo { example, ..lookup(kind) };
+        let h = phonate_testkit::harness::harness(&info, &Config::default(), phonate_testkit::harness::Drive::PRESSURE).unwrap();
+        assert!(h.tubes, "{kind}: the harness should add tubes\n{}", h.text);
+        let report = check_all(&info, &Config::default(), Some(&allocations_on_this_thread));
+        println!("{report}");
+        assert!(report.passed(), "{report}");
+    }
+}
