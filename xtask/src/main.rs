@@ -1,1 +1,62 @@
-fn main() {}
+//! `cargo xtask <task>`: repository chores of phonate (the alias is in
+//! `.cargo/config.toml`). Run `cargo xtask help` for the list.
+
+use std::process::Command;
+
+use anyhow::{bail, Context, Result};
+
+const HELP: &str = "\
+cargo xtask <task>
+
+  ci       tidy, then .ci/run (installs ngspice if missing, then cargo test --release --workspace)
+  tidy     repository rules: no #[ignore], every graph named by a test, //! header lines, docs/nodes.md fresh
+  docs     regenerate docs/nodes.md from the node registry (= phonate nodes --markdown)
+  golden   refresh tests/golden/*.json (probe RMS, AC resonances, voice measures of every graph in graphs/)
+  figures  regenerate docs/figures/*_ac.png (AC response of every graph in graphs/)
+";
+
+fn tidy() -> Result<()> {
+    let problems = xtask::tidy::check(&xtask::repo_root());
+    if problems.is_empty() {
+        println!("tidy: ok");
+        return Ok(());
+    }
+    for p in &problems {
+        eprintln!("tidy: {p}");
+    }
+    bail!("tidy: {} problem(s)", problems.len())
+}
+
+fn main() -> Result<()> {
+    let task = std::env::args().nth(1).unwrap_or_else(|| "help".into());
+    let root = xtask::repo_root();
+    match task.as_str() {
+        "ci" => {
+            tidy()?;
+            let status = Command::new("bash").arg(root.join(".ci").join("run")).current_dir(&root).status().context("running .ci/run")?;
+            if !status.success() {
+                bail!(".ci/run failed ({status})");
+            }
+        }
+        "tidy" => tidy()?,
+        "docs" => {
+            let p = xtask::nodes_md_path();
+            std::fs::create_dir_all(p.parent().unwrap())?;
+            std::fs::write(&p, xtask::nodes_markdown()).with_context(|| format!("writing {}", p.display()))?;
+            println!("wrote {}", p.display());
+        }
+        "golden" => {
+            for p in xtask::golden::refresh()? {
+                println!("wrote {}", p.display());
+            }
+        }
+        "figures" => {
+            for p in xtask::figures::refresh()? {
+                println!("wrote {}", p.display());
+            }
+        }
+        "help" | "-h" | "--help" => print!("{HELP}"),
+        other => bail!("unknown task `{other}`\n\n{HELP}"),
+    }
+    Ok(())
+}
