@@ -11,16 +11,27 @@ use phonate_tests::*;
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the thread under test counts: the test harness's own threads allocate too.
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -37,9 +48,11 @@ fn allocations_in_steps(g: &phonate_core::Graph, fast: bool) -> usize {
         t.step().unwrap();
     }
     let before = ALLOCATIONS.load(Ordering::Relaxed);
-    for _ in 0..2000 {
+    COUNTING.with(|c| c.set(true));
+    for _ in 0..4000 {
         t.step().unwrap();
     }
+    COUNTING.with(|c| c.set(false));
     ALLOCATIONS.load(Ordering::Relaxed) - before
 }
 
@@ -63,5 +76,10 @@ fn when_stepping_linear_and_nonlinear_graphs_expect_no_allocation() {
     );
     for fast in [true, false] {
         assert_eq!(allocations_in_steps(&nonlinear, fast), 0, "fast path {fast}");
+    }
+    // Self-oscillating glottis graphs, through closures (low-rank refreshes included).
+    for graph in ["two_mass_a.ron", "ribbon_a.ron"] {
+        let g = load_graph(graph, &[]);
+        assert_eq!(allocations_in_steps(&g, true), 0, "{graph}");
     }
 }

@@ -12,6 +12,7 @@ pub mod element;
 pub mod error;
 pub mod graph;
 pub mod kernel;
+pub mod harness;
 pub mod netlist;
 pub mod params;
 pub mod spec;

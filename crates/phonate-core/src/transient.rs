@@ -319,8 +319,9 @@ impl Transient {
         if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
             return Ok(false);
         }
-        // The dense compile costs O(m³) once; frequent refreshes use faer's solve.
-        if self.low_rank_refreshes <= 4 {
+        // The dense compile costs O(m³) and allocates: only the first reference
+        // point is compiled; refreshes (inside the step loop) use faer's solve.
+        if self.low_rank_refreshes == 0 {
             self.compile_kernel();
         } else {
             self.compiled = None;
@@ -394,13 +395,17 @@ impl Transient {
         true
     }
 
-    fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
-        // One pass: NaN fails the comparison, so it is caught with divergence.
+    /// One pass: NaN fails the comparison, so it is caught with divergence.
+    fn finite_and_bounded(&self) -> bool {
         let mut ok = true;
         for (v, s) in self.x.iter().zip(&self.inv_scale) {
             ok &= (v * s).abs() <= 1e12;
         }
-        if ok {
+        ok
+    }
+
+    fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
+        if self.finite_and_bounded() {
             return Ok(());
         }
         for (i, v) in self.x.iter().enumerate().skip(1) {
@@ -441,7 +446,9 @@ impl Transient {
     }
 
     /// Newton in delta form from `self.x`; the result is left in `self.x`.
-    fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), SimError> {
+    /// Failures carry no strings, so a failed fast attempt that falls back
+    /// allocates nothing.
+    fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), Failure> {
         self.x_iter.copy_from_slice(&self.x);
         let rtol = self.circuit.settings.newton_rtol;
         let max_it = self.circuit.settings.newton_max_iterations;
@@ -451,7 +458,7 @@ impl Transient {
             self.compute_residual(alpha);
             if fast {
                 if !self.low_rank_delta(alpha) {
-                    return Err(SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: "low-rank update singular".into() });
+                    return Err(Failure::Singular);
                 }
             } else {
                 self.jac[..self.nnz].copy_from_slice(&self.jac_lin[..self.nnz]);
@@ -459,7 +466,9 @@ impl Transient {
                     let p = p as usize;
                     self.jac[p] += self.df_nl[p] + alpha * self.dq_nl[p];
                 }
-                self.factor(t_s, true)?;
+                if self.factor(t_s, true).is_err() {
+                    return Err(Failure::Singular);
+                }
                 Self::solve(&self.symbolic, &self.numeric_general, &mut self.solve_mem, &mut self.residual);
             }
             self.newton_iterations += 1;
@@ -478,21 +487,35 @@ impl Transient {
                 self.x[i] = xn;
             }
             self.x[0] = 0.0;
-            self.check_finite(t_s)?;
+            if !self.finite_and_bounded() {
+                return Err(Failure::NotFinite);
+            }
             self.x_iter.copy_from_slice(&self.x);
             if ok {
                 return Ok(());
             }
         }
-        let (node, unknown) = self.circuit.describe(worst.0);
-        Err(SimError::NewtonFailed {
-            t_s,
-            iterations: max_it,
-            node,
-            unknown,
-            value: self.x[worst.0],
-            change: worst.1 * rtol * (self.x[worst.0].abs() + self.circuit.scale(worst.0)),
-        })
+        Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
+    }
+
+    /// The error a user sees for a failure of the last Newton attempt.
+    fn describe_failure(&self, f: Failure, t_s: f64) -> SimError {
+        match f {
+            Failure::Singular => SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: "the Newton matrix could not be factored".into() },
+            Failure::NotFinite => self.check_finite(t_s).err().unwrap_or(SimError::Unsupported("non-finite state".into())),
+            Failure::NotConverged { worst, ratio } => {
+                let (node, unknown) = self.circuit.describe(worst);
+                let rtol = self.circuit.settings.newton_rtol;
+                SimError::NewtonFailed {
+                    t_s,
+                    iterations: self.circuit.settings.newton_max_iterations,
+                    node,
+                    unknown,
+                    value: self.x[worst],
+                    change: ratio * rtol * (self.x[worst].abs() + self.circuit.scale(worst)),
+                }
+            }
+        }
     }
 
     /// Advances one time step.
@@ -556,7 +579,9 @@ impl Transient {
                     }
                 }
                 if !done {
-                    self.newton(t_s, alpha, false)?;
+                    if let Err(f) = self.newton(t_s, alpha, false) {
+                        return Err(self.describe_failure(f, t_s));
+                    }
                 }
             }
             // Storage terms at the accepted point, for the history.
@@ -596,6 +621,14 @@ impl Transient {
         self.step_index += 1;
         Ok(())
     }
+}
+
+/// Why a Newton attempt failed (no strings: cheap on the fallback path).
+#[derive(Clone, Copy, Debug)]
+enum Failure {
+    Singular,
+    NotFinite,
+    NotConverged { worst: usize, ratio: f64 },
 }
 
 /// The precomputed part of the low-rank (Woodbury) fast path.
