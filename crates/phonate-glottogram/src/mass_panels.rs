@@ -46,6 +46,14 @@ impl TwoMassGeometry {
     }
 }
 
+/// Contact area of the two panels at one instant, cm² (A10.7.2.1–2), from the
+/// areas A_g1, A_g2 (which may be negative: ξ_i = A_gi/(2 l_g)) and the panel
+/// depths. Allocation-free, for a node's per-step outputs.
+pub fn panel_contact_area_cm2(a1_cm2: f64, a2_cm2: f64, length_cm: f64, d1_cm: f64, d2_cm: f64, contact: &ContactCorrection) -> f64 {
+    let w = 2.0 * length_cm;
+    length_cm * (d1_cm * contact.weight(a1_cm2 / w) + d2_cm * contact.weight(a2_cm2 / w))
+}
+
 /// Glottograms of a two-mass model from its mass displacements `x1_cm[i]`,
 /// `x2_cm[i]` (cm, positive = lateral, IF72 sign) at each sample; `t_s` of the
 /// result is left empty (the caller owns the time axis). Inputs of unequal

@@ -113,6 +113,10 @@ use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
 use serde::{Deserialize, Serialize};
 
+use phonate_glottogram::mass_panels::panel_contact_area_cm2;
+use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
+use phonate_glottogram::{ContactCorrection, EggParams};
+
 use super::orifice::{orifice_terms, positive_area, OrificeGeometry};
 
 /// Mechanical parameters of the folds after the Q scaling (one or two masses).
@@ -440,6 +444,8 @@ impl Element for MassGlottis {
             OutputInfo::instant("x2", "cm"),
             OutputInfo::instant("contact1", "flag"),
             OutputInfo::instant("contact2", "flag"),
+            OutputInfo::instant("contact_area", "cm2"),
+            OutputInfo::instant("egg", "rel"),
         ]
     }
     fn output(&self, idx: usize, view: &View) -> f64 {
@@ -455,7 +461,19 @@ impl Element for MassGlottis {
             4 => s[X1],
             5 => x2,
             6 => f64::from(u8::from(self.contact[0])),
-            _ => f64::from(u8::from(self.contact[1])),
+            7 => f64::from(u8::from(self.contact[1])),
+            _ => {
+                // The masses as two panels along the length (Childers A10.5.4), with
+                // the ribbon's incompressibility correction and EGG constants.
+                let p = &self.params;
+                let d2 = if p.n_masses == 2 { p.thickness_cm[1] } else { 0.0 };
+                let c = panel_contact_area_cm2(a1, a2, p.length_cm, p.thickness_cm[0], d2, &ContactCorrection::Incompressible { boundary_cm: DEFAULT_BOUNDARY_CM });
+                if idx == 8 {
+                    c
+                } else {
+                    EggParams::default().egg(c)
+                }
+            }
         }
     }
     fn metadata(&self) -> Vec<(&'static str, String)> {
