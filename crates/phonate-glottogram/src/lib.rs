@@ -7,6 +7,8 @@
 //! - [`glottogram`]: projected and minimum glottal area, contact area with the
 //!   incompressibility correction, EGG, at one instant or sampled over an interval.
 //! - [`mass_panels`]: the same glottograms for a two-mass model drawn as two panels.
+//! - [`fit`]: fitting the ribbon model to measured area and EGG waveforms by
+//!   simulated annealing (A10.8, Fig. A10.31; Wu 1996).
 //! - [`f0`]: a robust autocorrelation F0 estimate, for checking synthesized flows.
 //!
 //! **Architecture Invariant:** this crate knows nothing of the solver (no
@@ -15,6 +17,7 @@
 //! functions.
 
 pub mod f0;
+pub mod fit;
 pub mod glottogram;
 pub mod kinematics;
 pub mod mass_panels;
