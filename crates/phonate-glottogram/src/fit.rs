@@ -37,8 +37,9 @@
 //! (exact for a periodic model at the estimated F0), with [`PHASE_BINS`] phase
 //! bins and an exhaustive circular-shift search. The best restart (lowest
 //! objective, ties to the lowest index) is independent of the number of threads.
-//! Stage B (local): Nelder–Mead at the fine grid from that optimum, on every
-//! sample of the K cycles, over the annealed parameters plus f0 and φm.
+//! Stage B (local): Levenberg–Marquardt at the fine grid from that optimum, on
+//! every sample of the K cycles, over the annealed parameters plus f0 and φm
+//! (a least-squares problem: the residuals are the terms of J).
 //!
 //! **Annealing schedule** (Stage A, per restart): start at a uniform random point
 //! of the box; Gaussian moves of all coordinates in the unit box (reflected at
@@ -67,6 +68,8 @@ pub const PHASE_BINS: usize = 64;
 pub const WORK_SAMPLES_PER_CYCLE: usize = 128;
 /// Phase points of the Stage B model template (linearly interpolated).
 const FINE_TEMPLATE_POINTS: usize = 256;
+/// Stage A optima refined in Stage B.
+const REFINED_RESTARTS: usize = 3;
 
 // ---------------------------------------------------------------- PRNG
 
@@ -213,7 +216,7 @@ impl Default for FitConfig {
             jobs: 0,
             egg_weight: 1.0,
             f0_search_hz: (50.0, 600.0),
-            max_cycles: 8,
+            max_cycles: 16,
         }
     }
 }
@@ -332,6 +335,8 @@ struct Prepared {
     egg_fold: Option<Vec<f64>>,
     egg_sq: f64,
     egg_ac_sq: f64,
+    /// Σ (g − mean)² of the EGG on the working grid.
+    egg_ac_sq_work: f64,
 }
 
 fn prepare(area: &Waveform, egg: Option<&Waveform>, cfg: &FitConfig) -> Result<Prepared, FitError> {
@@ -383,7 +388,11 @@ fn prepare(area: &Waveform, egg: Option<&Waveform>, cfg: &FitConfig) -> Result<P
         }
         None => (None, 0.0, 0.0),
     };
-    Ok(Prepared { f0_est, t0, cycles, t_s, area: area_w, egg: egg_w, area_fold, area_sq, egg_fold, egg_sq, egg_ac_sq })
+    let egg_ac_sq_work = egg_w.as_ref().map_or(0.0, |e| {
+        let mean = e.iter().sum::<f64>() / e.len() as f64;
+        e.iter().map(|x| (x - mean) * (x - mean)).sum()
+    });
+    Ok(Prepared { f0_est, t0, cycles, t_s, area: area_w, egg: egg_w, area_fold, area_sq, egg_fold, egg_sq, egg_ac_sq, egg_ac_sq_work })
 }
 
 // ---------------------------------------------------------------- fast model template
@@ -580,48 +589,50 @@ fn reflect(x: f64) -> f64 {
 fn anneal(prep: &Prepared, cfg: &FitConfig, dim: usize, seed: u64, progress: &(dyn Fn(u64) + Sync)) -> Restart {
     const T0: f64 = 0.02;
     const T1: f64 = 1e-7;
-    const WINDOW: usize = 20;
+    const ADAPT: usize = 10;
     let mut rng = Xoshiro256::seed_from_u64(seed);
     let mut obj = CoarseObjective::new(prep, cfg);
     let mut x: Vec<f64> = (0..dim).map(|_| rng.next_f64()).collect();
-    let (mut fx, mut jx) = obj.eval(&x);
+    let (mut fx, jx) = obj.eval(&x);
     let mut best = Restart { x: x.clone(), objective: fx, shift: jx };
-    let mut sigma = 0.15;
-    let mut accepted = 0;
+    // Corana et al. (1987): one coordinate per move, each with its own step,
+    // adapted every ADAPT sweeps towards 40–60% acceptance.
+    let mut step = vec![0.25; dim];
+    let mut accepted = vec![0usize; dim];
     let n_it = cfg.iterations.max(1);
-    let mut y = vec![0.0; dim];
+    let mut y = x.clone();
     for it in 0..n_it {
         let temp = T0 * (T1 / T0).powf(it as f64 / (n_it.max(2) - 1) as f64);
-        for d in 0..dim {
-            y[d] = reflect(x[d] + sigma * rng.normal());
-        }
+        let d = it % dim;
+        y.copy_from_slice(&x);
+        y[d] = reflect(x[d] + step[d] * (2.0 * rng.next_f64() - 1.0));
         let (fy, jy) = obj.eval(&y);
         let u = rng.next_f64();
         if fy <= fx || u < (-(fy - fx) / temp).exp() {
             x.copy_from_slice(&y);
             fx = fy;
-            jx = jy;
-            accepted += 1;
+            accepted[d] += 1;
             if fx < best.objective {
-                best = Restart { x: x.clone(), objective: fx, shift: jx };
+                best = Restart { x: x.clone(), objective: fx, shift: jy };
             }
         }
-        if (it + 1) % WINDOW == 0 {
-            let rate = accepted as f64 / WINDOW as f64;
-            if rate > 0.4 {
-                sigma *= 1.2;
-            } else if rate < 0.2 {
-                sigma *= 0.8;
+        if (it + 1) % (ADAPT * dim) == 0 {
+            for k in 0..dim {
+                let rate = accepted[k] as f64 / ADAPT as f64;
+                if rate > 0.6 {
+                    step[k] *= 1.0 + 2.0 * (rate - 0.6) / 0.4;
+                } else if rate < 0.4 {
+                    step[k] /= 1.0 + 2.0 * (0.4 - rate) / 0.4;
+                }
+                step[k] = step[k].clamp(1e-5, 1.0);
+                accepted[k] = 0;
             }
-            sigma = sigma.clamp(1e-4, 0.5);
-            accepted = 0;
         }
         if (it + 1) % 256 == 0 {
             progress(256);
         }
     }
     progress((n_it % 256) as u64);
-    let _ = jx;
     best
 }
 
@@ -661,7 +672,9 @@ impl<'a> FineObjective<'a> {
             phi_m_rad: (2.0 * PI * x[self.dim_shape + 1]).rem_euclid(2.0 * PI),
         }
     }
-    fn eval(&mut self, x: &[f64]) -> f64 {
+    /// The weighted residuals r (J = ‖r‖²): area residuals / ‖a_meas‖, then
+    /// √w · EGG residuals (least-squares k1) / ‖g_meas − mean‖.
+    fn residuals(&mut self, x: &[f64], r: &mut Vec<f64>) {
         let v = self.values(x);
         let with_egg = v.k2.is_some();
         self.tpl.eval(&v.shape, self.cfg, &mut self.area_t, if with_egg { Some(&mut self.contact_t) } else { None });
@@ -673,22 +686,126 @@ impl<'a> FineObjective<'a> {
             let a = p - i0 as f64;
             tab[i0] * (1.0 - a) + tab[(i0 + 1) % FINE_TEMPLATE_POINTS] * a
         };
-        let mut ea = 0.0;
+        r.clear();
+        let a_norm = self.prep.area.iter().map(|a| a * a).sum::<f64>().sqrt();
         for (i, &t) in self.prep.t_s.iter().enumerate() {
-            let d = self.prep.area[i] - at(&self.area_t, t);
-            ea += d * d;
+            r.push((self.prep.area[i] - at(&self.area_t, t)) / a_norm);
         }
-        let asq: f64 = self.prep.area.iter().map(|a| a * a).sum();
-        let mut j = ea / asq;
         if let (Some(k2), Some(egg)) = (v.k2, &self.prep.egg) {
             for c in self.contact_t.iter_mut() {
                 *c = 1.0 / (*c + k2);
             }
             let g: Vec<f64> = self.prep.t_s.iter().map(|&t| at(&self.contact_t, t)).collect();
-            j += self.cfg.egg_weight * egg_error(egg, &g).1.powi(2);
+            let (k1, _) = egg_error(egg, &g);
+            let scale = self.cfg.egg_weight.sqrt() / self.prep.egg_ac_sq_work.sqrt();
+            r.extend(egg.iter().zip(&g).map(|(m, gi)| scale * (m - k1 * gi)));
         }
-        j
     }
+}
+
+/// Solves the d × d system `a` x = `b` by Gaussian elimination with partial pivoting; None when singular.
+fn solve_dense(mut a: Vec<f64>, mut b: Vec<f64>, d: usize) -> Option<Vec<f64>> {
+    for c in 0..d {
+        let piv = (c..d).max_by(|&i, &j| a[i * d + c].abs().total_cmp(&a[j * d + c].abs()))?;
+        if !(a[piv * d + c].abs() > 1e-300) {
+            return None;
+        }
+        if piv != c {
+            for k in 0..d {
+                a.swap(piv * d + k, c * d + k);
+            }
+            b.swap(piv, c);
+        }
+        for i in c + 1..d {
+            let f = a[i * d + c] / a[c * d + c];
+            for k in c..d {
+                a[i * d + k] -= f * a[c * d + k];
+            }
+            b[i] -= f * b[c];
+        }
+    }
+    let mut x = vec![0.0; d];
+    for c in (0..d).rev() {
+        let s: f64 = (c + 1..d).map(|k| a[c * d + k] * x[k]).sum();
+        x[c] = (b[c] - s) / a[c * d + c];
+    }
+    Some(x)
+}
+
+/// Levenberg–Marquardt (Marquardt 1963, diagonal scaling) on the residuals of
+/// `obj` from `x0`, with forward-difference Jacobians (step 1e-6 in unit-box
+/// coordinates); at most `max_evals` residual evaluations. Returns (x, J, evaluations).
+fn levenberg_marquardt(obj: &mut FineObjective, x0: &[f64], max_evals: usize) -> (Vec<f64>, f64, usize) {
+    const H: f64 = 1e-3;
+    let d = x0.len();
+    let mut x = x0.to_vec();
+    let (mut r, mut rt) = (Vec::new(), Vec::new());
+    obj.residuals(&x, &mut r);
+    let mut cost: f64 = r.iter().map(|v| v * v).sum();
+    let mut evals = 1;
+    let mut lambda = 1e-3;
+    let m = r.len();
+    let mut jac = vec![0.0; m * d];
+    'outer: while evals + d + 1 <= max_evals {
+        for k in 0..d {
+            let mut xp = x.clone();
+            xp[k] += H;
+            obj.residuals(&xp, &mut rt);
+            for i in 0..m {
+                jac[i * d + k] = (rt[i] - r[i]) / H;
+            }
+        }
+        evals += d;
+        let mut jtj = vec![0.0; d * d];
+        let mut jtr = vec![0.0; d];
+        for i in 0..m {
+            let row = &jac[i * d..(i + 1) * d];
+            for a in 0..d {
+                jtr[a] += row[a] * r[i];
+                for b in a..d {
+                    jtj[a * d + b] += row[a] * row[b];
+                }
+            }
+        }
+        for a in 0..d {
+            for b in 0..a {
+                jtj[a * d + b] = jtj[b * d + a];
+            }
+        }
+        loop {
+            let mut a = jtj.clone();
+            for k in 0..d {
+                a[k * d + k] += lambda * jtj[k * d + k].max(1e-12);
+            }
+            let Some(step) = solve_dense(a, jtr.iter().map(|v| -v).collect(), d) else {
+                lambda *= 10.0;
+                if lambda > 1e12 {
+                    break 'outer;
+                }
+                continue;
+            };
+            let xt: Vec<f64> = x.iter().zip(&step).map(|(a, b)| a + b).collect();
+            obj.residuals(&xt, &mut rt);
+            evals += 1;
+            let ct: f64 = rt.iter().map(|v| v * v).sum();
+            if ct < cost {
+                let gain = (cost - ct) / cost;
+                x = xt;
+                std::mem::swap(&mut r, &mut rt);
+                cost = ct;
+                lambda = (lambda / 3.0).max(1e-12);
+                if gain < 1e-12 {
+                    break 'outer;
+                }
+                break;
+            }
+            lambda *= 4.0;
+            if lambda > 1e12 || evals >= max_evals {
+                break 'outer;
+            }
+        }
+    }
+    (x, cost, evals)
 }
 
 /// (k1, e_E) of measured EGG `m` against the model shape `g` = 1/(c + k2).
@@ -700,71 +817,6 @@ fn egg_error(m: &[f64], g: &[f64]) -> (f64, f64) {
     let ac: f64 = m.iter().map(|a| (a - mean) * (a - mean)).sum();
     let res: f64 = m.iter().zip(g).map(|(a, b)| (a - k1 * b) * (a - k1 * b)).sum();
     (k1, (res / ac).sqrt())
-}
-
-/// Nelder–Mead (Lagarias et al. 1998 coefficients 1, 2, ½, ½) from `x0` with initial steps `step`; returns the best point and its value.
-fn nelder_mead(f: &mut dyn FnMut(&[f64]) -> f64, x0: &[f64], step: &[f64], max_evals: usize) -> (Vec<f64>, f64, usize) {
-    let d = x0.len();
-    let mut pts: Vec<Vec<f64>> = vec![x0.to_vec()];
-    for i in 0..d {
-        let mut p = x0.to_vec();
-        p[i] += step[i];
-        pts.push(p);
-    }
-    let mut vals: Vec<f64> = pts.iter().map(|p| f(p)).collect();
-    let mut evals = d + 1;
-    while evals < max_evals {
-        let mut order: Vec<usize> = (0..=d).collect();
-        order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
-        pts = order.iter().map(|&i| pts[i].clone()).collect();
-        vals = order.iter().map(|&i| vals[i]).collect();
-        if (vals[d] - vals[0]).abs() <= 1e-12 * vals[0].abs().max(1e-300) {
-            break;
-        }
-        let centroid: Vec<f64> = (0..d).map(|k| pts[..d].iter().map(|p| p[k]).sum::<f64>() / d as f64).collect();
-        let along = |t: f64| -> Vec<f64> { (0..d).map(|k| centroid[k] + t * (pts[d][k] - centroid[k])).collect() };
-        let xr = along(-1.0);
-        let fr = f(&xr);
-        evals += 1;
-        if fr < vals[0] {
-            let xe = along(-2.0);
-            let fe = f(&xe);
-            evals += 1;
-            if fe < fr {
-                pts[d] = xe;
-                vals[d] = fe;
-            } else {
-                pts[d] = xr;
-                vals[d] = fr;
-            }
-        } else if fr < vals[d - 1] {
-            pts[d] = xr;
-            vals[d] = fr;
-        } else {
-            let (xc, fc) = if fr < vals[d] {
-                let xc = along(-0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            } else {
-                let xc = along(0.5);
-                let fc = f(&xc);
-                (xc, fc)
-            };
-            evals += 1;
-            if fc < vals[d].min(fr) {
-                pts[d] = xc;
-                vals[d] = fc;
-            } else {
-                for i in 1..=d {
-                    pts[i] = (0..d).map(|k| pts[0][k] + 0.5 * (pts[i][k] - pts[0][k])).collect();
-                    vals[i] = f(&pts[i]);
-                }
-                evals += d;
-            }
-        }
-    }
-    let best = (0..=d).min_by(|&a, &b| vals[a].total_cmp(&vals[b])).unwrap_or(0);
-    (pts[best].clone(), vals[best], evals)
 }
 
 // ---------------------------------------------------------------- the fit
@@ -830,29 +882,31 @@ pub fn fit_ribbon(area: &Waveform, egg: Option<&Waveform>, cfg: &FitConfig, prog
     } else {
         run()
     };
-    let mut best_restart = 0;
-    for (i, r) in restarts.iter().enumerate() {
-        if r.objective < restarts[best_restart].objective {
-            best_restart = i;
+    // Stage B from the REFINED_RESTARTS best restarts (ties to the lower index);
+    // the lowest fine-grid objective wins. Sequential, so deterministic.
+    let mut order: Vec<usize> = (0..restarts.len()).collect();
+    order.sort_by(|&i, &j| restarts[i].objective.total_cmp(&restarts[j].objective).then(i.cmp(&j)));
+    let mut fine = FineObjective::new(&prep, cfg, dim);
+    let n_refined = order.len().min(REFINED_RESTARTS);
+    let per_refine = (cfg.refine_evaluations / n_refined).max(2 * (dim + 3));
+    let mut refined: Option<(Vec<f64>, f64, usize)> = None;
+    let mut e1 = 0;
+    for &ri in &order[..n_refined] {
+        let a = &restarts[ri];
+        let phi_m_cycles = (prep.f0_est * prep.t0 + a.shift as f64 / PHASE_BINS as f64).rem_euclid(1.0);
+        let mut x0 = a.x.clone();
+        x0.push(0.5); // f0 = the estimate
+        x0.push(phi_m_cycles);
+        let (x, j, e) = levenberg_marquardt(&mut fine, &x0, per_refine);
+        e1 += e;
+        if refined.as_ref().is_none_or(|r| j < r.1) {
+            refined = Some((x, j, ri));
         }
     }
-    let a = &restarts[best_restart];
-
-    // Stage B: Nelder–Mead on the fine grid over [shape…, f0, φm/2π].
-    let mut fine = FineObjective::new(&prep, cfg, dim);
-    let phi_m_cycles = (prep.f0_est * prep.t0 + a.shift as f64 / PHASE_BINS as f64).rem_euclid(1.0);
-    let mut x0 = a.x.clone();
-    x0.push(0.5); // f0 = the estimate
-    x0.push(phi_m_cycles);
-    let mut step = vec![0.02; dim];
-    step.push(0.05); // 0.3% of f0 with f0_rel = 3%
-    step.push(0.5 / PHASE_BINS as f64); // half a Stage A phase bin
-    let budget = cfg.refine_evaluations;
-    let mut f = |x: &[f64]| fine.eval(x);
-    let (x1, _, e1) = nelder_mead(&mut f, &x0, &step, budget * 3 / 5);
-    let small: Vec<f64> = step.iter().map(|s| s * 0.1).collect();
-    let (x2, _, e2) = nelder_mead(&mut f, &x1, &small, budget.saturating_sub(e1).max(2 * (dim + 3)));
-    progress(budget as u64);
+    let Some((x2, _, best_restart)) = refined else {
+        return Err(FitError::BadConfig("no restart to refine".into()));
+    };
+    progress(cfg.refine_evaluations as u64);
     let v = fine.values(&x2);
 
     let params = RibbonParams {
@@ -900,7 +954,7 @@ pub fn fit_ribbon(area: &Waveform, egg: Option<&Waveform>, cfg: &FitConfig, prog
         cycles: prep.cycles,
         restart_objectives: restarts.iter().map(|r| r.objective).collect(),
         best_restart,
-        evaluations: (cfg.restarts * (cfg.iterations + 1) + e1 + e2) as u64,
+        evaluations: (cfg.restarts * (cfg.iterations + 1) + e1) as u64,
         curves: FitCurves { t_s: prep.t_s.clone(), measured_area_cm2: prep.area.clone(), model_area_cm2: model_area, measured_egg: prep.egg.clone(), model_egg },
     })
 }

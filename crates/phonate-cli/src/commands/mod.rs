@@ -4,6 +4,7 @@ pub mod ac;
 pub mod animate;
 pub mod check;
 pub mod compare;
+pub mod fit;
 pub mod netlist;
 pub mod nodes;
 pub mod run;
@@ -54,6 +55,8 @@ pub enum Command {
     Animate(animate::AnimateArgs),
     /// Run the same analyses on several graphs (or node kinds) and overlay them.
     Compare(compare::CompareArgs),
+    /// Fit the ribbon model to a measured glottal area (and EGG) by simulated annealing.
+    Fit(fit::FitArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -65,6 +68,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Nodes(a) => nodes::run(&a, out),
         Command::Animate(a) => animate::run(&a, out),
         Command::Compare(a) => compare::run(&a, out),
+        Command::Fit(a) => fit::run(&a, out),
     }
 }
 
