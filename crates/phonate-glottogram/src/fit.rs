@@ -37,7 +37,9 @@
 //! (exact for a periodic model at the estimated F0), with [`PHASE_BINS`] phase
 //! bins and an exhaustive circular-shift search. The best restart (lowest
 //! objective, ties to the lowest index) is independent of the number of threads.
-//! Stage B (local): Levenberg–Marquardt at the fine grid from that optimum, on
+//! The CLI's default budget is 8 restarts × 20 000 moves; the tests use less.
+//! Stage B (local): Levenberg–Marquardt at the fine grid from the three best
+//! restarts (the lowest fine-grid objective wins), on
 //! every sample of the K cycles, over the annealed parameters plus f0 and φm
 //! (a least-squares problem: the residuals are the terms of J).
 //!

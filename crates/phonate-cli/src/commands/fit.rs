@@ -196,7 +196,16 @@ pub fn fitted_graph_text(r: &FitResult) -> Result<String, CliError> {
 }
 
 fn plot(path: &Path, r: &FitResult) -> Result<(), CliError> {
-    let c = &r.curves;
+    // The first four fitted cycles (128 samples each), as legible as Fig. A10.31.
+    let full = &r.curves;
+    let n = full.t_s.len().min(4 * phonate_glottogram::fit::WORK_SAMPLES_PER_CYCLE);
+    let c = phonate_glottogram::fit::FitCurves {
+        t_s: full.t_s[..n].to_vec(),
+        measured_area_cm2: full.measured_area_cm2[..n].to_vec(),
+        model_area_cm2: full.model_area_cm2[..n].to_vec(),
+        measured_egg: full.measured_egg.as_ref().map(|v| v[..n].to_vec()),
+        model_egg: full.model_egg.as_ref().map(|v| v[..n].to_vec()),
+    };
     let t_ms: Vec<f64> = c.t_s.iter().map(|t| (t - c.t_s[0]) * 1e3).collect();
     let mut panels = vec![Panel {
         y_label: "glottal area (cm2)",
@@ -205,7 +214,7 @@ fn plot(path: &Path, r: &FitResult) -> Result<(), CliError> {
     if let (Some(m), Some(e)) = (&c.measured_egg, &c.model_egg) {
         panels.push(Panel { y_label: "EGG", series: vec![Series { label: "measured", x: &t_ms, y: m }, Series { label: "ribbon model", x: &t_ms, y: e }] });
     }
-    let title = format!("Ribbon-model fit: error distance {:.3}", r.error_distance);
+    let title = format!("Ribbon-model fit: error distance {:.3} over {} cycles (first 4 shown)", r.error_distance, r.cycles);
     stacked_png(path, &title, "time from the first fitted cycle (ms)", &panels, 900, 300 * panels.len() as u32 + 60).map_err(|e| CliError::Failure(e.to_string()))
 }
 
