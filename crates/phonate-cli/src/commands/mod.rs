@@ -4,6 +4,7 @@ pub mod ac;
 pub mod animate;
 pub mod check;
 pub mod compare;
+pub mod fit;
 pub mod netlist;
 pub mod nodes;
 pub mod plot;
@@ -60,6 +61,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Run a voiced graph and draw glottal area, flow, speech and a spectrogram (Fig. A10.29).
     Plot(plot::PlotArgs),
+    /// Fit the ribbon model to a measured glottal area (and EGG) by simulated annealing.
+    Fit(fit::FitArgs),
 }
 
 pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -73,6 +76,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Compare(a) => compare::run(&a, out),
         Command::Sweep(a) => sweep::run(&a, out, err),
         Command::Plot(a) => plot::run(&a, out, err),
+        Command::Fit(a) => fit::run(&a, out),
     }
 }
 
