@@ -61,19 +61,7 @@ fn project(x: f64, y: f64, z: f64) -> (f64, f64) {
 }
 
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for x in v.filter(|x| x.is_finite()) {
-        lo = lo.min(x);
-        hi = hi.max(x);
-    }
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    if hi - lo < 1e-12 {
-        return (lo - 1.0, hi + 1.0);
-    }
-    let pad = 0.06 * (hi - lo);
-    (lo - pad, hi + pad)
+    crate::lines::padded_range(v, 0.06)
 }
 
 impl FoldAnimation<'_> {

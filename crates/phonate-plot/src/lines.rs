@@ -23,6 +23,12 @@ pub struct Panel<'a> {
 const COLORS: [RGBColor; 6] = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA, RGBColor(230, 140, 0), BLACK];
 
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    padded_range(v, 0.05)
+}
+
+/// The finite extent of `v` widened by `pad` of its span on each side
+/// ((0, 1) when empty, ±1 around a constant).
+pub(crate) fn padded_range(v: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v.filter(|x| x.is_finite()) {
         lo = lo.min(x);
@@ -31,10 +37,10 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if hi - lo < 1e-300 {
+    if hi - lo < 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
         return (lo - 1.0, hi + 1.0);
     }
-    let pad = 0.05 * (hi - lo);
+    let pad = pad * (hi - lo);
     (lo - pad, hi + pad)
 }
 
