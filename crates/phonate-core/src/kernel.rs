@@ -27,6 +27,9 @@ pub struct CompiledLu {
     u_source: Vec<u32>,
     u_val: Vec<f64>,
     inv_diag: Vec<f64>,
+    /// Work space of the dense recomputation (kept for rebuilds).
+    dense: Vec<f64>,
+    row_inv: Vec<usize>,
 }
 
 /// Largest matrix the dense recomputation accepts (64 MB of doubles).
@@ -39,22 +42,59 @@ impl CompiledLu {
         if m == 0 || m > MAX_DIM {
             return None;
         }
-        let mut row_inv = vec![0usize; m];
+        let mut c = CompiledLu {
+            m,
+            gather: vec![0; m],
+            scatter: vec![0; m],
+            l_target: Vec::new(),
+            l_source: Vec::new(),
+            l_val: Vec::new(),
+            u_target: Vec::new(),
+            u_source: Vec::new(),
+            u_val: Vec::new(),
+            inv_diag: vec![0.0; m],
+            dense: vec![0.0; m * m],
+            row_inv: vec![0; m],
+        };
+        if !c.rebuild(col_ptr, row_idx, vals, rows_fwd, cols_fwd) {
+            return None;
+        }
+        // Room for refactorizations with other pivot orders, so a rebuild inside
+        // the step loop does not allocate.
+        let (nl, nu) = (c.l_val.len(), c.u_val.len());
+        for v in [&mut c.l_target, &mut c.l_source, &mut c.u_target, &mut c.u_source] {
+            v.reserve(4 * (nl + nu) + m);
+        }
+        c.l_val.reserve(4 * (nl + nu) + m);
+        c.u_val.reserve(4 * (nl + nu) + m);
+        Some(c)
+    }
+
+    /// Recomputes the factors for new values (and orders) of a matrix of the
+    /// same dimension, reusing every buffer; false when a pivot vanishes.
+    pub fn rebuild(&mut self, col_ptr: &[usize], row_idx: &[usize], vals: &[f64], rows_fwd: &[usize], cols_fwd: &[usize]) -> bool {
+        let m = self.m;
         for (i, &r) in rows_fwd.iter().enumerate() {
-            row_inv[r] = i;
+            self.row_inv[r] = i;
+            self.gather[i] = r as u32;
+        }
+        for (j, &c) in cols_fwd.iter().enumerate() {
+            self.scatter[j] = c as u32;
         }
         // B[i][j] = A[rows_fwd[i]][cols_fwd[j]], row-major dense.
-        let mut b = vec![0.0f64; m * m];
+        let b = &mut self.dense;
+        b.iter_mut().for_each(|v| *v = 0.0);
         for (j, &c) in cols_fwd.iter().enumerate() {
             for k in col_ptr[c]..col_ptr[c + 1] {
-                b[row_inv[row_idx[k]] * m + j] = vals[k];
+                b[self.row_inv[row_idx[k]] * m + j] = vals[k];
             }
         }
-        let scale = b.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        // faer chose the pivots; only a vanished one stops the kernel (the
+        // caller then checks a solve against faer's before using it).
         for k in 0..m {
             let piv = b[k * m + k];
-            if !(piv.abs() > 1e-13 * scale) {
-                return None;
+            if !(piv != 0.0 && piv.is_finite()) {
+                return false;
             }
             for i in k + 1..m {
                 let f = b[i * m + k];
@@ -71,26 +111,22 @@ impl CompiledLu {
                 }
             }
         }
-        let mut c = CompiledLu {
-            m,
-            gather: rows_fwd.iter().map(|&r| r as u32).collect(),
-            scatter: cols_fwd.iter().map(|&c| c as u32).collect(),
-            l_target: Vec::new(),
-            l_source: Vec::new(),
-            l_val: Vec::new(),
-            u_target: Vec::new(),
-            u_source: Vec::new(),
-            u_val: Vec::new(),
-            inv_diag: (0..m).map(|j| 1.0 / b[j * m + j]).collect(),
-        };
+        for v in [&mut self.l_target, &mut self.l_source, &mut self.u_target, &mut self.u_source] {
+            v.clear();
+        }
+        self.l_val.clear();
+        self.u_val.clear();
+        for j in 0..m {
+            self.inv_diag[j] = 1.0 / b[j * m + j];
+        }
         // Forward: columns in increasing order.
         for j in 0..m {
             for i in j + 1..m {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    c.l_target.push(i as u32);
-                    c.l_source.push(j as u32);
-                    c.l_val.push(v);
+                    self.l_target.push(i as u32);
+                    self.l_source.push(j as u32);
+                    self.l_val.push(v);
                 }
             }
         }
@@ -99,13 +135,13 @@ impl CompiledLu {
             for i in 0..j {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    c.u_target.push(i as u32);
-                    c.u_source.push(j as u32);
-                    c.u_val.push(v / b[i * m + i]);
+                    self.u_target.push(i as u32);
+                    self.u_source.push(j as u32);
+                    self.u_val.push(v / b[i * m + i]);
                 }
             }
         }
-        Some(c)
+        true
     }
 
     /// Nonzeros of L plus U (diagonal included).

@@ -66,7 +66,11 @@ pub struct Transient {
     low_rank: Option<LowRank>,
     /// The compiled kernel of the matrix in `numeric` (A or A0), when enabled.
     compiled: Option<CompiledLu>,
+    /// Whether `compiled` holds the factorization now in `numeric`.
+    compiled_valid: bool,
     kernel_work: Vec<f64>,
+    check_a: Vec<f64>,
+    check_b: Vec<f64>,
     /// Nonzero storage entries (row, col, dQ/dx) of the linear part.
     c_entries: Vec<(u32, u32, f64)>,
     inv_scale: Vec<f64>,
@@ -126,7 +130,10 @@ impl Transient {
             x_prev_step: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
             compiled: None,
+            compiled_valid: false,
             kernel_work: vec![0.0; n],
+            check_a: vec![0.0; n],
+            check_b: vec![0.0; n],
             c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             numeric_general: splu::NumericLu::new(),
@@ -232,7 +239,7 @@ impl Transient {
     }
 
     fn solve_into_x(&mut self) {
-        match &self.compiled {
+        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
             Some(k) => {
                 k.solve(&mut self.x[1..], &mut self.kernel_work);
                 self.x[0] = 0.0;
@@ -244,35 +251,37 @@ impl Transient {
     /// Compiles the factorization now in `numeric` (matrix values in `jac`);
     /// keeps it only if it reproduces faer's solve.
     fn compile_kernel(&mut self) {
-        self.compiled = None;
+        self.compiled_valid = false;
         if !self.circuit.settings.compiled_kernel {
             return;
         }
         let m = self.n - 1;
         let lu = splu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        let rows: Vec<usize> = lu.row_perm().arrays().0.to_vec();
-        let cols: Vec<usize> = lu.col_perm().arrays().0.to_vec();
-        let Some(k) = CompiledLu::new(m, &self.circuit.col_ptr, &self.circuit.row_idx, &self.jac[..self.nnz], &rows, &cols) else { return };
-        // Check on a deterministic pseudo-random right-hand side.
-        let mut a = vec![0.0; self.n];
+        let (rows, cols) = (lu.row_perm().arrays().0, lu.col_perm().arrays().0);
+        let built = match &mut self.compiled {
+            Some(k) => k.rebuild(&self.circuit.col_ptr, &self.circuit.row_idx, &self.jac[..self.nnz], rows, cols),
+            None => {
+                self.compiled = CompiledLu::new(m, &self.circuit.col_ptr, &self.circuit.row_idx, &self.jac[..self.nnz], rows, cols);
+                self.compiled.is_some()
+            }
+        };
+        let Some(k) = self.compiled.as_ref().filter(|_| built) else { return };
+        // Check against faer on a deterministic pseudo-random right-hand side.
+        let (a, b) = (&mut self.check_a, &mut self.check_b);
         let mut seed = 0x9e3779b97f4a7c15u64;
+        a[0] = 0.0;
         for v in a.iter_mut().skip(1) {
             seed ^= seed << 13;
             seed ^= seed >> 7;
             seed ^= seed << 17;
             *v = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
         }
-        let mut b = a.clone();
-        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut a);
+        b.copy_from_slice(a);
+        Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, a);
         k.solve(&mut b[1..], &mut self.kernel_work);
         let norm = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let diff = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-        if diff <= 1e-9 * norm {
-            if std::env::var_os("PHONATE_DEBUG_KERNEL").is_some() {
-                eprintln!("kernel: m = {m}, nnz(A) = {}, nnz(L+U) = {}", self.nnz, k.nnz());
-            }
-            self.compiled = Some(k);
-        }
+        let diff = a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        self.compiled_valid = diff <= 1e-9 * norm;
     }
 
     fn set_linear_jacobian(&mut self, alpha: f64) {
@@ -303,6 +312,7 @@ impl Transient {
 
     /// Factors A0 at the current iterate and precomputes Z = A0⁻¹·P_K.
     fn prepare_low_rank(&mut self, t_s: f64, alpha: f64) -> Result<bool, SimError> {
+        self.compiled_valid = false;
         let Some(lr) = self.low_rank.as_mut() else { return Ok(false) };
         for k in 0..self.nnz {
             self.jac[k] = self.jac_lin[k];
@@ -319,13 +329,8 @@ impl Transient {
         if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
             return Ok(false);
         }
-        // The dense compile costs O(m³) and allocates: only the first reference
-        // point is compiled; refreshes (inside the step loop) use faer's solve.
-        if self.low_rank_refreshes == 0 {
-            self.compile_kernel();
-        } else {
-            self.compiled = None;
-        }
+        // A rebuild reuses the first compile's buffers: O(m³) flops, no allocation.
+        self.compile_kernel();
         let lr = self.low_rank.as_mut().expect("checked above");
         let n = self.n;
         let k = lr.rows.len();
@@ -333,7 +338,7 @@ impl Transient {
             let col = &mut lr.z[j * n..(j + 1) * n];
             col.iter_mut().for_each(|v| *v = 0.0);
             col[lr.rows[j]] = 1.0;
-            match &self.compiled {
+            match self.compiled.as_ref().filter(|_| self.compiled_valid) {
                 Some(kern) => {
                     kern.solve(&mut col[1..], &mut self.kernel_work);
                     col[0] = 0.0;
@@ -355,7 +360,7 @@ impl Transient {
         let lr = self.low_rank.as_mut().expect("fast path prepared");
         let n = self.n;
         let k = lr.rows.len();
-        match &self.compiled {
+        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
             Some(kern) => {
                 kern.solve(&mut self.residual[1..], &mut self.kernel_work);
                 self.residual[0] = 0.0;
