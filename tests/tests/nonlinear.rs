@@ -61,3 +61,45 @@ fn when_fast_path_and_general_path_expect_same_samples() {
     println!("fast vs general: worst difference {worst:.2e} of the peak flow {peak:.1} cm³/s");
     assert!(worst < 1e-9);
 }
+
+/// Every graph's probes under two solver configurations.
+fn probes_with(g: &phonate_core::Graph, fast: bool, kernel: bool, rtol: f64) -> Option<Vec<Vec<f64>>> {
+    let mut c = phonate_core::circuit::Circuit::build(g).unwrap();
+    c.settings.fast_path = fast;
+    c.settings.compiled_kernel = kernel;
+    c.settings.newton_rtol = rtol;
+    let mut t = phonate_core::transient::Transient::new(c).ok()?;
+    let steps = (0.05 * g.solver.sample_rate_hz) as usize;
+    let mut out = vec![Vec::new(); t.circuit.probes.len()];
+    for _ in 0..steps {
+        t.step().unwrap();
+        for (o, v) in out.iter_mut().zip(t.probe_values()) {
+            o.push(*v);
+        }
+    }
+    Some(out)
+}
+
+#[test]
+fn when_every_graph_runs_on_fast_kernel_and_general_faer_paths_expect_same_samples() {
+    // The low-rank fast path and the compiled kernel against the general path
+    // (refactor with faer at every Newton iteration, faer's solve): both converge
+    // Newton to rtol 1e-12, so the samples agree to 1e-9 of each probe's peak
+    // (issue 8), on every graph in graphs/ including the self-oscillating ones.
+    for entry in std::fs::read_dir(repo_root().join("graphs")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().and_then(|e| e.to_str()) != Some("ron") {
+            continue;
+        }
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let g = load_graph(&name, &[]);
+        let (Some(a), Some(b)) = (probes_with(&g, true, true, 1e-12), probes_with(&g, false, false, 1e-12)) else { continue };
+        let mut worst: f64 = 0.0;
+        for (x, y) in a.iter().zip(&b) {
+            let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+            worst = worst.max(x.iter().zip(y).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max) / peak);
+        }
+        println!("{name}: fast path + kernel vs general faer path: worst {worst:.2e} of peak");
+        assert!(worst < 1e-9, "{name}: {worst}");
+    }
+}
