@@ -58,9 +58,10 @@ pub fn netlist(circuit: &Circuit, opts: &NetlistOptions) -> Netlist {
         text.push_str(l);
         text.push('\n');
     }
-    // A huge trtol keeps ngspice's step at dt (truncation error never rejects it).
+    // A huge trtol keeps ngspice's step at dt once it has grown there (truncation
+    // error never rejects it); tight reltol/abstol would make it shrink the step.
     text.push_str(&format!(
-        ".options method=trap maxord=2 reltol=1e-12 abstol=1e-18 vntol=1e-15 chgtol=1e-20 trtol=1e9 numdgt=17 noinit\n\
+        ".options method=trap maxord=2 trtol=1e9 noinit\n\
          .control\n\
          set wr_singlescale\n\
          set wr_vecnames\n\

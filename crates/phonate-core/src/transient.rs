@@ -311,9 +311,9 @@ impl Transient {
     }
 
     /// Factors A0 at the current iterate and precomputes Z = A0⁻¹·P_K.
-    fn prepare_low_rank(&mut self, t_s: f64, alpha: f64) -> Result<bool, SimError> {
+    fn prepare_low_rank(&mut self, alpha: f64) -> bool {
         self.compiled_valid = false;
-        let Some(lr) = self.low_rank.as_mut() else { return Ok(false) };
+        let Some(lr) = self.low_rank.as_mut() else { return false };
         for k in 0..self.nnz {
             self.jac[k] = self.jac_lin[k];
         }
@@ -327,7 +327,7 @@ impl Transient {
         let sym = SymbolicSparseColMatRef::new_checked(m, m, &self.circuit.col_ptr, None, &self.circuit.row_idx);
         let a = SparseColMatRef::new(sym, &self.jac[..self.nnz]);
         if self.symbolic.factorize_numeric_lu(&mut self.numeric, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default()).is_err() {
-            return Ok(false);
+            return false;
         }
         // A rebuild reuses the first compile's buffers: O(m³) flops, no allocation.
         self.compile_kernel();
@@ -346,12 +346,11 @@ impl Transient {
                 None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, col),
             }
             if col.iter().any(|v| !v.is_finite()) {
-                let _ = t_s;
-                return Ok(false);
+                return false;
             }
         }
         lr.ready = true;
-        Ok(true)
+        true
     }
 
     /// Δ = J⁻¹·R by the Woodbury identity, into `self.residual`; false if the
@@ -559,7 +558,7 @@ impl Transient {
             if fast && !(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha) {
                 self.x_iter.copy_from_slice(&self.x);
                 self.load_nonlinear(t_s);
-                use_fast = self.prepare_low_rank(t_s, alpha)?;
+                use_fast = self.prepare_low_rank(alpha);
                 if !use_fast {
                     // A0 is singular at this point: keep to the general path.
                     self.low_rank = None;
@@ -576,7 +575,7 @@ impl Transient {
                     self.low_rank_refreshes += 1;
                     self.x_iter.copy_from_slice(&self.x);
                     self.load_nonlinear(t_s);
-                    if self.prepare_low_rank(t_s, alpha)? {
+                    if self.prepare_low_rank(alpha) {
                         done = self.newton(t_s, alpha, true).is_ok();
                     }
                     if !done {
