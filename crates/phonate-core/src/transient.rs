@@ -74,6 +74,8 @@ pub struct Transient {
     /// Nonzero storage entries (row, col, dQ/dx) of the linear part.
     c_entries: Vec<(u32, u32, f64)>,
     inv_scale: Vec<f64>,
+    /// Typical magnitude of each unknown (the absolute part of the Newton tolerance).
+    scale: Vec<f64>,
     numeric_general: splu::NumericLu<usize, f64>,
     /// How often the low-rank reference point was refreshed.
     pub low_rank_refreshes: u64,
@@ -136,6 +138,7 @@ impl Transient {
             check_b: vec![0.0; n],
             c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
+            scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
             numeric_general: splu::NumericLu::new(),
             low_rank_refreshes: 0,
             probe_vals: vec![0.0; n_probes],
@@ -380,8 +383,9 @@ impl Transient {
             }
             let (i, c) = (lr.pos_row[idx], lr.pos_col[idx]);
             lr.w[i] += e * self.residual[c];
-            for j in 0..k {
-                lr.m[i * k + j] += e * lr.z[j * n + c];
+            let row = &mut lr.m[i * k..(i + 1) * k];
+            for (j, mij) in row.iter_mut().enumerate() {
+                *mij += e * lr.z[j * n + c];
             }
         }
         if !dense_solve(&mut lr.m, &mut lr.w, &mut lr.piv, k) {
@@ -477,20 +481,21 @@ impl Transient {
             }
             self.newton_iterations += 1;
             let mut ok = true;
-            worst = (0, 0.0);
-            for i in 1..self.n {
-                let d = self.residual[i];
-                let xn = self.x_iter[i] - d;
-                let tol = rtol * (xn.abs() + self.circuit.scale(i));
-                if !(d.abs() <= tol) {
-                    ok = false;
-                    if !(d.abs() / tol <= worst.1) {
-                        worst = (i, d.abs() / tol);
-                    }
-                }
-                self.x[i] = xn;
+            for ((x, &xi), (&d, &sc)) in self.x.iter_mut().zip(&self.x_iter).zip(self.residual.iter().zip(&self.scale)).skip(1) {
+                let xn = xi - d;
+                ok &= d.abs() <= rtol * (xn.abs() + sc);
+                *x = xn;
             }
             self.x[0] = 0.0;
+            if !ok {
+                worst = (0, 0.0);
+                for i in 1..self.n {
+                    let r = self.residual[i].abs() / (rtol * (self.x[i].abs() + self.scale[i]));
+                    if !(r <= worst.1) {
+                        worst = (i, r);
+                    }
+                }
+            }
             if !self.finite_and_bounded() {
                 return Err(Failure::NotFinite);
             }
