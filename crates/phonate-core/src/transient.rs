@@ -394,12 +394,12 @@ impl Transient {
         for j in 0..k {
             let s = lr.w[j];
             if s != 0.0 {
-                let zc = &lr.z[j * n..(j + 1) * n];
-                for i in 1..n {
-                    self.residual[i] -= zc[i] * s;
+                for (r, z) in self.residual.iter_mut().zip(&lr.z[j * n..(j + 1) * n]) {
+                    *r -= z * s;
                 }
             }
         }
+        self.residual[0] = 0.0;
         true
     }
 
@@ -487,21 +487,19 @@ impl Transient {
                 *x = xn;
             }
             self.x[0] = 0.0;
-            if !ok {
-                worst = (0, 0.0);
-                for i in 1..self.n {
-                    let r = self.residual[i].abs() / (rtol * (self.x[i].abs() + self.scale[i]));
-                    if !(r <= worst.1) {
-                        worst = (i, r);
-                    }
-                }
-            }
             if !self.finite_and_bounded() {
                 return Err(Failure::NotFinite);
             }
             self.x_iter.copy_from_slice(&self.x);
             if ok {
                 return Ok(());
+            }
+        }
+        // The unknown that moved most, relative to its tolerance, in the last iteration.
+        for i in 1..self.n {
+            let r = self.residual[i].abs() / (rtol * (self.x[i].abs() + self.scale[i]));
+            if !(r <= worst.1) {
+                worst = (i, r);
             }
         }
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
