@@ -63,6 +63,8 @@ pub struct Transient {
     lin_alpha: f64,
     residual: Vec<f64>,
     x_prev_step: Vec<f64>,
+    /// The solution two steps back, for the predictor.
+    x_prev2: Vec<f64>,
     low_rank: Option<LowRank>,
     /// The compiled kernel of the matrix in `numeric` (A or A0), when enabled.
     compiled: Option<CompiledLu>,
@@ -130,6 +132,7 @@ impl Transient {
             lin_alpha: f64::NAN,
             residual: vec![0.0; n],
             x_prev_step: vec![0.0; n],
+            x_prev2: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
             compiled: None,
             compiled_valid: false,
@@ -151,7 +154,7 @@ impl Transient {
     /// Back to the zero initial state.
     pub fn reset(&mut self) {
         self.step_index = 0;
-        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.qdot_prev] {
+        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.qdot_prev, &mut self.x_prev2] {
             v.iter_mut().for_each(|z| *z = 0.0);
         }
         self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
@@ -568,6 +571,15 @@ impl Transient {
                 }
             }
             self.x_prev_step.copy_from_slice(&self.x);
+            // Linear predictor x ≈ 2x_{n−1} − x_{n−2} as Newton's start: on smooth
+            // parts of the solution it is O(dt²) accurate and saves an iteration;
+            // the converged point does not depend on the start.
+            if self.step_index >= 2 {
+                for (x, &x2) in self.x.iter_mut().zip(&self.x_prev2) {
+                    *x = 2.0 * *x - x2;
+                }
+            }
+            self.x_prev2.copy_from_slice(&self.x_prev_step);
             if self.newton(t_s, alpha, use_fast).is_err() {
                 // The reference point of the low-rank update is too far from this
                 // state (the k×k system lost its conditioning, or Newton stalled):
