@@ -11,7 +11,7 @@ const HELP: &str = "\
 cargo xtask <task>
 
   ci       tidy, then .ci/run (installs ngspice if missing, then cargo test --release --workspace)
-  tidy     repository rules: no #[ignore], every graph named by a test, //! header lines, docs/nodes.md fresh
+  tidy     repository rules: no ignored tests, every graph named by a test, //! header lines, docs/nodes.md fresh
   docs     regenerate docs/nodes.md from the node registry (= phonate nodes --markdown)
   golden   refresh tests/golden/*.json (probe RMS, AC resonances, voice measures of every graph in graphs/)
   figures  regenerate docs/figures/*_ac.png (AC response of every graph in graphs/)

@@ -66,7 +66,7 @@ pub fn check(root: &Path) -> Vec<String> {
         }
         for (i, line) in text.lines().enumerate() {
             if line.trim_start().starts_with(ignore_attr) {
-                problems.push(format!("{rel}:{}: `#[ignore]` test; gate slow cases with an environment variable instead", i + 1));
+                problems.push(format!("{rel}:{}: ignored test (the ignore attribute); gate slow cases with an environment variable instead", i + 1));
             }
         }
         if is_test_source(root, p) {
