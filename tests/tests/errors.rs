@@ -129,7 +129,10 @@ fn when_set_replaces_tract_geometry_expect_new_file_and_lip_area_used() {
     let dir = scratch("set_geometry");
     std::fs::write(dir.join("v.csv"), "# two-tube /a/\nlength_cm,area_cm2\n8.0,1.0\n9.0,7.0\n").unwrap();
     let v = format!("\"{}\"", dir.join("v.csv").display());
-    for graph in ["uniform_tube.ron", "vowel_a_tract.ron"] {
+    let mut graphs: Vec<String> = std::fs::read_dir(repo_root().join("graphs")).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".ron")).collect();
+    graphs.sort();
+    assert!(graphs.len() >= 8);
+    for graph in graphs.iter().map(String::as_str) {
         let out = dir.join(graph);
         let (code, _, err) = cli(&["run", graph_path(graph).to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01", "--set", &format!("tract.areas_file={v}")]);
         assert_eq!(code, 0, "{err}");
