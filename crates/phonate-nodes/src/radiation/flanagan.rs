@@ -7,12 +7,11 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, OutputKind, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
 use serde::{Deserialize, Serialize};
 
-use super::mouth_area;
 
 fn default_mic() -> f64 {
     25.0
@@ -76,15 +75,10 @@ impl NodeSpec for FlanaganRadiationSpec {
     }
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let mut c = Checks::default();
-        c.positive("mic_distance_cm", self.mic_distance_cm);
-        let a = mouth_area(self.area_cm2, ctx);
-        if let Err(p) = &a {
-            c.problems.push(p.clone());
-        }
+        let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
-        let a = a.unwrap();
+        let (a, scale) = ends.expect("checked above");
         let (r, l) = flanagan_values(ctx.constants, a);
-        let scale = ctx.constants.rho_g_cm3 / (4.0 * PI * self.mic_distance_cm);
         Ok(Box::new(FlanaganRadiation { r, l, area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, u_l: Unknown::GROUND, e: [None; 5] }))
     }
 }
@@ -115,11 +109,7 @@ impl Element for FlanaganRadiation {
         s.c(e(3), self.l);
     }
     fn outputs(&self) -> Vec<OutputInfo> {
-        vec![
-            OutputInfo::instant("flow", "cm3_s"),
-            OutputInfo { name: "radiated_pressure", unit: "dyn_cm2", kind: OutputKind::Derivative { of: 0, scale: self.pressure_scale }, audio: true },
-            OutputInfo::instant("pressure", "dyn_cm2"),
-        ]
+        super::radiation_outputs(self.pressure_scale)
     }
     fn output(&self, idx: usize, v: &View) -> f64 {
         match idx {

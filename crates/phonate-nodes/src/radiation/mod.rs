@@ -13,8 +13,8 @@ pub mod piston;
 pub mod sphere;
 pub mod stevens;
 
-use phonate_core::element::Complex;
-use phonate_core::spec::{BuildCtx, FieldProblem};
+use phonate_core::element::{Complex, OutputInfo, OutputKind};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 
 /// The mouth area: the node's own `area_cm2`, else the area of the tube it terminates.
 pub fn mouth_area(own: Option<f64>, ctx: &BuildCtx) -> Result<f64, FieldProblem> {
@@ -23,6 +23,33 @@ pub fn mouth_area(own: Option<f64>, ctx: &BuildCtx) -> Result<f64, FieldProblem>
         Some(a) => Err(FieldProblem::field("area_cm2", format!("must be > 0, got {a}"))),
         None => Err(FieldProblem::field("area_cm2", "not given, and no tube is connected to take the mouth area from")),
     }
+}
+
+/// The mouth area and the radiated-pressure scale ρ/(4πr) of a load (the
+/// simple-source far field, Stevens 1998), checking both fields into `c`;
+/// None when either is invalid (the problems are in `c`).
+pub fn mouth_and_pressure_scale(area_cm2: Option<f64>, mic_distance_cm: f64, ctx: &BuildCtx, c: &mut Checks) -> Option<(f64, f64)> {
+    c.positive("mic_distance_cm", mic_distance_cm);
+    let a = match mouth_area(area_cm2, ctx) {
+        Ok(a) => Some(a),
+        Err(p) => {
+            c.problems.push(p);
+            None
+        }
+    };
+    let scale = ctx.constants.rho_g_cm3 / (4.0 * std::f64::consts::PI * mic_distance_cm);
+    a.filter(|_| mic_distance_cm.is_finite() && mic_distance_cm > 0.0).map(|a| (a, scale))
+}
+
+/// The outputs every radiation load offers, in this order: `flow` (the lip
+/// volume velocity), `radiated_pressure` (`pressure_scale` × its derivative,
+/// audio) and `pressure` (at the lips).
+pub fn radiation_outputs(pressure_scale: f64) -> Vec<OutputInfo> {
+    vec![
+        OutputInfo::instant("flow", "cm3_s"),
+        OutputInfo { name: "radiated_pressure", unit: "dyn_cm2", kind: OutputKind::Derivative { of: 0, scale: pressure_scale }, audio: true },
+        OutputInfo::instant("pressure", "dyn_cm2"),
+    ]
 }
 
 /// Minimal complex arithmetic for the analytic impedances (no dependency needed).

@@ -9,14 +9,14 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, OutputInfo, OutputKind, Setup, Unknown, View};
+use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, OutputInfo, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, PhysicalConstants};
 use serde::{Deserialize, Serialize};
 
 use super::bessel::{piston_reactance_function, piston_resistance_function};
 use super::flanagan::{RADIATION_PARAMS, RADIATION_PORTS};
-use super::{mouth_area, Cx};
+use super::Cx;
 
 /// Piston radius a = √(A/π), cm.
 pub fn piston_radius_cm(area_cm2: f64) -> f64 {
@@ -97,14 +97,9 @@ impl NodeSpec for PistonRadiationSpec {
     }
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let mut c = Checks::default();
-        c.positive("mic_distance_cm", self.mic_distance_cm);
-        let a = mouth_area(self.area_cm2, ctx);
-        if let Err(p) = &a {
-            c.problems.push(p.clone());
-        }
+        let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
-        let a = a.unwrap();
-        let scale = ctx.constants.rho_g_cm3 / (4.0 * PI * self.mic_distance_cm);
+        let (a, scale) = ends.expect("checked above");
         Ok(Box::new(PistonRadiation { constants: ctx.constants.clone(), area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, e: None }))
     }
 }
@@ -142,11 +137,7 @@ impl Element for PistonRadiation {
         }
     }
     fn outputs(&self) -> Vec<OutputInfo> {
-        vec![
-            OutputInfo::instant("flow", "cm3_s"),
-            OutputInfo { name: "radiated_pressure", unit: "dyn_cm2", kind: OutputKind::Derivative { of: 0, scale: self.pressure_scale }, audio: true },
-            OutputInfo::instant("pressure", "dyn_cm2"),
-        ]
+        super::radiation_outputs(self.pressure_scale)
     }
     fn output(&self, _idx: usize, _v: &View) -> f64 {
         // Never sampled: the transient solver refuses this element.

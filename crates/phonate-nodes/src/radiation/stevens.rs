@@ -29,13 +29,13 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, OutputKind, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants};
 use serde::{Deserialize, Serialize};
 
 use super::flanagan::RADIATION_PORTS;
-use super::{mouth_area, parallel, Cx};
+use super::{parallel, Cx};
 
 fn default_mic() -> f64 {
     25.0
@@ -146,16 +146,11 @@ impl NodeSpec for StevensRadiationSpec {
     }
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let mut c = Checks::default();
-        c.positive("mic_distance_cm", self.mic_distance_cm);
         c.positive("c1_coefficient", self.c1_coefficient);
-        let a = mouth_area(self.area_cm2, ctx);
-        if let Err(p) = &a {
-            c.problems.push(p.clone());
-        }
+        let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
-        let a = a.unwrap();
+        let (a, scale) = ends.expect("checked above");
         let values = stevens_values(ctx.constants, a, self.c1_coefficient);
-        let scale = ctx.constants.rho_g_cm3 / (4.0 * PI * self.mic_distance_cm);
         Ok(Box::new(StevensRadiation { values, area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, u_m: Unknown::GROUND, p1: Unknown::GROUND, e: [None; 7] }))
     }
 }
@@ -204,11 +199,7 @@ impl Element for StevensRadiation {
         s.c(e(6), v.c1_cm5_dyn);
     }
     fn outputs(&self) -> Vec<OutputInfo> {
-        vec![
-            OutputInfo::instant("flow", "cm3_s"),
-            OutputInfo { name: "radiated_pressure", unit: "dyn_cm2", kind: OutputKind::Derivative { of: 0, scale: self.pressure_scale }, audio: true },
-            OutputInfo::instant("pressure", "dyn_cm2"),
-        ]
+        super::radiation_outputs(self.pressure_scale)
     }
     fn output(&self, idx: usize, v: &View) -> f64 {
         match idx {
