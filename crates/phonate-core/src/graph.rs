@@ -37,8 +37,9 @@ pub struct SolverSettings {
     /// Relative Newton tolerance; the absolute part is this times the unknown's typical scale.
     pub newton_rtol: f64,
     pub newton_max_iterations: usize,
-    /// Solve nonlinear graphs by a low-rank (Woodbury) update of the linear part
-    /// factored once, instead of refactoring at every Newton iteration.
+    /// Solve nonlinear graphs by Newton on the nonlinear ports against the
+    /// linear part factored once (one or two sparse solves per step), instead
+    /// of refactoring at every Newton iteration.
     pub fast_path: bool,
     /// Solve constant matrices with the compiled triangular kernel
     /// (`kernel.rs`) instead of faer's general sparse solve.

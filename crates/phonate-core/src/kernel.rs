@@ -11,20 +11,23 @@
 //! made of. A solve is checked against faer's at construction; any mismatch
 //! disables the kernel, and faer's solve is used instead.
 
-/// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q as flat lists of
-/// updates `y[target] -= value·y[source]`, ordered so every source is final
-/// when it is read: a branch-free loop per triangle.
+/// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q, stored by rows in
+/// the order the substitutions visit them (L top-down, Ũ bottom-up), each
+/// row's columns ordered oldest first. Each unknown is then one dot product
+/// accumulated in a register and stored once: the dependency chain runs
+/// through one multiply-add per link, not through a read-modify-write of
+/// memory per update (which costs a store-to-load forwarding each time).
 pub struct CompiledLu {
     m: usize,
     /// y[i] = b[gather[i]] (the row order).
     gather: Vec<u32>,
     /// x[scatter[j]] = y[j] (the column order).
     scatter: Vec<u32>,
-    l_target: Vec<u32>,
-    l_source: Vec<u32>,
+    l_ptr: Vec<u32>,
+    l_col: Vec<u32>,
     l_val: Vec<f64>,
-    u_target: Vec<u32>,
-    u_source: Vec<u32>,
+    u_ptr: Vec<u32>,
+    u_col: Vec<u32>,
     u_val: Vec<f64>,
     inv_diag: Vec<f64>,
     /// Work space of the dense recomputation (kept for rebuilds).
@@ -46,11 +49,11 @@ impl CompiledLu {
             m,
             gather: vec![0; m],
             scatter: vec![0; m],
-            l_target: Vec::new(),
-            l_source: Vec::new(),
+            l_ptr: vec![0; m + 1],
+            l_col: Vec::new(),
             l_val: Vec::new(),
-            u_target: Vec::new(),
-            u_source: Vec::new(),
+            u_ptr: vec![0; m + 1],
+            u_col: Vec::new(),
             u_val: Vec::new(),
             inv_diag: vec![0.0; m],
             dense: vec![0.0; m * m],
@@ -62,7 +65,7 @@ impl CompiledLu {
         // Room for refactorizations with other pivot orders, so a rebuild inside
         // the step loop does not allocate.
         let (nl, nu) = (c.l_val.len(), c.u_val.len());
-        for v in [&mut c.l_target, &mut c.l_source, &mut c.u_target, &mut c.u_source] {
+        for v in [&mut c.l_col, &mut c.u_col] {
             v.reserve(4 * (nl + nu) + m);
         }
         c.l_val.reserve(4 * (nl + nu) + m);
@@ -111,36 +114,38 @@ impl CompiledLu {
                 }
             }
         }
-        for v in [&mut self.l_target, &mut self.l_source, &mut self.u_target, &mut self.u_source] {
-            v.clear();
-        }
+        self.l_col.clear();
+        self.u_col.clear();
         self.l_val.clear();
         self.u_val.clear();
         for j in 0..m {
             self.inv_diag[j] = 1.0 / b[j * m + j];
         }
-        // Forward: columns in increasing order.
-        for j in 0..m {
-            for i in j + 1..m {
+        // Forward: rows top-down, columns ascending.
+        for i in 0..m {
+            self.l_ptr[i] = self.l_val.len() as u32;
+            for j in 0..i {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    self.l_target.push(i as u32);
-                    self.l_source.push(j as u32);
+                    self.l_col.push(j as u32);
                     self.l_val.push(v);
                 }
             }
         }
-        // Backward on Ũ = D⁻¹U: columns in decreasing order.
-        for j in (0..m).rev() {
-            for i in 0..j {
+        self.l_ptr[m] = self.l_val.len() as u32;
+        // Backward on Ũ = D⁻¹U: rows bottom-up, columns descending.
+        for r in 0..m {
+            let i = m - 1 - r;
+            self.u_ptr[r] = self.u_val.len() as u32;
+            for j in (i + 1..m).rev() {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    self.u_target.push(i as u32);
-                    self.u_source.push(j as u32);
+                    self.u_col.push(j as u32);
                     self.u_val.push(v / b[i * m + i]);
                 }
             }
         }
+        self.u_ptr[m] = self.u_val.len() as u32;
         true
     }
 
@@ -157,21 +162,30 @@ impl CompiledLu {
         for (yi, &g) in y.iter_mut().zip(&self.gather) {
             *yi = v[g as usize];
         }
-        // SAFETY: every target and source index was built below m in `new`,
-        // and y has length m; the hot loops skip the bounds checks.
-        for ((&t, &s), &l) in self.l_target.iter().zip(&self.l_source).zip(&self.l_val) {
-            unsafe {
-                let ys = *y.get_unchecked(s as usize);
-                *y.get_unchecked_mut(t as usize) -= l * ys;
+        // SAFETY: every pointer and column index was built below m (and the
+        // pointers within the value arrays) in `rebuild`; y has length m.
+        unsafe {
+            for i in 0..m {
+                let (a, b) = (*self.l_ptr.get_unchecked(i) as usize, *self.l_ptr.get_unchecked(i + 1) as usize);
+                let mut acc = *y.get_unchecked(i);
+                for e in a..b {
+                    acc -= *self.l_val.get_unchecked(e) * *y.get_unchecked(*self.l_col.get_unchecked(e) as usize);
+                }
+                *y.get_unchecked_mut(i) = acc;
             }
         }
         for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
             *yi *= d;
         }
-        for ((&t, &s), &u) in self.u_target.iter().zip(&self.u_source).zip(&self.u_val) {
-            unsafe {
-                let ys = *y.get_unchecked(s as usize);
-                *y.get_unchecked_mut(t as usize) -= u * ys;
+        unsafe {
+            for r in 0..m {
+                let i = m - 1 - r;
+                let (a, b) = (*self.u_ptr.get_unchecked(r) as usize, *self.u_ptr.get_unchecked(r + 1) as usize);
+                let mut acc = *y.get_unchecked(i);
+                for e in a..b {
+                    acc -= *self.u_val.get_unchecked(e) * *y.get_unchecked(*self.u_col.get_unchecked(e) as usize);
+                }
+                *y.get_unchecked_mut(i) = acc;
             }
         }
         for (&s, &yj) in self.scatter.iter().zip(y.iter()) {

@@ -11,15 +11,19 @@
 //! `G + α·C` is constant, so a linear graph is factored once and each step is one
 //! sparse solve. Nonlinear graphs run Newton in delta form, `x ← x − J⁻¹R(x)`,
 //! so the converged point solves R = 0 exactly whatever the accuracy of J⁻¹:
-//! - the fast path factors A0 = G + αC + J_nl(x_ref) once and applies the change
-//!   of the nonlinear entries E = J_nl(x) − J_nl(x_ref), confined to the k rows
-//!   of the nonlinear elements, by the Woodbury identity:
-//!   J⁻¹R = y − Z(I + W·Z)⁻¹W·y, with y = A0⁻¹R, Z = A0⁻¹P_K (k precomputed
-//!   columns) and W the k rows of E: one sparse solve and a k×k dense solve per
-//!   iteration (the glottis seen from the tract as a Thevenin source);
+//! - the fast path factors A0 = G + αC + J_nl(x_ref) once and precomputes
+//!   Z = A0⁻¹P_K, the responses to the k rows K of the nonlinear elements (the
+//!   tract seen from the glottis as a source behind an impedance). Each step
+//!   makes one sparse solve, then runs Newton in the k-dimensional port space
+//!   on the few unknowns C the nonlinear elements read (`newton_reduced`), and
+//!   finishes with a delta-form step on the full residual by the Woodbury
+//!   identity, J⁻¹R = y − Z(I + W·Z)⁻¹W·y with y = A0⁻¹R and W the k rows of
+//!   J_nl(x) − J_nl(x_ref). That last step is what the general path would
+//!   accept, and it restores the digits the port-space form loses when J_nl
+//!   is large (a closing glottis): two sparse solves per step in all;
 //! - the general path refactors J numerically at every iteration (the symbolic
 //!   LU is computed once per graph); it is the fallback when the k×k system is
-//!   singular or the fast Newton does not converge.
+//!   singular or the fast Newton does not converge after a refresh of A0.
 //! The step starts from a zero history: x = 0 at t = −dt, the zero initial state.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -355,8 +359,188 @@ impl Transient {
                 return false;
             }
         }
+        let nc = lr.cols.len();
+        for ci in 0..nc {
+            for j in 0..k {
+                lr.zc[ci * k + j] = lr.z[j * n + lr.cols[ci]];
+            }
+        }
         lr.ready = true;
+        if !lr.checked && !self.check_ports() {
+            return false;
+        }
         true
+    }
+
+    /// Once per graph, at the reference point in `x_iter` (loaded): the
+    /// nonlinear elements must write F and Q only in the rows K (else the
+    /// reduced form does not hold, and the general path is used); whether they
+    /// read only the unknowns C decides if iterations may skip the others.
+    fn check_ports(&mut self) -> bool {
+        let n = self.n;
+        let mut lr = self.low_rank.take().expect("prepared");
+        let np = self.circuit.nonlinear_positions.len();
+        let in_k = |i: usize, lr: &LowRank| lr.rows.binary_search(&i).is_ok();
+        let writes_k_only = (1..n).all(|i| in_k(i, &lr) || (self.f_nl[i] == 0.0 && self.q_nl[i] == 0.0));
+        let (f0, rest) = lr.snap.split_at_mut(n);
+        let (q0, rest) = rest.split_at_mut(n);
+        let (x0, rest) = rest.split_at_mut(n);
+        let (_, d0) = rest.split_at_mut(n);
+        f0.copy_from_slice(&self.f_nl);
+        q0.copy_from_slice(&self.q_nl);
+        x0.copy_from_slice(&self.x_iter);
+        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            d0[idx] = self.df_nl[p as usize];
+            d0[np + idx] = self.dq_nl[p as usize];
+        }
+        for i in 1..n {
+            if lr.cols.binary_search(&i).is_err() {
+                self.x_iter[i] = 1.001 * self.x_iter[i] + 1e-3 * self.scale[i];
+            }
+        }
+        self.load_nonlinear(self.t_s());
+        let (f0, q0, x0, d0) = (&lr.snap[..n], &lr.snap[n..2 * n], &lr.snap[2 * n..3 * n], &lr.snap[4 * n..]);
+        let mut same = f0 == &self.f_nl[..] && q0 == &self.q_nl[..];
+        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            same &= d0[idx] == self.df_nl[p as usize] && d0[np + idx] == self.dq_nl[p as usize];
+        }
+        self.x_iter.copy_from_slice(x0);
+        self.load_nonlinear(self.t_s());
+        lr.ports_only = same;
+        lr.checked = true;
+        self.low_rank = Some(lr);
+        writes_k_only
+    }
+
+    /// Newton in the port space: the fast path. A0 = G + αC + J0 is factored
+    /// once (J0 the nonlinear Jacobian at a reference point) with Z = A0⁻¹·P_K.
+    /// From the predictor x_p, one sparse solve v = A0⁻¹·R(x_p) gives every
+    /// x = x_p + Δ with A0·Δ = −R(x_p) − P_K·σ as Δ = −v − Z·σ, and R(x) = 0
+    /// becomes σ = G(x) on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with
+    /// g = F_nl + α·Q_nl. The Newton step on σ from any x, by the Woodbury
+    /// identity, is
+    ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
+    /// and reads only the unknowns C of the nonlinear entries: one sparse solve
+    /// per step instead of one per iteration (the tract seen from the glottis as
+    /// a source behind an impedance). Everything is carried as a change from
+    /// x_p, not as x = A0⁻¹(·) − Z·s: near closure J0 is large and the absolute
+    /// form loses digits to cancellation. The result is left in `self.x`.
+    fn newton_reduced(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let mut lr = self.low_rank.take().expect("fast path prepared");
+        let r = self.newton_reduced_with(&mut lr, t_s, alpha);
+        self.low_rank = Some(lr);
+        r
+    }
+
+    fn newton_reduced_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let rtol = self.circuit.settings.newton_rtol;
+        let max_it = self.circuit.settings.newton_max_iterations;
+        let (n, k, nc) = (self.n, lr.rows.len(), lr.cols.len());
+        self.x_iter.copy_from_slice(&self.x);
+        lr.xp.copy_from_slice(&self.x);
+        // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h), g̃ = g − J0·x:
+        // one solve, and v is needed on C only (the rounding this form adds is
+        // removed by the delta-form step that follows).
+        lr.y.copy_from_slice(&self.base_rhs);
+        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
+            Some(kern) => {
+                kern.solve(&mut lr.y[1..], &mut self.kernel_work);
+                lr.y[0] = 0.0;
+            }
+            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut lr.y),
+        }
+        self.load_nonlinear(t_s);
+        for (g, &r) in lr.gp.iter_mut().zip(&lr.rows) {
+            *g = self.f_nl[r] + alpha * self.q_nl[r];
+        }
+        lr.gtp.copy_from_slice(&lr.gp);
+        for (idx, &j0) in lr.j0.iter().enumerate() {
+            lr.gtp[lr.pos_row[idx]] -= j0 * lr.xp[lr.cols[lr.pos_ci[idx]]];
+        }
+        for ci in 0..nc {
+            let c = lr.cols[ci];
+            let zrow = &lr.zc[ci * k..(ci + 1) * k];
+            lr.v_c[ci] = lr.xp[c] - lr.y[c] + zrow.iter().zip(&lr.gtp).map(|(z, g)| z * g).sum::<f64>();
+        }
+        lr.d_c.iter_mut().for_each(|d| *d = 0.0);
+        let mut worst = (0usize, 0.0f64);
+        for it in 0..max_it {
+            if it > 0 {
+                self.load_nonlinear(t_s);
+            }
+            let positions = &self.circuit.nonlinear_positions;
+            for ((g, &r), gp) in lr.gt.iter_mut().zip(&lr.rows).zip(&lr.gp) {
+                *g = self.f_nl[r] + alpha * self.q_nl[r] - gp;
+            }
+            for (idx, &j0) in lr.j0.iter().enumerate() {
+                lr.gt[lr.pos_row[idx]] -= j0 * lr.d_c[lr.pos_ci[idx]];
+            }
+            for ci in 0..nc {
+                let zrow = &lr.zc[ci * k..(ci + 1) * k];
+                lr.a_c[ci] = lr.d_c[ci] + lr.v_c[ci] + zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
+            }
+            lr.m.iter_mut().for_each(|v| *v = 0.0);
+            for i in 0..k {
+                lr.m[i * k + i] = 1.0;
+            }
+            lr.w.iter_mut().for_each(|v| *v = 0.0);
+            for (idx, &p) in positions.iter().enumerate() {
+                let p = p as usize;
+                let e = self.df_nl[p] + alpha * self.dq_nl[p] - lr.j0[idx];
+                if e == 0.0 {
+                    continue;
+                }
+                let (i, ci) = (lr.pos_row[idx], lr.pos_ci[idx]);
+                lr.w[i] += e * lr.a_c[ci];
+                for (mij, z) in lr.m[i * k..(i + 1) * k].iter_mut().zip(&lr.zc[ci * k..(ci + 1) * k]) {
+                    *mij += e * z;
+                }
+            }
+            if !dense_solve(&mut lr.m, &mut lr.w, &mut lr.piv, k) {
+                return Err(Failure::Singular);
+            }
+            lr.s_prev.copy_from_slice(&lr.s);
+            for ((s, g), w) in lr.s.iter_mut().zip(&lr.gt).zip(&lr.w) {
+                *s = g - w;
+            }
+            self.newton_iterations += 1;
+            // The next iterate on C, and whether C has converged.
+            let mut ok = true;
+            worst = (0, 0.0);
+            let mut finite = true;
+            for ci in 0..nc {
+                let c = lr.cols[ci];
+                let zrow = &lr.zc[ci * k..(ci + 1) * k];
+                let dn = -(lr.v_c[ci] + zrow.iter().zip(&lr.s).map(|(z, s)| z * s).sum::<f64>());
+                let xn = lr.xp[c] + dn;
+                let ratio = (dn - lr.d_c[ci]).abs() / (rtol * (xn.abs() + self.scale[c]));
+                ok &= ratio <= 1.0;
+                if !(ratio <= worst.1) {
+                    worst = (c, ratio);
+                }
+                finite &= (xn * self.inv_scale[c]).abs() <= 1e12;
+                lr.d_c[ci] = dn;
+                self.x_iter[c] = xn;
+            }
+            if !finite {
+                self.x.copy_from_slice(&self.x_iter);
+                return Err(Failure::NotFinite);
+            }
+            if ok || !lr.ports_only {
+                // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ).
+                for ((t, g), s) in lr.s_total.iter_mut().zip(&lr.gtp).zip(&lr.s) {
+                    *t = g + s;
+                }
+                reconstruct(&mut self.x_iter, &lr.y, &lr.z, &lr.s_total, n);
+                self.x_iter[0] = 0.0;
+            }
+            if ok {
+                self.x.copy_from_slice(&self.x_iter);
+                return Ok(());
+            }
+        }
+        self.x.copy_from_slice(&self.x_iter);
+        Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 
     /// Δ = J⁻¹·R by the Woodbury identity, into `self.residual`; false if the
@@ -384,7 +568,7 @@ impl Transient {
             if e == 0.0 {
                 continue;
             }
-            let (i, c) = (lr.pos_row[idx], lr.pos_col[idx]);
+            let (i, c) = (lr.pos_row[idx], lr.cols[lr.pos_ci[idx]]);
             lr.w[i] += e * self.residual[c];
             let row = &mut lr.m[i * k..(i + 1) * k];
             for (j, mij) in row.iter_mut().enumerate() {
@@ -405,6 +589,8 @@ impl Transient {
         self.residual[0] = 0.0;
         true
     }
+
+    /// One pass: NaN fails the comparison, so it is caught with divergence.
 
     /// One pass: NaN fails the comparison, so it is caught with divergence.
     fn finite_and_bounded(&self) -> bool {
@@ -460,6 +646,9 @@ impl Transient {
     /// Failures carry no strings, so a failed fast attempt that falls back
     /// allocates nothing.
     fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), Failure> {
+        if fast {
+            self.newton_reduced(t_s, alpha)?;
+        }
         self.x_iter.copy_from_slice(&self.x);
         let rtol = self.circuit.settings.newton_rtol;
         let max_it = self.circuit.settings.newton_max_iterations;
@@ -561,7 +750,7 @@ impl Transient {
             self.set_linear_jacobian(alpha);
             let fast = self.circuit.settings.fast_path && self.low_rank.is_some();
             let mut use_fast = fast;
-            if fast && !(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha) {
+            if fast && (!(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha)) {
                 self.x_iter.copy_from_slice(&self.x);
                 self.load_nonlinear(t_s);
                 use_fast = self.prepare_low_rank(alpha);
@@ -650,22 +839,46 @@ enum Failure {
     NotConverged { worst: usize, ratio: f64 },
 }
 
-/// The precomputed part of the low-rank (Woodbury) fast path.
+/// The precomputed part of the reduced (port-space) fast path.
 struct LowRank {
     /// Unknowns whose rows hold nonlinear entries (the set K).
     rows: Vec<usize>,
-    /// For each nonlinear value position: its row's index in `rows`, and its column.
+    /// Unknowns the nonlinear entries' columns name (the set C): the ports.
+    cols: Vec<usize>,
+    /// For each nonlinear value position: its row's index in `rows`, its column's in `cols`.
     pos_row: Vec<usize>,
-    pos_col: Vec<usize>,
-    /// Nonlinear Jacobian values at the reference point, per nonlinear position.
+    pos_ci: Vec<usize>,
+    /// Nonlinear Jacobian values at the reference point, per nonlinear position (J0).
     j0: Vec<f64>,
     /// Z = A0⁻¹·P_K, column-major n × k.
     z: Vec<f64>,
+    /// The rows C of Z, row-major |C| × k.
+    zc: Vec<f64>,
+    /// The predictor x_p, y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C.
+    xp: Vec<f64>,
+    y: Vec<f64>,
+    v_c: Vec<f64>,
+    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ, its
+    /// previous iterate, and g̃(x_p) + σ.
+    gp: Vec<f64>,
+    gtp: Vec<f64>,
+    s_total: Vec<f64>,
+    gt: Vec<f64>,
+    s: Vec<f64>,
+    s_prev: Vec<f64>,
+    /// Δ + v + Z·G on C, and Δ = x − x_p on C.
+    a_c: Vec<f64>,
+    d_c: Vec<f64>,
     m: Vec<f64>,
     w: Vec<f64>,
     piv: Vec<usize>,
     alpha: f64,
     ready: bool,
+    /// Whether the nonlinear elements were checked to read only C and write
+    /// only K (then iterations touch C alone; else every unknown, every time).
+    checked: bool,
+    ports_only: bool,
+    snap: Vec<f64>,
 }
 
 impl LowRank {
@@ -676,27 +889,59 @@ impl LowRank {
         if c.nonlinear_positions.is_empty() {
             return None;
         }
-        let mut rows: Vec<usize> = c.nonlinear_positions.iter().map(|&p| c.value_rc[p as usize].0 as usize).collect();
+        let rc = |p: &u32| c.value_rc[*p as usize];
+        let mut rows: Vec<usize> = c.nonlinear_positions.iter().map(|p| rc(p).0 as usize).collect();
         rows.sort_unstable();
         rows.dedup();
-        let k = rows.len();
+        let mut cols: Vec<usize> = c.nonlinear_positions.iter().map(|p| rc(p).1 as usize).collect();
+        cols.sort_unstable();
+        cols.dedup();
+        let (k, nc) = (rows.len(), cols.len());
         if k > Self::MAX_RANK {
             return None;
         }
-        let pos_row = c.nonlinear_positions.iter().map(|&p| rows.binary_search(&(c.value_rc[p as usize].0 as usize)).unwrap()).collect();
-        let pos_col = c.nonlinear_positions.iter().map(|&p| c.value_rc[p as usize].1 as usize).collect();
+        let pos_row = c.nonlinear_positions.iter().map(|p| rows.binary_search(&(rc(p).0 as usize)).unwrap()).collect();
+        let pos_ci = c.nonlinear_positions.iter().map(|p| cols.binary_search(&(rc(p).1 as usize)).unwrap()).collect();
         Some(LowRank {
             rows,
+            cols,
             pos_row,
-            pos_col,
+            pos_ci,
             j0: vec![0.0; c.nonlinear_positions.len()],
             z: vec![0.0; n * k],
+            zc: vec![0.0; nc * k],
+            xp: vec![0.0; n],
+            y: vec![0.0; n],
+            v_c: vec![0.0; nc],
+            gp: vec![0.0; k],
+            gtp: vec![0.0; k],
+            s_total: vec![0.0; k],
+            gt: vec![0.0; k],
+            s: vec![0.0; k],
+            s_prev: vec![0.0; k],
+            a_c: vec![0.0; nc],
+            d_c: vec![0.0; nc],
             m: vec![0.0; k * k],
             w: vec![0.0; k],
             piv: vec![0; k],
             alpha: f64::NAN,
             ready: false,
+            checked: false,
+            ports_only: false,
+            snap: vec![0.0; 4 * n + 2 * c.nonlinear_positions.len()],
         })
+    }
+}
+
+/// x = y − Z·s over all n unknowns (Z column-major n × k).
+fn reconstruct(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize) {
+    x.copy_from_slice(y);
+    for (zj, &sj) in z.chunks_exact(n).zip(s) {
+        if sj != 0.0 {
+            for (xi, &zij) in x.iter_mut().zip(zj) {
+                *xi -= zij * sj;
+            }
+        }
     }
 }
 
@@ -741,3 +986,4 @@ fn dense_solve(m: &mut [f64], w: &mut [f64], piv: &mut [usize], k: usize) -> boo
     }
     true
 }
+
