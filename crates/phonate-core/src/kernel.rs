@@ -3,12 +3,13 @@
 //! faer computes the fill-reducing column order (COLAMD) and the partial-pivoting
 //! row order once; the factors of P·A·Q are then recomputed here densely (the
 //! matrices of acoustic graphs have a few hundred unknowns, so this costs
-//! milliseconds once) and stored as flat arrays of their nonzeros, with both
-//! permutations folded into gather/scatter indices. Each solve is then one pass
-//! over L and one over U with no dispatch, no permutation passes and no
-//! bounds-checked indirection beyond the index arrays, which is what the
-//! per-step cost of a ladder or tree network (fill-free under this order) is
-//! made of. A solve is checked against faer's at construction; any mismatch
+//! milliseconds once) and stored by rows as flat arrays of their nonzeros,
+//! with both permutations folded into gather/scatter indices. Under this order
+//! a ladder or tree network is fill-free and its rows fall into long runs of
+//! equal length (the eliminated branch unknowns with none, the junctions with
+//! three); each run is one loop specialised to its length. A solve is then one
+//! pass over L and one over U with no dispatch, no permutation passes and no
+//! bounds-checked indirection beyond the index arrays. A solve is checked against faer's at construction; any mismatch
 //! disables the kernel, and faer's solve is used instead.
 
 /// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q, stored by rows in
@@ -29,10 +30,93 @@ pub struct CompiledLu {
     u_ptr: Vec<u32>,
     u_col: Vec<u32>,
     u_val: Vec<f64>,
+    /// Maximal runs of consecutive visited rows with equal lengths: each run
+    /// is one loop specialised to its length, with no per-row pointers.
+    l_runs: Vec<Run>,
+    u_runs: Vec<Run>,
     inv_diag: Vec<f64>,
     /// Work space of the dense recomputation (kept for rebuilds).
     dense: Vec<f64>,
     row_inv: Vec<usize>,
+}
+
+/// Visited rows `start..end` (in visiting order), each with `len` entries,
+/// the first at `first`.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    start: u32,
+    end: u32,
+    len: u32,
+    first: u32,
+}
+
+fn runs_of(ptr: &[u32], runs: &mut Vec<Run>) {
+    runs.clear();
+    for r in 0..ptr.len() - 1 {
+        let len = ptr[r + 1] - ptr[r];
+        match runs.last_mut() {
+            Some(run) if run.len == len => run.end += 1,
+            _ => runs.push(Run { start: r as u32, end: r as u32 + 1, len, first: ptr[r] }),
+        }
+    }
+}
+
+/// One substitution sweep: visited row r is unknown r (forward) or m − 1 − r
+/// (backward); y[i] −= Σ val·y[col] over the row.
+///
+/// # Safety
+/// Every run, pointer and column index must lie within `y`, `col` and `val`.
+#[inline(always)]
+unsafe fn sweep<const BACKWARD: bool>(y: &mut [f64], runs: &[Run], col: &[u32], val: &[f64]) {
+    let m = y.len();
+    let at = |r: usize| if BACKWARD { m - 1 - r } else { r };
+    unsafe {
+        let v = |e: usize| *val.get_unchecked(e);
+        for run in runs {
+            let mut e = run.first as usize;
+            let (start, end) = (run.start as usize, run.end as usize);
+            macro_rules! yc {
+                ($e:expr) => {
+                    *y.get_unchecked(*col.get_unchecked($e) as usize)
+                };
+            }
+            match run.len {
+                0 => {}
+                1 => {
+                    for r in start..end {
+                        let i = at(r);
+                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e);
+                        e += 1;
+                    }
+                }
+                2 => {
+                    for r in start..end {
+                        let i = at(r);
+                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e) - v(e + 1) * yc!(e + 1);
+                        e += 2;
+                    }
+                }
+                3 => {
+                    for r in start..end {
+                        let i = at(r);
+                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e) - v(e + 1) * yc!(e + 1) - v(e + 2) * yc!(e + 2);
+                        e += 3;
+                    }
+                }
+                len => {
+                    for r in start..end {
+                        let i = at(r);
+                        let mut acc = *y.get_unchecked(i);
+                        for k in e..e + len as usize {
+                            acc -= v(k) * yc!(k);
+                        }
+                        *y.get_unchecked_mut(i) = acc;
+                        e += len as usize;
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Largest matrix the dense recomputation accepts (64 MB of doubles).
@@ -55,6 +139,8 @@ impl CompiledLu {
             u_ptr: vec![0; m + 1],
             u_col: Vec::new(),
             u_val: Vec::new(),
+            l_runs: Vec::new(),
+            u_runs: Vec::new(),
             inv_diag: vec![0.0; m],
             dense: vec![0.0; m * m],
             row_inv: vec![0; m],
@@ -69,6 +155,8 @@ impl CompiledLu {
             v.reserve(4 * (nl + nu) + m);
         }
         c.l_val.reserve(4 * (nl + nu) + m);
+        c.l_runs.reserve(m);
+        c.u_runs.reserve(m);
         c.u_val.reserve(4 * (nl + nu) + m);
         Some(c)
     }
@@ -146,6 +234,8 @@ impl CompiledLu {
             }
         }
         self.u_ptr[m] = self.u_val.len() as u32;
+        runs_of(&self.l_ptr, &mut self.l_runs);
+        runs_of(&self.u_ptr, &mut self.u_runs);
         true
     }
 
@@ -162,32 +252,13 @@ impl CompiledLu {
         for (yi, &g) in y.iter_mut().zip(&self.gather) {
             *yi = v[g as usize];
         }
-        // SAFETY: every pointer and column index was built below m (and the
-        // pointers within the value arrays) in `rebuild`; y has length m.
-        unsafe {
-            for i in 0..m {
-                let (a, b) = (*self.l_ptr.get_unchecked(i) as usize, *self.l_ptr.get_unchecked(i + 1) as usize);
-                let mut acc = *y.get_unchecked(i);
-                for e in a..b {
-                    acc -= *self.l_val.get_unchecked(e) * *y.get_unchecked(*self.l_col.get_unchecked(e) as usize);
-                }
-                *y.get_unchecked_mut(i) = acc;
-            }
-        }
+        // SAFETY: every run, pointer and column index was built below m (and
+        // within the value arrays) in `rebuild`; y has length m.
+        unsafe { sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val) };
         for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
             *yi *= d;
         }
-        unsafe {
-            for r in 0..m {
-                let i = m - 1 - r;
-                let (a, b) = (*self.u_ptr.get_unchecked(r) as usize, *self.u_ptr.get_unchecked(r + 1) as usize);
-                let mut acc = *y.get_unchecked(i);
-                for e in a..b {
-                    acc -= *self.u_val.get_unchecked(e) * *y.get_unchecked(*self.u_col.get_unchecked(e) as usize);
-                }
-                *y.get_unchecked_mut(i) = acc;
-            }
-        }
+        unsafe { sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val) };
         for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
             v[s as usize] = yj;
         }

@@ -62,8 +62,13 @@ pub struct Transient {
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
     factored_alpha: f64,
-    /// G + α·C at `lin_alpha`.
+    /// G + α·C at `lin_alpha`, and the same by rows (unknowns 1..n): row
+    /// pointers, column unknowns, storage positions and values.
     jac_lin: Vec<f64>,
+    csr_ptr: Vec<u32>,
+    csr_col: Vec<u32>,
+    csr_pos: Vec<u32>,
+    csr_val: Vec<f64>,
     lin_alpha: f64,
     residual: Vec<f64>,
     x_prev_step: Vec<f64>,
@@ -109,6 +114,25 @@ impl Transient {
         let solve_mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         let dt = 1.0 / circuit.settings.sample_rate_hz;
         let n_probes = circuit.probes.len();
+        // The CSC pattern (unknowns 1..n, stored 0-based) transposed to rows.
+        let mut csr_ptr = vec![0u32; m + 1];
+        for &r in &circuit.row_idx {
+            csr_ptr[r + 1] += 1;
+        }
+        for i in 0..m {
+            csr_ptr[i + 1] += csr_ptr[i];
+        }
+        let mut fill = csr_ptr.clone();
+        let (mut csr_col, mut csr_pos) = (vec![0u32; nnz], vec![0u32; nnz]);
+        for col in 0..m {
+            for k in circuit.col_ptr[col]..circuit.col_ptr[col + 1] {
+                let r = circuit.row_idx[k];
+                let at = fill[r] as usize;
+                csr_col[at] = (col + 1) as u32;
+                csr_pos[at] = k as u32;
+                fill[r] += 1;
+            }
+        }
         Ok(Transient {
             dt,
             step_index: 0,
@@ -133,6 +157,10 @@ impl Transient {
             solve_mem,
             factored_alpha: f64::NAN,
             jac_lin: vec![0.0; nnz + 1],
+            csr_ptr,
+            csr_col,
+            csr_pos,
+            csr_val: vec![0.0; nnz],
             lin_alpha: f64::NAN,
             residual: vec![0.0; n],
             x_prev_step: vec![0.0; n],
@@ -299,25 +327,26 @@ impl Transient {
             for k in 0..self.nnz {
                 self.jac_lin[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
             }
+            for (v, &p) in self.csr_val.iter_mut().zip(&self.csr_pos) {
+                *v = self.jac_lin[p as usize];
+            }
             self.lin_alpha = alpha;
         }
     }
 
-    /// R(x_iter) = (G + αC)·x + F_nl + α·Q_nl − (b − h), after `load_nonlinear`.
+    /// R(x_iter) = (G + αC)·x + F_nl + α·Q_nl − (b − h), after `load_nonlinear`;
+    /// by rows, so each entry is accumulated in a register.
     fn compute_residual(&mut self, alpha: f64) {
-        for i in 0..self.n {
-            self.residual[i] = self.f_nl[i] + alpha * self.q_nl[i] - self.base_rhs[i];
-        }
-        for col in 1..self.n {
-            let xc = self.x_iter[col];
-            if xc == 0.0 {
-                continue;
-            }
-            for k in self.circuit.col_ptr[col - 1]..self.circuit.col_ptr[col] {
-                self.residual[self.circuit.row_idx[k] + 1] += self.jac_lin[k] * xc;
-            }
-        }
+        let x = &self.x_iter;
         self.residual[0] = 0.0;
+        for i in 1..self.n {
+            let (a, b) = (self.csr_ptr[i - 1] as usize, self.csr_ptr[i] as usize);
+            let mut acc = self.f_nl[i] + alpha * self.q_nl[i] - self.base_rhs[i];
+            for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
+                acc += v * x[c as usize];
+            }
+            self.residual[i] = acc;
+        }
     }
 
     /// Factors A0 at the current iterate and precomputes Z = A0⁻¹·P_K.
