@@ -64,11 +64,16 @@ fn when_fast_path_and_general_path_expect_same_samples() {
 
 /// Every graph's probes under two solver configurations.
 fn probes_with(g: &phonate_core::Graph, fast: bool, kernel: bool, rtol: f64) -> Option<Vec<Vec<f64>>> {
+    probes_with_iterates(g, fast, kernel, rtol, false)
+}
+
+fn probes_with_iterates(g: &phonate_core::Graph, fast: bool, kernel: bool, rtol: f64, full_iterates: bool) -> Option<Vec<Vec<f64>>> {
     let mut c = phonate_core::circuit::Circuit::build(g).unwrap();
     c.settings.fast_path = fast;
     c.settings.compiled_kernel = kernel;
     c.settings.newton_rtol = rtol;
     let mut t = phonate_core::transient::Transient::new(c).ok()?;
+    t.full_iterates = full_iterates;
     let steps = (0.05 * g.solver.sample_rate_hz) as usize;
     let mut out = vec![Vec::new(); t.circuit.probes.len()];
     for _ in 0..steps {
@@ -93,13 +98,18 @@ fn when_every_graph_runs_on_fast_kernel_and_general_faer_paths_expect_same_sampl
         }
         let name = p.file_name().unwrap().to_string_lossy().into_owned();
         let g = load_graph(&name, &[]);
-        let (Some(a), Some(b)) = (probes_with(&g, true, true, 1e-12), probes_with(&g, false, false, 1e-12)) else { continue };
-        let mut worst: f64 = 0.0;
-        for (x, y) in a.iter().zip(&b) {
-            let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-            worst = worst.max(x.iter().zip(y).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max) / peak);
-        }
-        println!("{name}: fast path + kernel vs general faer path: worst {worst:.2e} of peak");
+        let (Some(a), Some(b), Some(c)) = (probes_with(&g, true, true, 1e-12), probes_with(&g, false, false, 1e-12), probes_with_iterates(&g, true, true, 1e-12, true)) else { continue };
+        let worst_of = |a: &[Vec<f64>]| {
+            let mut worst: f64 = 0.0;
+            for (x, y) in a.iter().zip(&b) {
+                let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+                worst = worst.max(x.iter().zip(y).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max) / peak);
+            }
+            worst
+        };
+        let (worst, worst_full) = (worst_of(&a), worst_of(&c));
+        println!("{name}: fast path + kernel vs general faer path: worst {worst:.2e} of peak ({worst_full:.2e} rebuilding every unknown at every port iteration)");
         assert!(worst < 1e-9, "{name}: {worst}");
+        assert!(worst_full < 1e-9, "{name} (full iterates): {worst_full}");
     }
 }

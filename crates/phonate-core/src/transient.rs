@@ -24,6 +24,7 @@
 //! - the general path refactors J numerically at every iteration (the symbolic
 //!   LU is computed once per graph); it is the fallback when the k×k system is
 //!   singular or the fast Newton does not converge after a refresh of A0.
+//!
 //! The step starts from a zero history: x = 0 at t = −dt, the zero initial state.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -94,6 +95,10 @@ pub struct Transient {
     probe_base_prev: Vec<f64>,
     /// Newton iterations summed over all steps.
     pub newton_iterations: u64,
+    /// Make the fast path rebuild every unknown at every port-space iteration,
+    /// as it must for elements that read unknowns beyond their Jacobian's
+    /// columns (tests set it to exercise that mode on every graph).
+    pub full_iterates: bool,
 }
 
 impl Transient {
@@ -179,6 +184,7 @@ impl Transient {
             probe_vals: vec![0.0; n_probes],
             probe_base_prev: vec![0.0; n_probes],
             newton_iterations: 0,
+            full_iterates: false,
             circuit,
         })
     }
@@ -435,7 +441,7 @@ impl Transient {
         }
         self.x_iter.copy_from_slice(x0);
         self.load_nonlinear(self.t_s());
-        lr.ports_only = same;
+        lr.ports_only = same && !self.full_iterates;
         lr.checked = true;
         self.low_rank = Some(lr);
         writes_k_only
@@ -618,8 +624,6 @@ impl Transient {
         self.residual[0] = 0.0;
         true
     }
-
-    /// One pass: NaN fails the comparison, so it is caught with divergence.
 
     /// One pass: NaN fails the comparison, so it is caught with divergence.
     fn finite_and_bounded(&self) -> bool {
