@@ -6,28 +6,10 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
+use phonate_tests::{cli, repo_root, scratch};
+
 use phonate_glottogram::fit::{fit_ribbon, FitConfig, Waveform, Xoshiro256};
 use phonate_glottogram::{glottograms, ContactCorrection, EggParams, Grid, RibbonParams, Sampling};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("phonate-fit-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Runs the CLI in-process; returns (exit code, stdout, stderr).
-fn cli(args: &[&str]) -> (i32, String, String) {
-    let mut argv = vec!["phonate".to_string()];
-    argv.extend(args.iter().map(|s| s.to_string()));
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = phonate_cli::main_with(&argv, &mut out, &mut err);
-    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
-}
 
 /// One synthetic recording: a ribbon (the default 40 × 20 grid and contact
 /// correction of the node) sampled at 10 kHz for `cycles` cycles, with white
@@ -172,7 +154,7 @@ fn rosenberg(t: f64) -> f64 {
 
 #[test]
 fn when_rosenberg_pulse_area_expect_error_distance_below_ten_percent_and_runnable_graph() {
-    let dir = tmp("rosenberg");
+    let dir = scratch("fit-rosenberg");
     let t: Vec<f64> = (0..2000).map(|i| i as f64 / 20_000.0).collect();
     let v: Vec<f64> = t.iter().map(|&x| rosenberg(x)).collect();
     let csv = dir.join("rosenberg.csv");
@@ -204,7 +186,7 @@ fn when_rosenberg_pulse_area_expect_error_distance_below_ten_percent_and_runnabl
 /// Rosenberg test above exercises the same path on a non-ribbon waveform.
 #[test]
 fn when_two_mass_glottal_area_expect_error_distance_below_ten_percent() {
-    let graph = root().join("graphs/two_mass_schwa.ron");
+    let graph = repo_root().join("graphs/two_mass_schwa.ron");
     phonate_nodes::link();
     let g = phonate_core::Graph::load(&graph, &phonate_core::LoadOptions::default()).unwrap();
     let probe = g
@@ -221,7 +203,7 @@ fn when_two_mass_glottal_area_expect_error_distance_below_ten_percent() {
     let keep = ((0.1 * fs) as usize).min(area.len() / 2);
     let start = area.len() - keep;
     let t: Vec<f64> = (start..area.len()).map(|i| i as f64 / fs).collect();
-    let dir = tmp("two-mass");
+    let dir = scratch("fit-two-mass");
     let csv = dir.join("two_mass_area.csv");
     write_csv(&csv, "t_s,area_cm2", &t, &area[start..]);
     let (json, _) = fit_area_csv(&csv, &["--area-measure", "minimum"]);
@@ -232,7 +214,7 @@ fn when_two_mass_glottal_area_expect_error_distance_below_ten_percent() {
 }
 
 fn check_bad(name: &str, body: &str, expect: &[&str]) {
-    let dir = tmp(name);
+    let dir = scratch(&format!("fit-{name}"));
     let csv = dir.join(format!("{name}.csv"));
     std::fs::write(&csv, body).unwrap();
     let (code, _, err) = cli(&["fit", "--area", csv.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "--iterations", "10"]);

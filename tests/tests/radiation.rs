@@ -3,7 +3,9 @@
 //! graphs (issue 5).
 
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use phonate_tests::{cli, repo_root, scratch};
 
 use phonate_core::ac::{self, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -14,10 +16,6 @@ use phonate_nodes::radiation::flanagan::{flanagan_impedance, flanagan_values};
 use phonate_nodes::radiation::piston::{baffled_piston_impedance, ka, low_frequency_piston_impedance, piston_radius_cm};
 use phonate_nodes::radiation::stevens::{stevens_impedance, stevens_values, BERANEK_C1_COEFFICIENT, FITTED_C1_COEFFICIENT};
 use phonate_nodes::radiation::{s_of_omega, s_trapezoidal};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
 
 fn sub(a: Complex, b: Complex) -> Complex {
     Complex { re: a.re - b.re, im: a.im - b.im }
@@ -272,29 +270,16 @@ fn when_radiation_examples_parse_expect_their_kinds_and_field_errors_named() {
     assert!(e.contains("area_cm2") && e.contains("c1_coefficient"), "{e}");
 }
 
-fn run_cli(args: &[&str]) -> (i32, String, String) {
-    let args: Vec<String> = std::iter::once("phonate").chain(args.iter().copied()).map(String::from).collect();
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = phonate_cli::main_with(&args, &mut out, &mut err);
-    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
-}
-
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("phonate_radiation_{name}_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 #[test]
 fn when_comparing_the_two_vowel_a_graphs_expect_bandwidths_differ_and_formants_within_5_percent() {
-    let r = repo();
+    let r = repo_root();
     let (fl, st) = (r.join("graphs/vowel_a_flanagan.ron"), r.join("graphs/vowel_a_stevens.ron"));
     // The two graphs are identical but for the radiation node.
     let (tf, ts) = (std::fs::read_to_string(&fl).unwrap(), std::fs::read_to_string(&st).unwrap());
     let body = |t: &str| t.lines().filter(|l| !l.starts_with("//")).collect::<Vec<_>>().join("\n");
     assert_eq!(body(&tf).replace("flanagan_radiation", "stevens_radiation"), body(&ts));
-    let dir = out_dir("compare");
-    let (code, out, err) = run_cli(&["compare", fl.to_str().unwrap(), st.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let dir = scratch("radiation-compare");
+    let (code, out, err) = cli(&["compare", fl.to_str().unwrap(), st.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}{err}");
     print!("{out}");
     let png = std::fs::read(dir.join("compare.png")).unwrap();
@@ -326,10 +311,10 @@ fn when_comparing_the_two_vowel_a_graphs_expect_bandwidths_differ_and_formants_w
 
 #[test]
 fn when_swapping_the_lips_kind_expect_one_entry_per_kind_and_the_piston_deviation_zero() {
-    let r = repo();
-    let dir = out_dir("swap");
+    let r = repo_root();
+    let dir = scratch("radiation-swap");
     let g = r.join("graphs/vowel_a_tract.ron");
-    let (code, out, err) = run_cli(&[
+    let (code, out, err) = cli(&[
         "compare",
         g.to_str().unwrap(),
         "--swap",
@@ -357,20 +342,20 @@ fn when_swapping_the_lips_kind_expect_one_entry_per_kind_and_the_piston_deviatio
 
 #[test]
 fn when_swap_names_an_unknown_kind_or_node_expect_exit_2_and_a_clear_message() {
-    let r = repo();
+    let r = repo_root();
     let g = r.join("graphs/vowel_a_tract.ron");
-    let dir = out_dir("bad");
-    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "lips=flanagan_radiation,bogus_radiation", "--out", dir.to_str().unwrap()]);
+    let dir = scratch("radiation-bad");
+    let (code, _, err) = cli(&["compare", g.to_str().unwrap(), "--swap", "lips=flanagan_radiation,bogus_radiation", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("unknown node kind `bogus_radiation`") && err.contains("stevens_radiation"), "{err}");
-    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "mouth=stevens_radiation", "--out", dir.to_str().unwrap()]);
+    let (code, _, err) = cli(&["compare", g.to_str().unwrap(), "--swap", "mouth=stevens_radiation", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("no node `mouth`; nodes: glottis, tract, lips"), "{err}");
-    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "lips", "--out", dir.to_str().unwrap()]);
+    let (code, _, err) = cli(&["compare", g.to_str().unwrap(), "--swap", "lips", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("expected NODE=KIND"), "{err}");
     // A swap whose fields do not fit the new kind is reported by the loader.
-    let (code, _, err) = run_cli(&["compare", g.to_str().unwrap(), "--swap", "tract=stevens_radiation", "--out", dir.to_str().unwrap()]);
+    let (code, _, err) = cli(&["compare", g.to_str().unwrap(), "--swap", "tract=stevens_radiation", "--out", dir.to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("areas_file"), "{err}");
 }
@@ -379,9 +364,9 @@ fn when_swap_names_an_unknown_kind_or_node_expect_exit_2_and_a_clear_message() {
 fn when_vowel_a_graphs_run_in_the_time_domain_expect_speech() {
     // Each graph is runnable: a short transient of both, with finite, non-silent speech.
     for name in ["vowel_a_flanagan", "vowel_a_stevens"] {
-        let dir = out_dir(name);
-        let g = repo().join(format!("graphs/{name}.ron"));
-        let (code, out, err) = run_cli(&["run", g.to_str().unwrap(), "--duration-s", "0.05", "--out", dir.to_str().unwrap()]);
+        let dir = scratch(&format!("radiation-{name}"));
+        let g = repo_root().join(format!("graphs/{name}.ron"));
+        let (code, out, err) = cli(&["run", g.to_str().unwrap(), "--duration-s", "0.05", "--out", dir.to_str().unwrap()]);
         assert_eq!(code, 0, "{out}{err}");
         let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
         let rms = s["probes"]["speech"]["rms"].as_f64().unwrap();

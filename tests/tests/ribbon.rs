@@ -2,28 +2,11 @@
 //! /ɑ/ at the prescribed F0, its flow stops when the minimum area closes, and
 //! `phonate animate` writes a decodable, deterministic GIF and a PNG frame.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use phonate_tests::{cli, repo_root, scratch};
 
 use phonate_glottogram::f0::f0_autocorrelation_hz;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("phonate-ribbon-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-/// Runs the CLI in-process; returns (exit code, stdout, stderr).
-fn cli(args: &[&str]) -> (i32, String, String) {
-    let mut argv = vec!["phonate".to_string()];
-    argv.extend(args.iter().map(|s| s.to_string()));
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = phonate_cli::main_with(&argv, &mut out, &mut err);
-    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
-}
 
 /// The columns of signals.csv by name.
 fn signals(dir: &Path) -> Vec<(String, Vec<f64>)> {
@@ -51,8 +34,8 @@ fn flow_f0_hz(s: &[(String, Vec<f64>)], fs: f64) -> f64 {
 
 #[test]
 fn when_ribbon_a_runs_through_tract_expect_set_f0_and_closed_phase_without_flow() {
-    let graph = root().join("graphs/ribbon_a.ron");
-    let out = tmp("ribbon_a");
+    let graph = repo_root().join("graphs/ribbon_a.ron");
+    let out = scratch("ribbon-ribbon_a");
     let (code, _, err) = cli(&["run", graph.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -89,8 +72,8 @@ fn when_ribbon_a_runs_through_tract_expect_set_f0_and_closed_phase_without_flow(
 #[test]
 fn when_f0_and_amplitude_set_from_command_line_expect_new_f0() {
     // The field names scripts rely on: glottis.f0_hz, glottis.xi_m_cm, glottis.qa, …
-    let graph = root().join("graphs/ribbon_a.ron");
-    let out = tmp("set_f0");
+    let graph = repo_root().join("graphs/ribbon_a.ron");
+    let out = scratch("ribbon-set_f0");
     let (code, _, err) = cli(&[
         "run", graph.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.25",
         "--set", "glottis.f0_hz=180.0", "--set", "glottis.xi_m_cm=0.08", "--set", "glottis.qa=0.05", "--set", "glottis.qs=0.4",
@@ -106,7 +89,7 @@ fn when_f0_and_amplitude_set_from_command_line_expect_new_f0() {
 
 #[test]
 fn when_ribbon_fields_bad_expect_exit_2_naming_each_field() {
-    let graph = root().join("graphs/ribbon_a.ron");
+    let graph = repo_root().join("graphs/ribbon_a.ron");
     let (code, _, err) = cli(&["check", graph.to_str().unwrap(), "--set", "glottis.xi_m_cm=-0.1", "--set", "glottis.n_depth=1"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("xi_m_cm") && err.contains("n_depth"), "{err}");
@@ -114,8 +97,8 @@ fn when_ribbon_fields_bad_expect_exit_2_naming_each_field() {
 
 #[test]
 fn when_animating_ribbon_a_expect_gif_of_at_least_20_frames_png_and_determinism() {
-    let graph = root().join("graphs/ribbon_a.ron");
-    let (a, b) = (tmp("anim_a"), tmp("anim_b"));
+    let graph = repo_root().join("graphs/ribbon_a.ron");
+    let (a, b) = (scratch("ribbon-anim_a"), scratch("ribbon-anim_b"));
     for d in [&a, &b] {
         let (code, _, err) = cli(&["animate", graph.to_str().unwrap(), "--out", d.to_str().unwrap()]);
         assert_eq!(code, 0, "{err}");
@@ -142,8 +125,8 @@ fn when_animating_ribbon_a_expect_gif_of_at_least_20_frames_png_and_determinism(
 
 #[test]
 fn when_graph_has_no_ribbon_expect_animate_bad_input() {
-    let graph = root().join("graphs/vowel_a_tract.ron");
-    let (code, _, err) = cli(&["animate", graph.to_str().unwrap(), "--out", tmp("no_ribbon").to_str().unwrap()]);
+    let graph = repo_root().join("graphs/vowel_a_tract.ron");
+    let (code, _, err) = cli(&["animate", graph.to_str().unwrap(), "--out", scratch("ribbon-no_ribbon").to_str().unwrap()]);
     assert_eq!(code, 2);
     assert!(err.contains("ribbon_glottis"), "{err}");
 }
@@ -163,7 +146,7 @@ fn when_node_example_loaded_expect_valid_graph() {
         info.example
     );
     phonate_nodes::link();
-    let g = phonate_core::Graph::from_str("example.ron", &text, &root(), &phonate_core::LoadOptions::default()).expect("example loads");
+    let g = phonate_core::Graph::from_str("example.ron", &text, &repo_root(), &phonate_core::LoadOptions::default()).expect("example loads");
     phonate_core::circuit::Circuit::build(&g).expect("example builds");
 }
 
@@ -188,7 +171,7 @@ fn when_vibration_slow_expect_flow_to_obey_orifice_law_at_minimum_area() {
  connections: [["lungs.out", "glottis.in"], ["glottis.out", "lips.in"]],
  probes: [(name: "flow", node: "glottis", output: "flow"), (name: "a", node: "glottis", output: "min_area")])"#;
     phonate_nodes::link();
-    let g = phonate_core::Graph::from_str("quasi_steady.ron", text, &root(), &phonate_core::LoadOptions::default()).unwrap();
+    let g = phonate_core::Graph::from_str("quasi_steady.ron", text, &repo_root(), &phonate_core::LoadOptions::default()).unwrap();
     let k = g.constants.clone();
     let r = phonate_cli::commands::run::simulate(&g, false).unwrap_or_else(|e| panic!("{}", e.message()));
     let (u, a) = (r.probe("flow").unwrap(), r.probe("a").unwrap());

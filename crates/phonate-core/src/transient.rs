@@ -282,14 +282,22 @@ impl Transient {
         v[0] = 0.0;
     }
 
-    fn solve_into_x(&mut self) {
+    /// Solves in place with the factorization in `numeric` (A or A0): the
+    /// compiled kernel when it holds it, faer's solve otherwise.
+    fn solve_main(&mut self, v: &mut [f64]) {
         match self.compiled.as_ref().filter(|_| self.compiled_valid) {
             Some(k) => {
-                k.solve(&mut self.x[1..], &mut self.kernel_work);
-                self.x[0] = 0.0;
+                k.solve(&mut v[1..], &mut self.kernel_work);
+                v[0] = 0.0;
             }
-            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.x),
+            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, v),
         }
+    }
+
+    fn solve_into_x(&mut self) {
+        let mut x = std::mem::take(&mut self.x);
+        self.solve_main(&mut x);
+        self.x = x;
     }
 
     /// Compiles the factorization now in `numeric` (matrix values in `jac`);
@@ -376,24 +384,22 @@ impl Transient {
         }
         // A rebuild reuses the first compile's buffers: O(m³) flops, no allocation.
         self.compile_kernel();
-        let lr = self.low_rank.as_mut().expect("checked above");
+        let mut lr = self.low_rank.take().expect("checked above");
         let n = self.n;
         let k = lr.rows.len();
+        let mut finite = true;
         for j in 0..k {
             let col = &mut lr.z[j * n..(j + 1) * n];
             col.iter_mut().for_each(|v| *v = 0.0);
             col[lr.rows[j]] = 1.0;
-            match self.compiled.as_ref().filter(|_| self.compiled_valid) {
-                Some(kern) => {
-                    kern.solve(&mut col[1..], &mut self.kernel_work);
-                    col[0] = 0.0;
-                }
-                None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, col),
-            }
-            if col.iter().any(|v| !v.is_finite()) {
-                return false;
-            }
+            self.solve_main(col);
+            finite &= col.iter().all(|v| v.is_finite());
         }
+        self.low_rank = Some(lr);
+        if !finite {
+            return false;
+        }
+        let lr = self.low_rank.as_mut().expect("just put back");
         let nc = lr.cols.len();
         for ci in 0..nc {
             for j in 0..k {
@@ -417,16 +423,13 @@ impl Transient {
         let np = self.circuit.nonlinear_positions.len();
         let in_k = |i: usize, lr: &LowRank| lr.rows.binary_search(&i).is_ok();
         let writes_k_only = (1..n).all(|i| in_k(i, &lr) || (self.f_nl[i] == 0.0 && self.q_nl[i] == 0.0));
-        let (f0, rest) = lr.snap.split_at_mut(n);
-        let (q0, rest) = rest.split_at_mut(n);
-        let (x0, rest) = rest.split_at_mut(n);
-        let (_, d0) = rest.split_at_mut(n);
-        f0.copy_from_slice(&self.f_nl);
-        q0.copy_from_slice(&self.q_nl);
-        x0.copy_from_slice(&self.x_iter);
+        // The snapshot holds F, Q and x (n each), then dF and dQ per position.
+        lr.snap[..n].copy_from_slice(&self.f_nl);
+        lr.snap[n..2 * n].copy_from_slice(&self.q_nl);
+        lr.snap[2 * n..3 * n].copy_from_slice(&self.x_iter);
         for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
-            d0[idx] = self.df_nl[p as usize];
-            d0[np + idx] = self.dq_nl[p as usize];
+            lr.snap[3 * n + idx] = self.df_nl[p as usize];
+            lr.snap[3 * n + np + idx] = self.dq_nl[p as usize];
         }
         for i in 1..n {
             if lr.cols.binary_search(&i).is_err() {
@@ -434,7 +437,7 @@ impl Transient {
             }
         }
         self.load_nonlinear(self.t_s());
-        let (f0, q0, x0, d0) = (&lr.snap[..n], &lr.snap[n..2 * n], &lr.snap[2 * n..3 * n], &lr.snap[4 * n..]);
+        let (f0, q0, x0, d0) = (&lr.snap[..n], &lr.snap[n..2 * n], &lr.snap[2 * n..3 * n], &lr.snap[3 * n..]);
         let mut same = f0 == &self.f_nl[..] && q0 == &self.q_nl[..];
         for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
             same &= d0[idx] == self.df_nl[p as usize] && d0[np + idx] == self.dq_nl[p as usize];
@@ -449,17 +452,16 @@ impl Transient {
 
     /// Newton in the port space: the fast path. A0 = G + αC + J0 is factored
     /// once (J0 the nonlinear Jacobian at a reference point) with Z = A0⁻¹·P_K.
-    /// From the predictor x_p, one sparse solve v = A0⁻¹·R(x_p) gives every
-    /// x = x_p + Δ with A0·Δ = −R(x_p) − P_K·σ as Δ = −v − Z·σ, and R(x) = 0
-    /// becomes σ = G(x) on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with
-    /// g = F_nl + α·Q_nl. The Newton step on σ from any x, by the Woodbury
-    /// identity, is
+    /// With v = A0⁻¹·R(x_p) at the predictor x_p, every x = x_p + Δ with
+    /// A0·Δ = −R(x_p) − P_K·σ is Δ = −v − Z·σ, and R(x) = 0 becomes σ = G(x)
+    /// on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with g = F_nl + α·Q_nl.
+    /// The Newton step on σ from any x, by the Woodbury identity, is
     ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
-    /// and reads only the unknowns C of the nonlinear entries: one sparse solve
-    /// per step instead of one per iteration (the tract seen from the glottis as
-    /// a source behind an impedance). Everything is carried as a change from
-    /// x_p, not as x = A0⁻¹(·) − Z·s: near closure J0 is large and the absolute
-    /// form loses digits to cancellation. The result is left in `self.x`.
+    /// and reads only the unknowns C of the nonlinear entries, so one sparse
+    /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
+    /// The converged x is rebuilt as y − Z·s, which loses digits to
+    /// cancellation when J0 is large (near closure); the delta-form step in
+    /// `newton` that follows restores them. The result is left in `self.x`.
     fn newton_reduced(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
         let mut lr = self.low_rank.take().expect("fast path prepared");
         let r = self.newton_reduced_with(&mut lr, t_s, alpha);
@@ -477,13 +479,7 @@ impl Transient {
         // one solve, and v is needed on C only (the rounding this form adds is
         // removed by the delta-form step that follows).
         lr.y.copy_from_slice(&self.base_rhs);
-        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
-            Some(kern) => {
-                kern.solve(&mut lr.y[1..], &mut self.kernel_work);
-                lr.y[0] = 0.0;
-            }
-            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut lr.y),
-        }
+        self.solve_main(&mut lr.y);
         self.load_nonlinear(t_s);
         for (g, &r) in lr.gp.iter_mut().zip(&lr.rows) {
             *g = self.f_nl[r] + alpha * self.q_nl[r];
@@ -514,27 +510,9 @@ impl Transient {
                 let zrow = &lr.zc[ci * k..(ci + 1) * k];
                 lr.a_c[ci] = lr.d_c[ci] + lr.v_c[ci] + zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
             }
-            lr.m.iter_mut().for_each(|v| *v = 0.0);
-            for i in 0..k {
-                lr.m[i * k + i] = 1.0;
-            }
-            lr.w.iter_mut().for_each(|v| *v = 0.0);
-            for (idx, &p) in positions.iter().enumerate() {
-                let p = p as usize;
-                let e = self.df_nl[p] + alpha * self.dq_nl[p] - lr.j0[idx];
-                if e == 0.0 {
-                    continue;
-                }
-                let (i, ci) = (lr.pos_row[idx], lr.pos_ci[idx]);
-                lr.w[i] += e * lr.a_c[ci];
-                for (mij, z) in lr.m[i * k..(i + 1) * k].iter_mut().zip(&lr.zc[ci * k..(ci + 1) * k]) {
-                    *mij += e * z;
-                }
-            }
-            if !dense_solve(&mut lr.m, &mut lr.w, &mut lr.piv, k) {
+            if !lr.solve_capacitance(positions, &self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
-            lr.s_prev.copy_from_slice(&lr.s);
             for ((s, g), w) in lr.s.iter_mut().zip(&lr.gt).zip(&lr.w) {
                 *s = g - w;
             }
@@ -566,7 +544,8 @@ impl Transient {
                 for ((t, g), s) in lr.s_total.iter_mut().zip(&lr.gtp).zip(&lr.s) {
                     *t = g + s;
                 }
-                reconstruct(&mut self.x_iter, &lr.y, &lr.z, &lr.s_total, n);
+                self.x_iter.copy_from_slice(&lr.y);
+                subtract_z_times(&mut self.x_iter, &lr.z, &lr.s_total, n);
                 self.x_iter[0] = 0.0;
             }
             if ok {
@@ -581,46 +560,18 @@ impl Transient {
     /// Δ = J⁻¹·R by the Woodbury identity, into `self.residual`; false if the
     /// k×k capacitance matrix is singular.
     fn low_rank_delta(&mut self, alpha: f64) -> bool {
+        let mut residual = std::mem::take(&mut self.residual);
+        self.solve_main(&mut residual);
+        self.residual = residual;
         let lr = self.low_rank.as_mut().expect("fast path prepared");
         let n = self.n;
-        let k = lr.rows.len();
-        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
-            Some(kern) => {
-                kern.solve(&mut self.residual[1..], &mut self.kernel_work);
-                self.residual[0] = 0.0;
-            }
-            None => Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, &mut self.residual),
+        for (a, &c) in lr.a_c.iter_mut().zip(&lr.cols) {
+            *a = self.residual[c];
         }
-        // M = I + W·Z, w = W·y.
-        lr.m.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..k {
-            lr.m[i * k + i] = 1.0;
-        }
-        lr.w.iter_mut().for_each(|v| *v = 0.0);
-        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
-            let p = p as usize;
-            let e = self.df_nl[p] + alpha * self.dq_nl[p] - lr.j0[idx];
-            if e == 0.0 {
-                continue;
-            }
-            let (i, c) = (lr.pos_row[idx], lr.cols[lr.pos_ci[idx]]);
-            lr.w[i] += e * self.residual[c];
-            let row = &mut lr.m[i * k..(i + 1) * k];
-            for (j, mij) in row.iter_mut().enumerate() {
-                *mij += e * lr.z[j * n + c];
-            }
-        }
-        if !dense_solve(&mut lr.m, &mut lr.w, &mut lr.piv, k) {
+        if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
             return false;
         }
-        for j in 0..k {
-            let s = lr.w[j];
-            if s != 0.0 {
-                for (r, z) in self.residual.iter_mut().zip(&lr.z[j * n..(j + 1) * n]) {
-                    *r -= z * s;
-                }
-            }
-        }
+        subtract_z_times(&mut self.residual, &lr.z, &lr.w, n);
         self.residual[0] = 0.0;
         true
     }
@@ -783,7 +734,7 @@ impl Transient {
             self.set_linear_jacobian(alpha);
             let fast = self.circuit.settings.fast_path && self.low_rank.is_some();
             let mut use_fast = fast;
-            if fast && (!(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha)) {
+            if fast && !(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha) {
                 self.x_iter.copy_from_slice(&self.x);
                 self.load_nonlinear(t_s);
                 use_fast = self.prepare_low_rank(alpha);
@@ -891,15 +842,15 @@ struct LowRank {
     xp: Vec<f64>,
     y: Vec<f64>,
     v_c: Vec<f64>,
-    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ, its
-    /// previous iterate, and g̃(x_p) + σ.
+    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ, and
+    /// g̃(x_p) + σ.
     gp: Vec<f64>,
     gtp: Vec<f64>,
     s_total: Vec<f64>,
     gt: Vec<f64>,
     s: Vec<f64>,
-    s_prev: Vec<f64>,
-    /// Δ + v + Z·G on C, and Δ = x − x_p on C.
+    /// Δ + v + Z·G on C (or any vector on C whose image E·a is wanted), and
+    /// Δ = x − x_p on C.
     a_c: Vec<f64>,
     d_c: Vec<f64>,
     m: Vec<f64>,
@@ -917,6 +868,31 @@ struct LowRank {
 impl LowRank {
     /// Largest k for which the dense k×k solve beats a refactorization.
     const MAX_RANK: usize = 64;
+
+    /// Builds M = I + E·Z and w = E·a (E = J_nl − J0 on the nonlinear
+    /// positions, a on C in `a_c`) and solves M·s = w into `w`; false when M
+    /// is singular.
+    fn solve_capacitance(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
+        let k = self.rows.len();
+        self.m.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..k {
+            self.m[i * k + i] = 1.0;
+        }
+        self.w.iter_mut().for_each(|v| *v = 0.0);
+        for (idx, &p) in positions.iter().enumerate() {
+            let p = p as usize;
+            let e = df[p] + alpha * dq[p] - self.j0[idx];
+            if e == 0.0 {
+                continue;
+            }
+            let (i, ci) = (self.pos_row[idx], self.pos_ci[idx]);
+            self.w[i] += e * self.a_c[ci];
+            for (mij, z) in self.m[i * k..(i + 1) * k].iter_mut().zip(&self.zc[ci * k..(ci + 1) * k]) {
+                *mij += e * z;
+            }
+        }
+        dense_solve(&mut self.m, &mut self.w, &mut self.piv, k)
+    }
 
     fn new(c: &Circuit, n: usize) -> Option<LowRank> {
         if c.nonlinear_positions.is_empty() {
@@ -951,7 +927,6 @@ impl LowRank {
             s_total: vec![0.0; k],
             gt: vec![0.0; k],
             s: vec![0.0; k],
-            s_prev: vec![0.0; k],
             a_c: vec![0.0; nc],
             d_c: vec![0.0; nc],
             m: vec![0.0; k * k],
@@ -961,14 +936,13 @@ impl LowRank {
             ready: false,
             checked: false,
             ports_only: false,
-            snap: vec![0.0; 4 * n + 2 * c.nonlinear_positions.len()],
+            snap: vec![0.0; 3 * n + 2 * c.nonlinear_positions.len()],
         })
     }
 }
 
-/// x = y − Z·s over all n unknowns (Z column-major n × k).
-fn reconstruct(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize) {
-    x.copy_from_slice(y);
+/// x −= Z·s over all n unknowns (Z column-major n × k).
+fn subtract_z_times(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
     for (zj, &sj) in z.chunks_exact(n).zip(s) {
         if sj != 0.0 {
             for (xi, &zij) in x.iter_mut().zip(zj) {
