@@ -38,7 +38,7 @@ pub struct SolverSettings {
     pub newton_rtol: f64,
     pub newton_max_iterations: usize,
     /// Solve nonlinear graphs by Newton on the nonlinear ports against the
-    /// linear part factored once (one or two sparse solves per step), instead
+    /// linear part factored once (one sparse solve per step), instead
     /// of refactoring at every Newton iteration.
     pub fast_path: bool,
     /// Solve constant matrices with the compiled triangular kernel

@@ -16,11 +16,13 @@
 //!   tract seen from the glottis as a source behind an impedance). Each step
 //!   makes one sparse solve, then runs Newton in the k-dimensional port space
 //!   on the few unknowns C the nonlinear elements read (`newton_reduced`), and
-//!   finishes with a delta-form step on the full residual by the Woodbury
-//!   identity, J⁻¹R = y − Z(I + W·Z)⁻¹W·y with y = A0⁻¹R and W the k rows of
-//!   J_nl(x) − J_nl(x_ref). That last step is what the general path would
-//!   accept, and it restores the digits the port-space form loses when J_nl
-//!   is large (a closing glottis): two sparse solves per step in all;
+//!   finishes with delta-form steps J⁻¹R by the Woodbury identity
+//!   (`port_refine`). x = y − Z·s satisfies every row outside K up to
+//!   rounding, so R is computed on the rows K alone and J⁻¹R = Z·(r_K −
+//!   M⁻¹·E·Z_C·r_K), E the k rows of J_nl(x) − J_nl(x_ref). That step is the
+//!   one the general path would accept, and it restores the digits the
+//!   port-space form loses when J_nl is large (a closing glottis): one sparse
+//!   solve per step in all;
 //! - the general path refactors J numerically at every iteration (the symbolic
 //!   LU is computed once per graph); it is the fallback when the k×k system is
 //!   singular or the fast Newton does not converge after a refresh of A0.
@@ -460,8 +462,8 @@ impl Transient {
     /// and reads only the unknowns C of the nonlinear entries, so one sparse
     /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
     /// The converged x is rebuilt as y − Z·s, which loses digits to
-    /// cancellation when J0 is large (near closure); the delta-form step in
-    /// `newton` that follows restores them. The result is left in `self.x`.
+    /// cancellation when J0 is large (near closure); the delta-form steps of
+    /// `port_refine` that follow restore them. The result is left in `self.x`.
     fn newton_reduced(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
         let mut lr = self.low_rank.take().expect("fast path prepared");
         let r = self.newton_reduced_with(&mut lr, t_s, alpha);
@@ -557,21 +559,33 @@ impl Transient {
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 
-    /// Δ = J⁻¹·R by the Woodbury identity, into `self.residual`; false if the
-    /// k×k capacitance matrix is singular.
-    fn low_rank_delta(&mut self, alpha: f64) -> bool {
-        let mut residual = std::mem::take(&mut self.residual);
-        self.solve_main(&mut residual);
-        self.residual = residual;
+    /// Δ = J⁻¹·R into `self.residual` from the residual on the rows K alone:
+    /// the other rows hold no nonlinear entry, and x = y − Z·s satisfies them
+    /// up to rounding, so J⁻¹·P_K·r_K = Z·(r_K − M⁻¹·E·Z_C·r_K) by Woodbury.
+    fn port_refine(&mut self, alpha: f64) -> bool {
         let lr = self.low_rank.as_mut().expect("fast path prepared");
-        let n = self.n;
-        for (a, &c) in lr.a_c.iter_mut().zip(&lr.cols) {
-            *a = self.residual[c];
+        let (n, k) = (self.n, lr.rows.len());
+        let x = &self.x_iter;
+        for (j, &r) in lr.rows.iter().enumerate() {
+            let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
+            let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
+            for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
+                acc += v * x[c as usize];
+            }
+            lr.gt[j] = acc;
+        }
+        for ci in 0..lr.cols.len() {
+            let zrow = &lr.zc[ci * k..(ci + 1) * k];
+            lr.a_c[ci] = zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
         }
         if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
             return false;
         }
-        subtract_z_times(&mut self.residual, &lr.z, &lr.w, n);
+        for (t, (g, w)) in lr.s.iter_mut().zip(lr.gt.iter().zip(&lr.w)) {
+            *t = w - g;
+        }
+        self.residual.iter_mut().for_each(|v| *v = 0.0);
+        subtract_z_times(&mut self.residual, &lr.z, &lr.s, n);
         self.residual[0] = 0.0;
         true
     }
@@ -639,12 +653,12 @@ impl Transient {
         let mut worst = (0usize, 0.0f64);
         for _ in 0..max_it {
             self.load_nonlinear(t_s);
-            self.compute_residual(alpha);
             if fast {
-                if !self.low_rank_delta(alpha) {
+                if !self.port_refine(alpha) {
                     return Err(Failure::Singular);
                 }
             } else {
+                self.compute_residual(alpha);
                 self.jac[..self.nnz].copy_from_slice(&self.jac_lin[..self.nnz]);
                 for &p in &self.circuit.nonlinear_positions {
                     let p = p as usize;
