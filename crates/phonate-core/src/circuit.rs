@@ -48,6 +48,9 @@ pub struct Circuit {
     /// Value positions written by nonlinear elements (deduplicated).
     pub(crate) nonlinear_positions: Vec<u32>,
     pub(crate) nonlinear_elements: Vec<usize>,
+    /// Rows of every entry a nonlinear element declares, linear ones
+    /// included (sorted): where the fast path checks its residual.
+    pub(crate) nonlinear_element_rows: Vec<usize>,
     pub probes: Vec<Probe>,
     pub constants: PhysicalConstants,
     pub settings: SolverSettings,
@@ -106,7 +109,9 @@ impl Circuit {
         let mut entries: Vec<(Unknown, Unknown)> = Vec::new();
         let mut nonlinear_entries = Vec::new();
         let mut nonlinear_elements = Vec::new();
+        let mut nonlinear_element_rows = Vec::new();
         for (i, el) in elements.iter_mut().enumerate() {
+            let first_entry = entries.len();
             let nonlinear = el.is_nonlinear();
             if nonlinear {
                 nonlinear_elements.push(i);
@@ -121,7 +126,12 @@ impl Circuit {
                 constants: &graph.constants,
             };
             el.setup(&mut s);
+            if nonlinear {
+                nonlinear_element_rows.extend(entries[first_entry..].iter().filter(|(r, c)| !r.is_ground() && !c.is_ground()).map(|(r, _)| r.index()));
+            }
         }
+        nonlinear_element_rows.sort_unstable();
+        nonlinear_element_rows.dedup();
         let n = unknowns.len();
         // Every unknown's diagonal is in the pattern, so the symbolic LU always sees a full structure.
         let mut rc: Vec<(u32, u32)> = entries.iter().filter(|(r, c)| !r.is_ground() && !c.is_ground()).map(|(r, c)| (r.0, c.0)).collect();
@@ -182,6 +192,7 @@ impl Circuit {
             c,
             nonlinear_positions,
             nonlinear_elements,
+            nonlinear_element_rows,
             probes,
             constants: graph.constants.clone(),
             settings: graph.solver.clone(),

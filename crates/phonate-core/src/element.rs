@@ -122,6 +122,16 @@ impl Setup<'_> {
         }
         e
     }
+    /// Declares an entry of the constant part, for a nonlinear element's
+    /// linear terms (a KCL ±U, a kinematic dx/dt − v): its values go through
+    /// [`Element::stamp_linear`], never through [`Element::load`]. The fast
+    /// path's port space is the rows of the other entries, so every linear
+    /// term declared here makes it smaller.
+    pub fn linear_entry(&mut self, row: Unknown, col: Unknown) -> Entry {
+        let e = Entry(self.entries.len() as u32);
+        self.entries.push((row, col));
+        e
+    }
     /// The four entries of a branch between `a` and `b`.
     pub fn pair(&mut self, a: Unknown, b: Unknown) -> Pair {
         Pair { aa: self.entry(a, a), ab: self.entry(a, b), ba: self.entry(b, a), bb: self.entry(b, b) }
@@ -375,7 +385,9 @@ pub trait Element: Send {
     fn is_nonlinear(&self) -> bool {
         false
     }
-    /// Nonlinear terms and their Jacobians at the current iterate.
+    /// Nonlinear terms and their Jacobians at the current iterate. F and Q go
+    /// only to rows that hold an entry declared with [`Setup::entry`]; terms
+    /// on [`Setup::linear_entry`] entries belong in `stamp_linear`.
     fn load(&self, _ctx: &mut Load) {}
     /// Called once per accepted time step (lagged state such as contact flags).
     fn accept(&mut self, _view: &View) {}

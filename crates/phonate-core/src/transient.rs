@@ -17,12 +17,16 @@
 //!   makes one sparse solve, then runs Newton in the k-dimensional port space
 //!   on the few unknowns C the nonlinear elements read (`newton_reduced`), and
 //!   finishes with delta-form steps J⁻¹R by the Woodbury identity
-//!   (`port_refine`). x = y − Z·s satisfies every row outside K up to
-//!   rounding, so R is computed on the rows K alone and J⁻¹R = Z·(r_K −
-//!   M⁻¹·E·Z_C·r_K), E the k rows of J_nl(x) − J_nl(x_ref). That step is the
+//!   (`port_refine`). Every iterate is x = y − Z·s, which satisfies every row
+//!   outside K up to the rounding of that sum; the rounding lands in the rows
+//!   the nonlinear elements touch (K', their linear entries' rows as well), so
+//!   R is computed on K' alone and J⁻¹R = Z'·r_K' − Z·M⁻¹·E·(Z'·r_K')_C with
+//!   Z' = A0⁻¹P_K' and E the k rows of J_nl(x) − J_nl(x_ref). That step is the
 //!   one the general path would accept, and it restores the digits the
 //!   port-space form loses when J_nl is large (a closing glottis): one sparse
-//!   solve per step in all;
+//!   solve per step in all. Linear terms of a nonlinear element (KCL ±U, the
+//!   kinematics dx/dt = v) are declared as linear entries, so K holds only
+//!   the truly nonlinear rows (3 for two masses);
 //! - the general path refactors J numerically at every iteration (the symbolic
 //!   LU is computed once per graph); it is the fallback when the k×k system is
 //!   singular or the fast Newton does not converge after a refresh of A0.
@@ -388,14 +392,18 @@ impl Transient {
         self.compile_kernel();
         let mut lr = self.low_rank.take().expect("checked above");
         let n = self.n;
-        let k = lr.rows.len();
+        let (k, kr) = (lr.rows.len(), lr.check_rows.len());
         let mut finite = true;
-        for j in 0..k {
-            let col = &mut lr.z[j * n..(j + 1) * n];
+        for j in 0..kr {
+            let col = &mut lr.z_check[j * n..(j + 1) * n];
             col.iter_mut().for_each(|v| *v = 0.0);
-            col[lr.rows[j]] = 1.0;
+            col[lr.check_rows[j]] = 1.0;
             self.solve_main(col);
             finite &= col.iter().all(|v| v.is_finite());
+        }
+        for j in 0..k {
+            let jc = lr.k_in_check[j];
+            lr.z[j * n..(j + 1) * n].copy_from_slice(&lr.z_check[jc * n..(jc + 1) * n]);
         }
         self.low_rank = Some(lr);
         if !finite {
@@ -406,6 +414,9 @@ impl Transient {
         for ci in 0..nc {
             for j in 0..k {
                 lr.zc[ci * k + j] = lr.z[j * n + lr.cols[ci]];
+            }
+            for j in 0..kr {
+                lr.zc_check[ci * kr + j] = lr.z_check[j * n + lr.cols[ci]];
             }
         }
         lr.ready = true;
@@ -559,33 +570,40 @@ impl Transient {
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 
-    /// Δ = J⁻¹·R into `self.residual` from the residual on the rows K alone:
-    /// the other rows hold no nonlinear entry, and x = y − Z·s satisfies them
-    /// up to rounding, so J⁻¹·P_K·r_K = Z·(r_K − M⁻¹·E·Z_C·r_K) by Woodbury.
+    /// Δ = J⁻¹·R into `self.residual` from the residual on the rows K' (K
+    /// and every other row a nonlinear element declares an entry in). Every
+    /// iterate is x = y − Z·s and A0·Z = P_K, so the rows outside K hold up to
+    /// the rounding of that sum; its cancellation is largest in the unknowns
+    /// the nonlinear rows drive (the glottal flow, the fold states), so the
+    /// rounding lands in the rows those unknowns appear in, which are K'.
+    /// With Z' = A0⁻¹·P_K', A0⁻¹·r = Z'·r_K' and by Woodbury
+    /// J⁻¹·r = Z'·r_K' − Z·M⁻¹·E·(Z'·r_K')_C.
     fn port_refine(&mut self, alpha: f64) -> bool {
         let lr = self.low_rank.as_mut().expect("fast path prepared");
-        let (n, k) = (self.n, lr.rows.len());
+        let (n, kr) = (self.n, lr.check_rows.len());
         let x = &self.x_iter;
-        for (j, &r) in lr.rows.iter().enumerate() {
+        for (j, &r) in lr.check_rows.iter().enumerate() {
             let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
             let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
             for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
                 acc += v * x[c as usize];
             }
-            lr.gt[j] = acc;
+            lr.r_check[j] = acc;
         }
         for ci in 0..lr.cols.len() {
-            let zrow = &lr.zc[ci * k..(ci + 1) * k];
-            lr.a_c[ci] = zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
+            let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
+            lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
         }
         if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
             return false;
         }
-        for (t, (g, w)) in lr.s.iter_mut().zip(lr.gt.iter().zip(&lr.w)) {
-            *t = w - g;
+        // Δ = Z'·(r_K' − P·w), P placing K within K'; built negated by subtract_z_times.
+        for (j, &jc) in lr.k_in_check.iter().enumerate() {
+            lr.r_check[jc] -= lr.w[j];
         }
+        lr.r_check.iter_mut().for_each(|v| *v = -*v);
         self.residual.iter_mut().for_each(|v| *v = 0.0);
-        subtract_z_times(&mut self.residual, &lr.z, &lr.s, n);
+        subtract_z_times(&mut self.residual, &lr.z_check, &lr.r_check, n);
         self.residual[0] = 0.0;
         true
     }
@@ -852,6 +870,14 @@ struct LowRank {
     z: Vec<f64>,
     /// The rows C of Z, row-major |C| × k.
     zc: Vec<f64>,
+    /// The rows K' ⊇ K where the closing step computes the residual, each
+    /// row of K's index in them, Z' = A0⁻¹·P_K' (n × k'), its rows C
+    /// (|C| × k') and the residual on K'.
+    check_rows: Vec<usize>,
+    k_in_check: Vec<usize>,
+    z_check: Vec<f64>,
+    zc_check: Vec<f64>,
+    r_check: Vec<f64>,
     /// The predictor x_p, y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C.
     xp: Vec<f64>,
     y: Vec<f64>,
@@ -919,10 +945,14 @@ impl LowRank {
         let mut cols: Vec<usize> = c.nonlinear_positions.iter().map(|p| rc(p).1 as usize).collect();
         cols.sort_unstable();
         cols.dedup();
-        let (k, nc) = (rows.len(), cols.len());
-        if k > Self::MAX_RANK {
+        let mut check_rows: Vec<usize> = rows.iter().chain(&c.nonlinear_element_rows).copied().collect();
+        check_rows.sort_unstable();
+        check_rows.dedup();
+        let (k, nc, kr) = (rows.len(), cols.len(), check_rows.len());
+        if kr > Self::MAX_RANK {
             return None;
         }
+        let k_in_check = rows.iter().map(|r| check_rows.binary_search(r).unwrap()).collect();
         let pos_row = c.nonlinear_positions.iter().map(|p| rows.binary_search(&(rc(p).0 as usize)).unwrap()).collect();
         let pos_ci = c.nonlinear_positions.iter().map(|p| cols.binary_search(&(rc(p).1 as usize)).unwrap()).collect();
         Some(LowRank {
@@ -933,6 +963,11 @@ impl LowRank {
             j0: vec![0.0; c.nonlinear_positions.len()],
             z: vec![0.0; n * k],
             zc: vec![0.0; nc * k],
+            check_rows,
+            k_in_check,
+            z_check: vec![0.0; n * kr],
+            zc_check: vec![0.0; nc * kr],
+            r_check: vec![0.0; kr],
             xp: vec![0.0; n],
             y: vec![0.0; n],
             v_c: vec![0.0; nc],

@@ -4,7 +4,7 @@
 //! (Bernoulli plus Poiseuille), which makes it the analytic check of the
 //! nonlinear solver.
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, Load, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, Load, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
 use serde::{Deserialize, Serialize};
@@ -122,7 +122,13 @@ impl Element for FixedOrifice {
         self.p_in = s.port(0);
         self.p_out = s.port(1);
         self.u = s.unknown("u", Quantity::Flow);
-        self.e = Some([s.entry(self.p_in, self.u), s.entry(self.p_out, self.u), s.entry(self.u, self.p_in), s.entry(self.u, self.p_out), s.entry(self.u, self.u)]);
+        self.e = Some([s.linear_entry(self.p_in, self.u), s.linear_entry(self.p_out, self.u), s.entry(self.u, self.p_in), s.entry(self.u, self.p_out), s.entry(self.u, self.u)]);
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        let e = self.e.expect("setup before stamp");
+        // KCL: U leaves `in`, enters `out`.
+        s.g(e[0], 1.0);
+        s.g(e[1], -1.0);
     }
     fn is_nonlinear(&self) -> bool {
         true
@@ -131,11 +137,6 @@ impl Element for FixedOrifice {
         let e = self.e.unwrap();
         let u = ctx.x(self.u);
         let t = orifice_terms(&self.geometry, u, self.a1, self.a2);
-        // KCL: U leaves `in`, enters `out`.
-        ctx.f(self.p_in, u);
-        ctx.f(self.p_out, -u);
-        ctx.df(e[0], 1.0);
-        ctx.df(e[1], -1.0);
         // Branch row: dp(U) + L·dU/dt − p_in + p_out = 0.
         ctx.f(self.u, t.dp - ctx.x(self.p_in) + ctx.x(self.p_out));
         ctx.df(e[2], -1.0);

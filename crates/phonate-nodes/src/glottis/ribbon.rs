@@ -338,10 +338,10 @@ impl Element for RibbonGlottis {
         self.u = s.unknown("u_glottis", Quantity::Flow);
         self.w = s.unknown("du_dt_glottis", Quantity::FlowRate);
         self.e = Some(Entries {
-            in_u: s.entry(self.p_in, self.u),
-            out_u: s.entry(self.p_out, self.u),
-            w_w: s.entry(self.w, self.w),
-            w_u: s.entry(self.w, self.u),
+            in_u: s.linear_entry(self.p_in, self.u),
+            out_u: s.linear_entry(self.p_out, self.u),
+            w_w: s.linear_entry(self.w, self.w),
+            w_u: s.linear_entry(self.w, self.u),
             u_in: s.entry(self.u, self.p_in),
             u_out: s.entry(self.u, self.p_out),
             u_u: s.entry(self.u, self.u),

@@ -108,7 +108,7 @@
 //! {"two_mass": (tension_q: 1.0, rest_area_cm2: 0.05)}
 //! ```
 
-use phonate_core::element::{Element, Entry, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
 use serde::{Deserialize, Serialize};
@@ -202,6 +202,15 @@ const V2: usize = 6;
 /// Largest local system (two masses).
 pub const N_LOCAL: usize = 7;
 
+/// The constant terms of the local model, (row, column, dF, dQ): KCL (U
+/// leaves `in` and enters `out`) and the kinematics dx/dt − v = 0 of each
+/// mass. The first 2 + 2·n_masses apply.
+const LINEAR_TERMS: [(usize, usize, f64, f64); 6] =
+    [(IN, U, 1.0, 0.0), (OUT, U, -1.0, 0.0), (X1, X1, 0.0, 1.0), (X1, V1, -1.0, 0.0), (X2, X2, 0.0, 1.0), (X2, V2, -1.0, 0.0)];
+
+/// The rows with nonlinear terms: the flow and the momentum of each mass.
+const NONLINEAR_ROWS: [usize; 3] = [U, V1, V2];
+
 /// Residual terms of the element in local (dense) form.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LocalLoad {
@@ -222,14 +231,17 @@ pub struct MassGlottis {
     /// Whether the glottal elements use the previous step's areas (IF72 eq. 18).
     pub lag_areas: bool,
     unknowns: [Unknown; N_LOCAL],
+    /// Local (row, col) and handle of each nonlinear entry.
     entries: Vec<(usize, usize, Entry)>,
+    /// The entries of the constant terms, with their dF and dQ.
+    linear_entries: Vec<(Entry, f64, f64)>,
     kind: &'static str,
 }
 
 impl MassGlottis {
     pub fn new(kind: &'static str, params: FoldParams, geometry: OrificeGeometry) -> Self {
         let mut g =
-            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), kind };
+            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), linear_entries: Vec::new(), kind };
         g.reset_contact();
         g
     }
@@ -245,6 +257,14 @@ impl MassGlottis {
     /// Number of local unknowns (5 for one mass, 7 for two).
     pub fn n_local(&self) -> usize {
         3 + 2 * self.params.n_masses
+    }
+
+    fn linear_terms(&self) -> &'static [(usize, usize, f64, f64)] {
+        &LINEAR_TERMS[..2 + 2 * self.params.n_masses]
+    }
+
+    fn nonlinear_rows(&self) -> &'static [usize] {
+        &NONLINEAR_ROWS[..1 + self.params.n_masses]
     }
 
     /// Raw areas (A_g1, A_g2) and dA/dx for displacements `x`.
@@ -289,11 +309,13 @@ impl MassGlottis {
         // Columns of A1 and A2 (both x1 for one mass).
         let (c_a1, c_a2) = (X1, if two { X2 } else { X1 });
 
-        // KCL: U leaves `in` and enters `out`.
-        l.f[IN] += u;
-        l.df[IN][U] += 1.0;
-        l.f[OUT] -= u;
-        l.df[OUT][U] -= 1.0;
+        // KCL and kinematics; `stamp_linear` stamps the same terms.
+        for &(r, c, df, dq) in self.linear_terms() {
+            l.f[r] += df * s[c];
+            l.df[r][c] += df;
+            l.q[r] += dq * s[c];
+            l.dq[r][c] += dq;
+        }
 
         // Flow row: Δp(U, A) + d/dt(L(A)·U) − (P_s − P_1) = 0.
         let t = orifice_terms(&self.geometry, u, a1, a2);
@@ -333,11 +355,6 @@ impl MassGlottis {
             let (xr, vr) = if j == 0 { (X1, V1) } else { (X2, V2) };
             let x = s[xr];
             let v = s[vr];
-            // Kinematics: dx/dt − v = 0.
-            l.q[xr] = x;
-            l.dq[xr][xr] = 1.0;
-            l.f[xr] = -v;
-            l.df[xr][vr] = -1.0;
             // Momentum: m dv/dt + r v + s(x) + kc (x − x_other) − l_g d P = 0.
             let m = p.mass_g[j];
             let zeta = if self.contact[j] { p.zeta_closed[j] } else { p.zeta_open[j] };
@@ -403,8 +420,22 @@ impl Element for MassGlottis {
             self.unknowns[X2] = s.unknown("x2", Quantity::Displacement);
             self.unknowns[V2] = s.unknown("v2", Quantity::Velocity);
         }
-        let pattern = self.pattern();
-        self.entries = pattern.into_iter().map(|(r, c)| (r, c, s.entry(self.unknowns[r], self.unknowns[c]))).collect();
+        self.entries.clear();
+        self.linear_entries.clear();
+        for (r, c) in self.pattern() {
+            let (a, b) = (self.unknowns[r], self.unknowns[c]);
+            if let Some(&(_, _, df, dq)) = self.linear_terms().iter().find(|t| (t.0, t.1) == (r, c)) {
+                self.linear_entries.push((s.linear_entry(a, b), df, dq));
+            } else {
+                self.entries.push((r, c, s.entry(a, b)));
+            }
+        }
+    }
+    fn stamp_linear(&self, s: &mut LinearStamp) {
+        for &(e, df, dq) in &self.linear_entries {
+            s.g(e, df);
+            s.c(e, dq);
+        }
     }
     fn is_nonlinear(&self) -> bool {
         true
@@ -415,7 +446,8 @@ impl Element for MassGlottis {
             *v = ctx.x(u);
         }
         let l = self.local_load(&s);
-        for i in 0..self.n_local() {
+        // The other rows hold only the constant terms, stamped once.
+        for &i in self.nonlinear_rows() {
             ctx.f(self.unknowns[i], l.f[i]);
             ctx.q(self.unknowns[i], l.q[i]);
         }
