@@ -15,16 +15,17 @@
 //!   Z = A0⁻¹P_K, the responses to the k rows K of the nonlinear elements (the
 //!   tract seen from the glottis as a source behind an impedance). Each step
 //!   makes one sparse solve, then runs Newton in the k-dimensional port space
-//!   on the few unknowns C the nonlinear elements read (`newton_reduced`), and
-//!   finishes with delta-form steps J⁻¹R by the Woodbury identity
-//!   (`port_refine`). Every iterate is x = y − Z·s, which satisfies every row
-//!   outside K up to the rounding of that sum; the rounding lands in the rows
-//!   the nonlinear elements touch (K', their linear entries' rows as well), so
-//!   R is computed on K' alone and J⁻¹R = Z'·r_K' − Z·M⁻¹·E·(Z'·r_K')_C with
-//!   Z' = A0⁻¹P_K' and E the k rows of J_nl(x) − J_nl(x_ref). That step is the
-//!   one the general path would accept, and it restores the digits the
-//!   port-space form loses when J_nl is large (a closing glottis): one sparse
-//!   solve per step in all. Linear terms of a nonlinear element (KCL ±U, the
+//!   on the few unknowns C the nonlinear elements read (`newton_reduced`) to
+//!   √rtol, and finishes with delta-form steps J⁻¹R by the Woodbury identity
+//!   to rtol (`refine_ports`). Every iterate is x = y − Z'·u (Z' = A0⁻¹P_K',
+//!   K' ⊇ K every row the nonlinear elements touch, their linear entries'
+//!   rows as well), which satisfies every row outside K' up to rounding, so R
+//!   is computed on K' alone, the iterate is built only on the unknowns those
+//!   rows read, and a step changes u only. That step is the one the general
+//!   path would accept (its convergence test is implied by a bound on u's
+//!   change), and it restores the digits the port-space form loses when J_nl
+//!   is large (a closing glottis): one sparse solve per step in all, and one
+//!   rebuild of x. Linear terms of a nonlinear element (KCL ±U, the
 //!   kinematics dx/dt = v) are declared as linear entries, so K holds only
 //!   the truly nonlinear rows (3 for two masses);
 //! - the general path refactors J numerically at every iteration (the symbolic
@@ -419,6 +420,15 @@ impl Transient {
                 lr.zc_check[ci * kr + j] = lr.z_check[j * n + lr.cols[ci]];
             }
         }
+        for (di, &d) in lr.d_rows.iter().enumerate() {
+            for j in 0..kr {
+                lr.zd_check[di * kr + j] = lr.z_check[j * n + d];
+            }
+        }
+        for j in 0..kr {
+            let col = &lr.z_check[j * n..(j + 1) * n];
+            lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
+        }
         lr.ready = true;
         if !lr.checked && !self.check_ports() {
             return false;
@@ -472,9 +482,10 @@ impl Transient {
     ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
     /// and reads only the unknowns C of the nonlinear entries, so one sparse
     /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
-    /// The converged x is rebuilt as y − Z·s, which loses digits to
-    /// cancellation when J0 is large (near closure); the delta-form steps of
-    /// `port_refine` that follow restore them. The result is left in `self.x`.
+    /// It stops at √rtol with s = g̃(x_p) + σ in `s_total` (x = y − Z·s, built
+    /// whole only for elements that read beyond C): that form loses digits to
+    /// cancellation when J0 is large (near closure), and the delta-form steps
+    /// of `refine_ports` that follow restore them.
     fn newton_reduced(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
         let mut lr = self.low_rank.take().expect("fast path prepared");
         let r = self.newton_reduced_with(&mut lr, t_s, alpha);
@@ -486,6 +497,10 @@ impl Transient {
         let rtol = self.circuit.settings.newton_rtol;
         let max_it = self.circuit.settings.newton_max_iterations;
         let (n, k, nc) = (self.n, lr.rows.len(), lr.cols.len());
+        // The port iterations only bring the ports close: the delta-form steps
+        // of `refine_ports` converge to rtol, and Newton's quadratic rate takes a
+        // port step of √rtol to about rtol in one of them.
+        let loose = 1.0 / rtol.sqrt();
         self.x_iter.copy_from_slice(&self.x);
         lr.xp.copy_from_slice(&self.x);
         // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h), g̃ = g − J0·x:
@@ -540,7 +555,7 @@ impl Transient {
                 let dn = -(lr.v_c[ci] + zrow.iter().zip(&lr.s).map(|(z, s)| z * s).sum::<f64>());
                 let xn = lr.xp[c] + dn;
                 let ratio = (dn - lr.d_c[ci]).abs() / (rtol * (xn.abs() + self.scale[c]));
-                ok &= ratio <= 1.0;
+                ok &= ratio <= loose;
                 if !(ratio <= worst.1) {
                     worst = (c, ratio);
                 }
@@ -552,17 +567,16 @@ impl Transient {
                 self.x.copy_from_slice(&self.x_iter);
                 return Err(Failure::NotFinite);
             }
-            if ok || !lr.ports_only {
-                // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ).
-                for ((t, g), s) in lr.s_total.iter_mut().zip(&lr.gtp).zip(&lr.s) {
-                    *t = g + s;
-                }
+            // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ).
+            for ((t, g), s) in lr.s_total.iter_mut().zip(&lr.gtp).zip(&lr.s) {
+                *t = g + s;
+            }
+            if !lr.ports_only {
                 self.x_iter.copy_from_slice(&lr.y);
                 subtract_z_times(&mut self.x_iter, &lr.z, &lr.s_total, n);
                 self.x_iter[0] = 0.0;
             }
             if ok {
-                self.x.copy_from_slice(&self.x_iter);
                 return Ok(());
             }
         }
@@ -570,42 +584,102 @@ impl Transient {
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 
-    /// Δ = J⁻¹·R into `self.residual` from the residual on the rows K' (K
-    /// and every other row a nonlinear element declares an entry in). Every
-    /// iterate is x = y − Z·s and A0·Z = P_K, so the rows outside K hold up to
-    /// the rounding of that sum; its cancellation is largest in the unknowns
-    /// the nonlinear rows drive (the glottal flow, the fold states), so the
-    /// rounding lands in the rows those unknowns appear in, which are K'.
-    /// With Z' = A0⁻¹·P_K', A0⁻¹·r = Z'·r_K' and by Woodbury
-    /// J⁻¹·r = Z'·r_K' − Z·M⁻¹·E·(Z'·r_K')_C.
-    fn port_refine(&mut self, alpha: f64) -> bool {
-        let lr = self.low_rank.as_mut().expect("fast path prepared");
+    /// Newton in delta form, x ← x − J⁻¹·R(x), from the port-space result,
+    /// to the general path's tolerance. Every iterate is x = y − Z'·u with
+    /// Z' = A0⁻¹·P_K' (K' = K and every other row a nonlinear element declares
+    /// an entry in), so the rows outside K' hold up to rounding: A0·Z' = P_K'
+    /// and only the rows K carry nonlinear terms. R is then computed on K'
+    /// alone, and J⁻¹·r = Z'·(r_K' − P_K·M⁻¹·E·(Z'·r_K')_C) by Woodbury, so a
+    /// step changes u only. The rows K' are where the rounding of y − Z'·u
+    /// lands: its cancellation is largest in the unknowns the nonlinear rows
+    /// drive (the glottal flow, the fold states), and K' holds every row they
+    /// appear in. The iterate is built on the unknowns D that the rows K'
+    /// read, and whole only when accepted. The result is left in `self.x`.
+    fn refine_ports(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let mut lr = self.low_rank.take().expect("fast path prepared");
+        let r = self.refine_ports_with(&mut lr, t_s, alpha);
+        self.low_rank = Some(lr);
+        r
+    }
+
+    fn refine_ports_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let rtol = self.circuit.settings.newton_rtol;
+        let max_it = self.circuit.settings.newton_max_iterations;
         let (n, kr) = (self.n, lr.check_rows.len());
-        let x = &self.x_iter;
-        for (j, &r) in lr.check_rows.iter().enumerate() {
-            let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
-            let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
-            for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
-                acc += v * x[c as usize];
+        lr.u.iter_mut().for_each(|v| *v = 0.0);
+        for (&jc, &s) in lr.k_in_check.iter().zip(&lr.s_total) {
+            lr.u[jc] = s;
+        }
+        let mut worst = (0usize, f64::INFINITY);
+        let mut whole = !lr.ports_only;
+        for _ in 0..max_it {
+            if !whole {
+                for (di, &d) in lr.d_rows.iter().enumerate() {
+                    let zrow = &lr.zd_check[di * kr..(di + 1) * kr];
+                    self.x_iter[d] = lr.y[d] - zrow.iter().zip(&lr.u).map(|(z, u)| z * u).sum::<f64>();
+                }
             }
-            lr.r_check[j] = acc;
+            self.load_nonlinear(t_s);
+            for (j, &r) in lr.check_rows.iter().enumerate() {
+                let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
+                let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
+                for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
+                    acc += v * self.x_iter[c as usize];
+                }
+                lr.r_check[j] = acc;
+            }
+            for ci in 0..lr.cols.len() {
+                let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
+                lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
+            }
+            if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
+                return Err(Failure::Singular);
+            }
+            // t = r_K' − P_K·w: the step is Δ = Z'·t, and x − Δ = y − Z'·(u + t).
+            for (j, &jc) in lr.k_in_check.iter().enumerate() {
+                lr.r_check[jc] -= lr.w[j];
+            }
+            for (u, t) in lr.u.iter_mut().zip(&lr.r_check) {
+                *u += t;
+            }
+            self.newton_iterations += 1;
+            // |Δ_i| ≤ Σ_j |Z'_ij|·|t_j| ≤ scale_i·Σ_j zmax_j·|t_j|, so the general
+            // path's test |Δ_i| ≤ rtol·(|x_i| + scale_i) holds for every i when
+            // Σ_j zmax_j·|t_j| ≤ rtol; otherwise it is checked row by row.
+            let bound: f64 = lr.zmax.iter().zip(&lr.r_check).map(|(z, t)| z * t.abs()).sum();
+            let ok = if bound <= rtol {
+                self.x_iter.copy_from_slice(&lr.y);
+                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, n);
+                true
+            } else {
+                let mut ok = true;
+                worst = (0, 0.0);
+                for i in 1..n {
+                    let (mut xi, mut di) = (lr.y[i], 0.0);
+                    for j in 0..kr {
+                        let z = lr.z_check[j * n + i];
+                        xi -= z * lr.u[j];
+                        di += z * lr.r_check[j];
+                    }
+                    self.x_iter[i] = xi;
+                    let ratio = di.abs() / (rtol * (xi.abs() + self.scale[i]));
+                    ok &= ratio <= 1.0;
+                    if !(ratio <= worst.1) {
+                        worst = (i, ratio);
+                    }
+                }
+                whole = true;
+                ok
+            };
+            self.x_iter[0] = 0.0;
+            if ok {
+                self.x.copy_from_slice(&self.x_iter);
+                return if self.finite_and_bounded() { Ok(()) } else { Err(Failure::NotFinite) };
+            }
+            // Not converged: the row-by-row check rebuilt the whole iterate.
         }
-        for ci in 0..lr.cols.len() {
-            let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
-            lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
-        }
-        if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
-            return false;
-        }
-        // Δ = Z'·(r_K' − P·w), P placing K within K'; built negated by subtract_z_times.
-        for (j, &jc) in lr.k_in_check.iter().enumerate() {
-            lr.r_check[jc] -= lr.w[j];
-        }
-        lr.r_check.iter_mut().for_each(|v| *v = -*v);
-        self.residual.iter_mut().for_each(|v| *v = 0.0);
-        subtract_z_times(&mut self.residual, &lr.z_check, &lr.r_check, n);
-        self.residual[0] = 0.0;
-        true
+        self.x.copy_from_slice(&self.x_iter);
+        Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 
     /// One pass: NaN fails the comparison, so it is caught with divergence.
@@ -658,12 +732,15 @@ impl Transient {
         self.q_nl[0] = 0.0;
     }
 
-    /// Newton in delta form from `self.x`; the result is left in `self.x`.
+    /// Newton from `self.x`: on the fast path in the port space, then in delta
+    /// form by `refine_ports`; else in delta form, refactoring J at every
+    /// iteration. The result is left in `self.x`.
     /// Failures carry no strings, so a failed fast attempt that falls back
     /// allocates nothing.
     fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), Failure> {
         if fast {
             self.newton_reduced(t_s, alpha)?;
+            return self.refine_ports(t_s, alpha);
         }
         self.x_iter.copy_from_slice(&self.x);
         let rtol = self.circuit.settings.newton_rtol;
@@ -671,22 +748,16 @@ impl Transient {
         let mut worst = (0usize, 0.0f64);
         for _ in 0..max_it {
             self.load_nonlinear(t_s);
-            if fast {
-                if !self.port_refine(alpha) {
-                    return Err(Failure::Singular);
-                }
-            } else {
-                self.compute_residual(alpha);
-                self.jac[..self.nnz].copy_from_slice(&self.jac_lin[..self.nnz]);
-                for &p in &self.circuit.nonlinear_positions {
-                    let p = p as usize;
-                    self.jac[p] += self.df_nl[p] + alpha * self.dq_nl[p];
-                }
-                if self.factor(t_s, true).is_err() {
-                    return Err(Failure::Singular);
-                }
-                Self::solve(&self.symbolic, &self.numeric_general, &mut self.solve_mem, &mut self.residual);
+            self.compute_residual(alpha);
+            self.jac[..self.nnz].copy_from_slice(&self.jac_lin[..self.nnz]);
+            for &p in &self.circuit.nonlinear_positions {
+                let p = p as usize;
+                self.jac[p] += self.df_nl[p] + alpha * self.dq_nl[p];
             }
+            if self.factor(t_s, true).is_err() {
+                return Err(Failure::Singular);
+            }
+            Self::solve(&self.symbolic, &self.numeric_general, &mut self.solve_mem, &mut self.residual);
             self.newton_iterations += 1;
             let mut ok = true;
             for ((x, &xi), (&d, &sc)) in self.x.iter_mut().zip(&self.x_iter).zip(self.residual.iter().zip(&self.scale)).skip(1) {
@@ -878,6 +949,13 @@ struct LowRank {
     z_check: Vec<f64>,
     zc_check: Vec<f64>,
     r_check: Vec<f64>,
+    /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k').
+    d_rows: Vec<usize>,
+    zd_check: Vec<f64>,
+    /// max_i |Z'_ij| / scale_i per column j of Z', for the convergence bound.
+    zmax: Vec<f64>,
+    /// The iterate's coordinates: x = y − Z'·u.
+    u: Vec<f64>,
     /// The predictor x_p, y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C.
     xp: Vec<f64>,
     y: Vec<f64>,
@@ -953,6 +1031,10 @@ impl LowRank {
             return None;
         }
         let k_in_check = rows.iter().map(|r| check_rows.binary_search(r).unwrap()).collect();
+        let mut d_rows: Vec<usize> = c.value_rc.iter().filter(|(r, _)| check_rows.binary_search(&(*r as usize)).is_ok()).map(|&(_, col)| col as usize).chain(cols.iter().copied()).collect();
+        d_rows.sort_unstable();
+        d_rows.dedup();
+        let nd = d_rows.len();
         let pos_row = c.nonlinear_positions.iter().map(|p| rows.binary_search(&(rc(p).0 as usize)).unwrap()).collect();
         let pos_ci = c.nonlinear_positions.iter().map(|p| cols.binary_search(&(rc(p).1 as usize)).unwrap()).collect();
         Some(LowRank {
@@ -968,6 +1050,10 @@ impl LowRank {
             z_check: vec![0.0; n * kr],
             zc_check: vec![0.0; nc * kr],
             r_check: vec![0.0; kr],
+            d_rows,
+            zd_check: vec![0.0; nd * kr],
+            zmax: vec![0.0; kr],
+            u: vec![0.0; kr],
             xp: vec![0.0; n],
             y: vec![0.0; n],
             v_c: vec![0.0; nc],
