@@ -82,6 +82,9 @@ fn probes_with_iterates(g: &phonate_core::Graph, fast: bool, kernel: bool, rtol:
             o.push(*v);
         }
     }
+    // The kernel checks itself against faer's solve and steps aside on a
+    // mismatch; here it must be the one in use, or the comparison is void.
+    assert_eq!(t.uses_compiled_kernel(), kernel, "{}: compiled kernel in use", g.file);
     Some(out)
 }
 

@@ -119,6 +119,78 @@ unsafe fn sweep<const BACKWARD: bool>(y: &mut [f64], runs: &[Run], col: &[u32], 
     }
 }
 
+/// An elimination order by levels for the m × m pattern (CSC): each round
+/// eliminates an independent set of the unknowns of least degree in the graph
+/// of A + Aᵀ (at most 2, or the least there is), so the unknowns of one round
+/// do not depend on each other. On a chain this is cyclic reduction: every
+/// other unknown goes, the rest is again a chain, and the dependency chain of
+/// a substitution is about log₂ m long instead of m, for about twice the
+/// multiply-adds; trees (tracts with side branches) reduce the same way.
+/// Diagonal pivots: an unknown whose diagonal is zero (`diag_nonzero`; a
+/// junction with no shunt element) waits until a neighbour's elimination
+/// fills it. The kernel's check against faer rejects the order when the
+/// pivots are not good enough, and faer's orders are used instead; an empty
+/// order means none was found.
+pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero: &[bool]) -> Vec<usize> {
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); m];
+    for j in 0..m {
+        for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            if i != j {
+                adj[i].push(j);
+                adj[j].push(i);
+            }
+        }
+    }
+    for a in adj.iter_mut() {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let mut alive = vec![true; m];
+    let mut diag_ok = diag_nonzero.to_vec();
+    let mut blocked = vec![false; m];
+    let mut order = Vec::with_capacity(m);
+    let mut round = Vec::new();
+    while order.len() < m {
+        let eligible = |i: usize| alive[i] && diag_ok[i];
+        let Some(least) = (0..m).filter(|&i| eligible(i)).map(|i| adj[i].len()).min() else { return Vec::new() };
+        let cap = least.max(2);
+        let mut candidates: Vec<usize> = (0..m).filter(|&i| eligible(i) && adj[i].len() <= cap).collect();
+        candidates.sort_by_key(|&i| (adj[i].len(), i));
+        blocked.iter_mut().for_each(|b| *b = false);
+        round.clear();
+        for p in candidates {
+            if !blocked[p] {
+                round.push(p);
+                blocked[p] = true;
+                for &q in &adj[p] {
+                    blocked[q] = true;
+                }
+            }
+        }
+        for &p in &round {
+            alive[p] = false;
+            let nb = std::mem::take(&mut adj[p]);
+            for &q in &nb {
+                adj[q].retain(|&r| r != p);
+                diag_ok[q] = true;
+            }
+            // The neighbours of an eliminated unknown become a clique (fill).
+            for (a, &q) in nb.iter().enumerate() {
+                for &r in &nb[a + 1..] {
+                    if let Err(at) = adj[q].binary_search(&r) {
+                        adj[q].insert(at, r);
+                    }
+                    if let Err(at) = adj[r].binary_search(&q) {
+                        adj[r].insert(at, q);
+                    }
+                }
+            }
+        }
+        order.extend_from_slice(&round);
+    }
+    order
+}
+
 /// Largest matrix the dense recomputation accepts (64 MB of doubles).
 pub const MAX_DIM: usize = 2800;
 

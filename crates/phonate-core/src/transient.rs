@@ -88,6 +88,11 @@ pub struct Transient {
     /// Whether `compiled` holds the factorization now in `numeric`.
     compiled_valid: bool,
     kernel_work: Vec<f64>,
+    /// The kernel's elimination order by levels (`kernel::level_order`),
+    /// and faer's row and column orders copied for a fallback build.
+    level_order: Vec<usize>,
+    faer_rows: Vec<usize>,
+    faer_cols: Vec<usize>,
     check_a: Vec<f64>,
     check_b: Vec<f64>,
     /// Nonzero storage entries (row, col, dQ/dx) of the linear part.
@@ -145,6 +150,15 @@ impl Transient {
                 fill[r] += 1;
             }
         }
+        // Diagonals that G, C or a nonlinear element can make nonzero.
+        let mut diag_nonzero = vec![false; m];
+        for j in 0..m {
+            for k in circuit.col_ptr[j]..circuit.col_ptr[j + 1] {
+                if circuit.row_idx[k] == j {
+                    diag_nonzero[j] = circuit.g[k] != 0.0 || circuit.c[k] != 0.0 || circuit.nonlinear_positions.binary_search(&(k as u32)).is_ok();
+                }
+            }
+        }
         Ok(Transient {
             dt,
             step_index: 0,
@@ -181,6 +195,9 @@ impl Transient {
             compiled: None,
             compiled_valid: false,
             kernel_work: vec![0.0; n],
+            level_order: if circuit.settings.compiled_kernel { crate::kernel::level_order(m, &circuit.col_ptr, &circuit.row_idx, &diag_nonzero) } else { Vec::new() },
+            faer_rows: vec![0; n - 1],
+            faer_cols: vec![0; n - 1],
             check_a: vec![0.0; n],
             check_b: vec![0.0; n],
             c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
@@ -228,6 +245,11 @@ impl Transient {
         &self.probe_vals
     }
     /// Energy stored in all elements at the last step, erg.
+    /// Whether the compiled kernel (`kernel.rs`) holds the current
+    /// factorization, i.e. it reproduced faer's solve and is being used.
+    pub fn uses_compiled_kernel(&self) -> bool {
+        self.compiled.is_some() && self.compiled_valid
+    }
     pub fn stored_energy(&self) -> f64 {
         let view = View { x: &self.x, t_s: self.t_s() };
         self.circuit.elements.iter().map(|e| e.stored_energy(&view)).sum()
@@ -307,16 +329,34 @@ impl Transient {
         self.x = x;
     }
 
-    /// Compiles the factorization now in `numeric` (matrix values in `jac`);
-    /// keeps it only if it reproduces faer's solve.
+    /// Compiles the matrix in `jac` (factored by faer in `numeric`) into the
+    /// kernel: in the level order when it reproduces faer's solve, else in
+    /// faer's own orders when that does, else not at all.
     fn compile_kernel(&mut self) {
         self.compiled_valid = false;
         if !self.circuit.settings.compiled_kernel {
             return;
         }
+        let order = std::mem::take(&mut self.level_order);
+        let ok = !order.is_empty() && self.compile_in(&order, &order);
+        self.level_order = order;
+        if ok {
+            return;
+        }
+        let (mut rows, mut cols) = (std::mem::take(&mut self.faer_rows), std::mem::take(&mut self.faer_cols));
+        {
+            let lu = splu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
+            rows.copy_from_slice(lu.row_perm().arrays().0);
+            cols.copy_from_slice(lu.col_perm().arrays().0);
+        }
+        self.compile_in(&rows, &cols);
+        (self.faer_rows, self.faer_cols) = (rows, cols);
+    }
+
+    /// Builds the kernel in the given orders and keeps it if it reproduces
+    /// faer's solve.
+    fn compile_in(&mut self, rows: &[usize], cols: &[usize]) -> bool {
         let m = self.n - 1;
-        let lu = splu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        let (rows, cols) = (lu.row_perm().arrays().0, lu.col_perm().arrays().0);
         let built = match &mut self.compiled {
             Some(k) => k.rebuild(&self.circuit.col_ptr, &self.circuit.row_idx, &self.jac[..self.nnz], rows, cols),
             None => {
@@ -324,7 +364,7 @@ impl Transient {
                 self.compiled.is_some()
             }
         };
-        let Some(k) = self.compiled.as_ref().filter(|_| built) else { return };
+        let Some(k) = self.compiled.as_ref().filter(|_| built) else { return false };
         // Check against faer on a deterministic pseudo-random right-hand side.
         let (a, b) = (&mut self.check_a, &mut self.check_b);
         let mut seed = 0x9e3779b97f4a7c15u64;
@@ -341,6 +381,7 @@ impl Transient {
         let norm = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let diff = a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
         self.compiled_valid = diff <= 1e-9 * norm;
+        self.compiled_valid
     }
 
     fn set_linear_jacobian(&mut self, alpha: f64) {
