@@ -85,6 +85,9 @@ fn probes_with_iterates(g: &phonate_core::Graph, fast: bool, kernel: bool, rtol:
     // The kernel checks itself against faer's solve and steps aside on a
     // mismatch; here it must be the one in use, or the comparison is void.
     assert_eq!(t.uses_compiled_kernel(), kernel, "{}: compiled kernel in use", g.file);
+    // The level order (kernel::level_order) is chosen from the structure of
+    // every graph here: ladders, a glottis between two tracts, a source.
+    assert_eq!(t.kernel_in_level_order(), kernel, "{}: kernel in level order", g.file);
     Some(out)
 }
 

@@ -128,13 +128,51 @@ unsafe fn sweep<const BACKWARD: bool>(y: &mut [f64], runs: &[Run], col: &[u32], 
 /// multiply-adds; trees (tracts with side branches) reduce the same way.
 /// Diagonal pivots: an unknown whose diagonal is zero (`diag_nonzero`; a
 /// junction with no shunt element) waits until a neighbour's elimination
-/// fills it. The kernel's check against faer rejects the order when the
-/// pivots are not good enough, and faer's orders are used instead; an empty
-/// order means none was found.
-pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero: &[bool]) -> Vec<usize> {
-    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); m];
+/// fills it. The unknowns marked `last` (the rows of nonlinear elements)
+/// are eliminated after all others: their pivots change with the state (a
+/// closing glottis makes them small), and as the last separator they divide
+/// nothing else; the chains on both sides of a glottis then reduce in
+/// parallel. Two adjacent unknowns with zero diagonals that no fill reaches
+/// (a pressure source's flow and its junction, whose rows read p = P_s and
+/// the KCL) swap rows first, which gives both a nonzero pivot.
+///
+/// Returns (row order, column order) for [`CompiledLu::new`]. The kernel's
+/// check against faer rejects them when the pivots are not good enough, and
+/// faer's orders are used instead; `None` when no order was found.
+pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero: &[bool], last: &[bool]) -> Option<(Vec<usize>, Vec<usize>)> {
+    // The row of A at position i is row swap[i] (B = P·A). `rows_of[j]` are
+    // the rows of column j, `cols_of[i]` the columns of row i (sorted).
+    let mut cols_of: Vec<Vec<usize>> = vec![Vec::new(); m];
     for j in 0..m {
         for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            cols_of[i].push(j);
+        }
+    }
+    let has = |i: usize, j: usize| row_idx[col_ptr[j]..col_ptr[j + 1]].contains(&i);
+    let neighbours = |i: usize| cols_of[i].iter().copied().chain(row_idx[col_ptr[i]..col_ptr[i + 1]].iter().copied()).filter(move |&q| q != i);
+    let mut swap: Vec<usize> = (0..m).collect();
+    let mut diag_ok = diag_nonzero.to_vec();
+    for i in 0..m {
+        if diag_ok[i] || swap[i] != i {
+            continue;
+        }
+        // A partner j: zero diagonal too, both couplings present, and no
+        // neighbour of j with a pivot whose elimination would fill j's diagonal.
+        let partner = neighbours(i).find(|&j| !diag_ok[j] && swap[j] == j && has(i, j) && has(j, i) && !neighbours(j).any(|q| q != i && diag_ok[q]));
+        if let Some(j) = partner {
+            swap.swap(i, j);
+            diag_ok[i] = true;
+            diag_ok[j] = true;
+        }
+    }
+    let mut pos_of_row = vec![0usize; m];
+    for (i, &r) in swap.iter().enumerate() {
+        pos_of_row[r] = i;
+    }
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); m];
+    for j in 0..m {
+        for &r in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+            let i = pos_of_row[r];
             if i != j {
                 adj[i].push(j);
                 adj[j].push(i);
@@ -146,13 +184,13 @@ pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero:
         a.dedup();
     }
     let mut alive = vec![true; m];
-    let mut diag_ok = diag_nonzero.to_vec();
     let mut blocked = vec![false; m];
     let mut order = Vec::with_capacity(m);
     let mut round = Vec::new();
     while order.len() < m {
-        let eligible = |i: usize| alive[i] && diag_ok[i];
-        let Some(least) = (0..m).filter(|&i| eligible(i)).map(|i| adj[i].len()).min() else { return Vec::new() };
+        let rest = order.len() + (0..m).filter(|&i| alive[i] && last[i]).count() < m;
+        let eligible = |i: usize| alive[i] && diag_ok[i] && !(rest && last[i]);
+        let least = (0..m).filter(|&i| eligible(i)).map(|i| adj[i].len()).min()?;
         let cap = least.max(2);
         let mut candidates: Vec<usize> = (0..m).filter(|&i| eligible(i) && adj[i].len() <= cap).collect();
         candidates.sort_by_key(|&i| (adj[i].len(), i));
@@ -188,7 +226,8 @@ pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero:
         }
         order.extend_from_slice(&round);
     }
-    order
+    let rows = order.iter().map(|&i| swap[i]).collect();
+    Some((rows, order))
 }
 
 /// Largest matrix the dense recomputation accepts (64 MB of doubles).

@@ -90,7 +90,8 @@ pub struct Transient {
     kernel_work: Vec<f64>,
     /// The kernel's elimination order by levels (`kernel::level_order`),
     /// and faer's row and column orders copied for a fallback build.
-    level_order: Vec<usize>,
+    level_order: Option<(Vec<usize>, Vec<usize>)>,
+    compiled_levels: bool,
     faer_rows: Vec<usize>,
     faer_cols: Vec<usize>,
     check_a: Vec<f64>,
@@ -150,7 +151,12 @@ impl Transient {
                 fill[r] += 1;
             }
         }
-        // Diagonals that G, C or a nonlinear element can make nonzero.
+        // Diagonals that G, C or a nonlinear element can make nonzero, and
+        // the rows of nonlinear entries (matrix index = unknown − 1).
+        let mut last = vec![false; m];
+        for &p in &circuit.nonlinear_positions {
+            last[circuit.value_rc[p as usize].0 as usize - 1] = true;
+        }
         let mut diag_nonzero = vec![false; m];
         for j in 0..m {
             for k in circuit.col_ptr[j]..circuit.col_ptr[j + 1] {
@@ -195,7 +201,8 @@ impl Transient {
             compiled: None,
             compiled_valid: false,
             kernel_work: vec![0.0; n],
-            level_order: if circuit.settings.compiled_kernel { crate::kernel::level_order(m, &circuit.col_ptr, &circuit.row_idx, &diag_nonzero) } else { Vec::new() },
+            level_order: if circuit.settings.compiled_kernel { crate::kernel::level_order(m, &circuit.col_ptr, &circuit.row_idx, &diag_nonzero, &last) } else { None },
+            compiled_levels: false,
             faer_rows: vec![0; n - 1],
             faer_cols: vec![0; n - 1],
             check_a: vec![0.0; n],
@@ -249,6 +256,11 @@ impl Transient {
     /// factorization, i.e. it reproduced faer's solve and is being used.
     pub fn uses_compiled_kernel(&self) -> bool {
         self.compiled.is_some() && self.compiled_valid
+    }
+    /// Whether that kernel runs in the level order (`kernel::level_order`)
+    /// rather than faer's.
+    pub fn kernel_in_level_order(&self) -> bool {
+        self.uses_compiled_kernel() && self.compiled_levels
     }
     pub fn stored_energy(&self) -> f64 {
         let view = View { x: &self.x, t_s: self.t_s() };
@@ -337,9 +349,10 @@ impl Transient {
         if !self.circuit.settings.compiled_kernel {
             return;
         }
-        let order = std::mem::take(&mut self.level_order);
-        let ok = !order.is_empty() && self.compile_in(&order, &order);
+        let order = self.level_order.take();
+        let ok = order.as_ref().is_some_and(|(rows, cols)| self.compile_in(rows, cols));
         self.level_order = order;
+        self.compiled_levels = ok;
         if ok {
             return;
         }
@@ -543,30 +556,29 @@ impl Transient {
         // port step of √rtol to about rtol in one of them.
         let loose = 1.0 / rtol.sqrt();
         self.x_iter.copy_from_slice(&self.x);
-        lr.xp.copy_from_slice(&self.x);
         // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h), g̃ = g − J0·x:
         // one solve, and v is needed on C only (the rounding this form adds is
         // removed by the delta-form step that follows).
         lr.y.copy_from_slice(&self.base_rhs);
         self.solve_main(&mut lr.y);
-        self.load_nonlinear(t_s);
+        self.load_nonlinear_on(t_s, &lr.check_rows);
         for (g, &r) in lr.gp.iter_mut().zip(&lr.rows) {
             *g = self.f_nl[r] + alpha * self.q_nl[r];
         }
         lr.gtp.copy_from_slice(&lr.gp);
         for (idx, &j0) in lr.j0.iter().enumerate() {
-            lr.gtp[lr.pos_row[idx]] -= j0 * lr.xp[lr.cols[lr.pos_ci[idx]]];
+            lr.gtp[lr.pos_row[idx]] -= j0 * self.x[lr.cols[lr.pos_ci[idx]]];
         }
         for ci in 0..nc {
             let c = lr.cols[ci];
             let zrow = &lr.zc[ci * k..(ci + 1) * k];
-            lr.v_c[ci] = lr.xp[c] - lr.y[c] + zrow.iter().zip(&lr.gtp).map(|(z, g)| z * g).sum::<f64>();
+            lr.v_c[ci] = self.x[c] - lr.y[c] + zrow.iter().zip(&lr.gtp).map(|(z, g)| z * g).sum::<f64>();
         }
         lr.d_c.iter_mut().for_each(|d| *d = 0.0);
         let mut worst = (0usize, 0.0f64);
         for it in 0..max_it {
             if it > 0 {
-                self.load_nonlinear(t_s);
+                self.load_nonlinear_on(t_s, &lr.check_rows);
             }
             let positions = &self.circuit.nonlinear_positions;
             for ((g, &r), gp) in lr.gt.iter_mut().zip(&lr.rows).zip(&lr.gp) {
@@ -594,7 +606,7 @@ impl Transient {
                 let c = lr.cols[ci];
                 let zrow = &lr.zc[ci * k..(ci + 1) * k];
                 let dn = -(lr.v_c[ci] + zrow.iter().zip(&lr.s).map(|(z, s)| z * s).sum::<f64>());
-                let xn = lr.xp[c] + dn;
+                let xn = self.x[c] + dn;
                 let ratio = (dn - lr.d_c[ci]).abs() / (rtol * (xn.abs() + self.scale[c]));
                 ok &= ratio <= loose;
                 if !(ratio <= worst.1) {
@@ -660,7 +672,7 @@ impl Transient {
                     self.x_iter[d] = lr.y[d] - zrow.iter().zip(&lr.u).map(|(z, u)| z * u).sum::<f64>();
                 }
             }
-            self.load_nonlinear(t_s);
+            self.load_nonlinear_on(t_s, &lr.check_rows);
             for (j, &r) in lr.check_rows.iter().enumerate() {
                 let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
                 let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
@@ -753,6 +765,21 @@ impl Transient {
     fn load_nonlinear(&mut self, t_s: f64) {
         self.f_nl.iter_mut().for_each(|v| *v = 0.0);
         self.q_nl.iter_mut().for_each(|v| *v = 0.0);
+        self.load_elements(t_s);
+    }
+
+    /// As `load_nonlinear`, clearing F and Q only on `rows`: the fast path's
+    /// rows K', where its elements were checked to write (`check_ports`) and
+    /// the only rows it reads. The accepted point is loaded whole.
+    fn load_nonlinear_on(&mut self, t_s: f64, rows: &[usize]) {
+        for &r in rows {
+            self.f_nl[r] = 0.0;
+            self.q_nl[r] = 0.0;
+        }
+        self.load_elements(t_s);
+    }
+
+    fn load_elements(&mut self, t_s: f64) {
         for &p in &self.circuit.nonlinear_positions {
             self.df_nl[p as usize] = 0.0;
             self.dq_nl[p as usize] = 0.0;
@@ -997,8 +1024,8 @@ struct LowRank {
     zmax: Vec<f64>,
     /// The iterate's coordinates: x = y − Z'·u.
     u: Vec<f64>,
-    /// The predictor x_p, y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C.
-    xp: Vec<f64>,
+    /// y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C (x_p, the predictor, is
+    /// `Transient::x` until the step ends).
     y: Vec<f64>,
     v_c: Vec<f64>,
     /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ, and
@@ -1095,7 +1122,6 @@ impl LowRank {
             zd_check: vec![0.0; nd * kr],
             zmax: vec![0.0; kr],
             u: vec![0.0; kr],
-            xp: vec![0.0; n],
             y: vec![0.0; n],
             v_c: vec![0.0; nc],
             gp: vec![0.0; k],
@@ -1117,14 +1143,46 @@ impl LowRank {
     }
 }
 
-/// x −= Z·s over all n unknowns (Z column-major n × k).
+/// x −= Z·s over all n unknowns (Z column-major n × k). With AVX2 the same
+/// operations run four lanes wide: the result is identical to the bit.
 fn subtract_z_times(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
-    for (zj, &sj) in z.chunks_exact(n).zip(s) {
-        if sj != 0.0 {
-            for (xi, &zij) in x.iter_mut().zip(zj) {
-                *xi -= zij * sj;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { subtract_z_times_avx2(x, z, s, n) };
+    }
+    subtract_z_times_body(x, z, s, n);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn subtract_z_times_avx2(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
+    subtract_z_times_body(x, z, s, n);
+}
+
+/// Blocks of eight unknowns, each kept in registers across all k columns.
+#[inline(always)]
+fn subtract_z_times_body(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
+    let x = &mut x[..n];
+    let blocks = n / 8;
+    for b in 0..blocks {
+        let i = 8 * b;
+        let mut acc = [0.0f64; 8];
+        acc.copy_from_slice(&x[i..i + 8]);
+        for (j, &sj) in s.iter().enumerate() {
+            let zj = &z[j * n + i..j * n + i + 8];
+            for l in 0..8 {
+                acc[l] -= zj[l] * sj;
             }
         }
+        x[i..i + 8].copy_from_slice(&acc);
+    }
+    for i in 8 * blocks..n {
+        let mut v = x[i];
+        for (j, &sj) in s.iter().enumerate() {
+            v -= z[j * n + i] * sj;
+        }
+        x[i] = v;
     }
 }
 
