@@ -1,16 +1,22 @@
-//! A compiled triangular-solve kernel for constant matrices.
+//! A compiled triangular-solve kernel for constant matrices: the
+//! structure-exploiting solver for ladder and tree networks (tube sections,
+//! side branches, a glottis between two tracts), chosen from the pattern.
 //!
-//! faer computes the fill-reducing column order (COLAMD) and the partial-pivoting
-//! row order once; the factors of P·A·Q are then recomputed here densely (the
-//! matrices of acoustic graphs have a few hundred unknowns, so this costs
-//! milliseconds once) and stored by rows as flat arrays of their nonzeros,
-//! with both permutations folded into gather/scatter indices. Under this order
-//! a ladder or tree network is fill-free and its rows fall into long runs of
-//! equal length (the eliminated branch unknowns with none, the junctions with
-//! three); each run is one loop specialised to its length. A solve is then one
-//! pass over L and one over U with no dispatch, no permutation passes and no
-//! bounds-checked indirection beyond the index arrays. A solve is checked against faer's at construction; any mismatch
-//! disables the kernel, and faer's solve is used instead.
+//! The elimination order comes from [`level_order`]: rounds of independent
+//! unknowns of least degree, which on a chain of tube sections is cyclic
+//! reduction (every other unknown per round) and on a tree reduces the
+//! branches the same way, so a substitution is about log₂ m dependent steps
+//! instead of m. Where that order's diagonal pivots fail the check below,
+//! faer's own orders (COLAMD with partial pivoting) are used. In either order
+//! the factors of P·A·Q are recomputed here densely (the matrices of acoustic
+//! graphs have a few hundred unknowns, so this costs milliseconds once) and
+//! stored by rows as flat arrays of their nonzeros, with both permutations
+//! folded into gather/scatter indices; rows fall into runs of equal length,
+//! each run one loop specialised to its length. A solve is then one pass over
+//! L and one over U with no dispatch, no permutation passes and no
+//! bounds-checked indirection beyond the index arrays. A solve is checked
+//! against faer's at every build; a mismatch disables the kernel, and faer's
+//! solve is used instead.
 
 /// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q, stored by rows in
 /// the order the substitutions visit them (L top-down, Ũ bottom-up), each
