@@ -79,8 +79,8 @@ pub struct Transient {
     csr_val: Vec<f64>,
     lin_alpha: f64,
     residual: Vec<f64>,
-    x_prev_step: Vec<f64>,
-    /// The solution two steps back, for the predictor.
+    /// The solution two steps back, for the predictor; during a step, the
+    /// previous one.
     x_prev2: Vec<f64>,
     low_rank: Option<LowRank>,
     /// The compiled kernel of the matrix in `numeric` (A or A0), when enabled.
@@ -195,7 +195,6 @@ impl Transient {
             csr_val: vec![0.0; nnz],
             lin_alpha: f64::NAN,
             residual: vec![0.0; n],
-            x_prev_step: vec![0.0; n],
             x_prev2: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
             compiled: None,
@@ -914,21 +913,23 @@ impl Transient {
                     self.low_rank = None;
                 }
             }
-            self.x_prev_step.copy_from_slice(&self.x);
             // Linear predictor x ≈ 2x_{n−1} − x_{n−2} as Newton's start: on smooth
             // parts of the solution it is O(dt²) accurate and saves an iteration;
-            // the converged point does not depend on the start.
-            if self.step_index >= 2 {
-                for (x, &x2) in self.x.iter_mut().zip(&self.x_prev2) {
-                    *x = 2.0 * *x - x2;
+            // the converged point does not depend on the start. `x_prev2` then
+            // holds x_{n−1}, the restart point of a failed attempt.
+            let extrapolate = self.step_index >= 2;
+            for (x, x2) in self.x.iter_mut().zip(self.x_prev2.iter_mut()) {
+                let last = *x;
+                if extrapolate {
+                    *x = 2.0 * last - *x2;
                 }
+                *x2 = last;
             }
-            self.x_prev2.copy_from_slice(&self.x_prev_step);
             if self.newton(t_s, alpha, use_fast).is_err() {
                 // The reference point of the low-rank update is too far from this
                 // state (the k×k system lost its conditioning, or Newton stalled):
                 // refresh A0 here and retry, then fall back to refactoring.
-                self.x.copy_from_slice(&self.x_prev_step);
+                self.x.copy_from_slice(&self.x_prev2);
                 let mut done = false;
                 if use_fast {
                     self.low_rank_refreshes += 1;
@@ -938,7 +939,7 @@ impl Transient {
                         done = self.newton(t_s, alpha, true).is_ok();
                     }
                     if !done {
-                        self.x.copy_from_slice(&self.x_prev_step);
+                        self.x.copy_from_slice(&self.x_prev2);
                     }
                 }
                 if !done {
@@ -1059,7 +1060,18 @@ impl LowRank {
     /// positions, a on C in `a_c`) and solves M·s = w into `w`; false when M
     /// is singular.
     fn solve_capacitance(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
-        let k = self.rows.len();
+        // A constant k lets the compiler unroll the small loops (same arithmetic).
+        match self.rows.len() {
+            1 => self.solve_capacitance_k(positions, df, dq, alpha, 1),
+            2 => self.solve_capacitance_k(positions, df, dq, alpha, 2),
+            3 => self.solve_capacitance_k(positions, df, dq, alpha, 3),
+            4 => self.solve_capacitance_k(positions, df, dq, alpha, 4),
+            k => self.solve_capacitance_k(positions, df, dq, alpha, k),
+        }
+    }
+
+    #[inline(always)]
+    fn solve_capacitance_k(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
         self.m.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..k {
             self.m[i * k + i] = 1.0;
@@ -1188,6 +1200,7 @@ fn subtract_z_times_body(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
 
 /// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
 /// elimination with partial pivoting; false when a pivot vanishes.
+#[inline(always)]
 fn dense_solve(m: &mut [f64], w: &mut [f64], piv: &mut [usize], k: usize) -> bool {
     let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for col in 0..k {
