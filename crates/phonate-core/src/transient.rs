@@ -229,6 +229,12 @@ impl Transient {
         for e in &mut self.circuit.elements {
             e.reset();
         }
+        // The fast path starts again from its first reference point, with no
+        // warm start: a reset run is bit-identical to a fresh one.
+        if let Some(lr) = self.low_rank.as_mut() {
+            lr.ready = false;
+            lr.u_history = 0;
+        }
         self.newton_iterations = 0;
     }
 
@@ -483,6 +489,7 @@ impl Transient {
             lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
         }
         lr.ready = true;
+        lr.u_history = 0;
         if !lr.checked && !self.check_ports() {
             return false;
         }
@@ -539,10 +546,36 @@ impl Transient {
     /// whole only for elements that read beyond C): that form loses digits to
     /// cancellation when J0 is large (near closure), and the delta-form steps
     /// of `refine_ports` that follow restore them.
-    fn newton_reduced(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
-        let mut lr = self.low_rank.take().expect("fast path prepared");
-        let r = self.newton_reduced_with(&mut lr, t_s, alpha);
-        self.low_rank = Some(lr);
+    /// The fast path's step: y = A0⁻¹·(b − h) (the one sparse solve), then
+    /// either a warm start in port coordinates, u extrapolated from the last
+    /// two steps (valid while A0 is unchanged; the port iterations are then
+    /// not needed), or the port iterations from the predictor; then the
+    /// delta-form steps of `refine_ports_with`.
+    fn newton_fast(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        lr.y.copy_from_slice(&self.base_rhs);
+        self.solve_main(&mut lr.y);
+        if lr.u_history >= 2 {
+            for ((u, u1), u2) in lr.u.iter_mut().zip(&lr.u_prev).zip(&lr.u_prev2) {
+                *u = 2.0 * u1 - u2;
+            }
+            if !lr.ports_only {
+                self.x_iter.copy_from_slice(&lr.y);
+                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, self.n);
+                self.x_iter[0] = 0.0;
+            }
+        } else {
+            self.newton_reduced_with(lr, t_s, alpha)?;
+            lr.u.iter_mut().for_each(|v| *v = 0.0);
+            for (&jc, &s) in lr.k_in_check.iter().zip(&lr.s_total) {
+                lr.u[jc] = s;
+            }
+        }
+        let r = self.refine_ports_with(lr, t_s, alpha);
+        if r.is_ok() {
+            std::mem::swap(&mut lr.u_prev2, &mut lr.u_prev);
+            lr.u_prev.copy_from_slice(&lr.u);
+            lr.u_history += 1;
+        }
         r
     }
 
@@ -555,11 +588,9 @@ impl Transient {
         // port step of √rtol to about rtol in one of them.
         let loose = 1.0 / rtol.sqrt();
         self.x_iter.copy_from_slice(&self.x);
-        // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h), g̃ = g − J0·x:
-        // one solve, and v is needed on C only (the rounding this form adds is
-        // removed by the delta-form step that follows).
-        lr.y.copy_from_slice(&self.base_rhs);
-        self.solve_main(&mut lr.y);
+        // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h) (in `lr.y`),
+        // g̃ = g − J0·x: v is needed on C only (the rounding this form adds is
+        // removed by the delta-form steps that follow).
         self.load_nonlinear_on(t_s, &lr.check_rows);
         for (g, &r) in lr.gp.iter_mut().zip(&lr.rows) {
             *g = self.f_nl[r] + alpha * self.q_nl[r];
@@ -647,24 +678,13 @@ impl Transient {
     /// drive (the glottal flow, the fold states), and K' holds every row they
     /// appear in. The iterate is built on the unknowns D that the rows K'
     /// read, and whole only when accepted. The result is left in `self.x`.
-    fn refine_ports(&mut self, t_s: f64, alpha: f64) -> Result<(), Failure> {
-        let mut lr = self.low_rank.take().expect("fast path prepared");
-        let r = self.refine_ports_with(&mut lr, t_s, alpha);
-        self.low_rank = Some(lr);
-        r
-    }
-
     fn refine_ports_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
         let rtol = self.circuit.settings.newton_rtol;
         let max_it = self.circuit.settings.newton_max_iterations;
         let (n, kr) = (self.n, lr.check_rows.len());
-        lr.u.iter_mut().for_each(|v| *v = 0.0);
-        for (&jc, &s) in lr.k_in_check.iter().zip(&lr.s_total) {
-            lr.u[jc] = s;
-        }
         let mut worst = (0usize, f64::INFINITY);
         let mut whole = !lr.ports_only;
-        for _ in 0..max_it {
+        for it in 0..max_it {
             if !whole {
                 for (di, &d) in lr.d_rows.iter().enumerate() {
                     let zrow = &lr.zd_check[di * kr..(di + 1) * kr];
@@ -697,12 +717,17 @@ impl Transient {
             self.newton_iterations += 1;
             // |Δ_i| ≤ Σ_j |Z'_ij|·|t_j| ≤ scale_i·Σ_j zmax_j·|t_j|, so the general
             // path's test |Δ_i| ≤ rtol·(|x_i| + scale_i) holds for every i when
-            // Σ_j zmax_j·|t_j| ≤ rtol; otherwise it is checked row by row.
+            // Σ_j zmax_j·|t_j| ≤ rtol. Otherwise another step is cheaper than
+            // checking row by row, which is done only on the last allowed step
+            // (so a loose bound cannot fail a converged iterate) and for elements
+            // that read the whole iterate.
             let bound: f64 = lr.zmax.iter().zip(&lr.r_check).map(|(z, t)| z * t.abs()).sum();
             let ok = if bound <= rtol {
                 self.x_iter.copy_from_slice(&lr.y);
                 subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, n);
                 true
+            } else if it + 1 < max_it && lr.ports_only {
+                false
             } else {
                 let mut ok = true;
                 worst = (0, 0.0);
@@ -728,7 +753,7 @@ impl Transient {
                 self.x.copy_from_slice(&self.x_iter);
                 return if self.finite_and_bounded() { Ok(()) } else { Err(Failure::NotFinite) };
             }
-            // Not converged: the row-by-row check rebuilt the whole iterate.
+            // Not converged: the next iterate is built on D (or whole, above).
         }
         self.x.copy_from_slice(&self.x_iter);
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
@@ -806,8 +831,10 @@ impl Transient {
     /// allocates nothing.
     fn newton(&mut self, t_s: f64, alpha: f64, fast: bool) -> Result<(), Failure> {
         if fast {
-            self.newton_reduced(t_s, alpha)?;
-            return self.refine_ports(t_s, alpha);
+            let mut lr = self.low_rank.take().expect("fast path prepared");
+            let r = self.newton_fast(&mut lr, t_s, alpha);
+            self.low_rank = Some(lr);
+            return r;
         }
         self.x_iter.copy_from_slice(&self.x);
         let rtol = self.circuit.settings.newton_rtol;
@@ -1023,8 +1050,12 @@ struct LowRank {
     zd_check: Vec<f64>,
     /// max_i |Z'_ij| / scale_i per column j of Z', for the convergence bound.
     zmax: Vec<f64>,
-    /// The iterate's coordinates: x = y − Z'·u.
+    /// The iterate's coordinates: x = y − Z'·u; those of the last two
+    /// accepted steps, and how many steps since A0 was factored.
     u: Vec<f64>,
+    u_prev: Vec<f64>,
+    u_prev2: Vec<f64>,
+    u_history: usize,
     /// y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C (x_p, the predictor, is
     /// `Transient::x` until the step ends).
     y: Vec<f64>,
@@ -1134,6 +1165,9 @@ impl LowRank {
             zd_check: vec![0.0; nd * kr],
             zmax: vec![0.0; kr],
             u: vec![0.0; kr],
+            u_prev: vec![0.0; kr],
+            u_prev2: vec![0.0; kr],
+            u_history: 0,
             y: vec![0.0; n],
             v_c: vec![0.0; nc],
             gp: vec![0.0; k],
