@@ -16,8 +16,9 @@
 //!   tract seen from the glottis as a source behind an impedance). Each step
 //!   makes one sparse solve, then runs Newton in the k-dimensional port space
 //!   on the few unknowns C the nonlinear elements read (`newton_reduced`) to
-//!   √rtol, and finishes with delta-form steps J⁻¹R by the Woodbury identity
-//!   to rtol (`refine_ports`). Every iterate is x = y − Z'·u (Z' = A0⁻¹P_K',
+//!   √rtol, or, while A0 is unchanged, starts from port coordinates
+//!   extrapolated from the last two steps (`newton_fast`), and finishes with
+//!   delta-form steps J⁻¹R by the Woodbury identity to rtol (`refine_ports_with`). Every iterate is x = y − Z'·u (Z' = A0⁻¹P_K',
 //!   K' ⊇ K every row the nonlinear elements touch, their linear entries'
 //!   rows as well), which satisfies every row outside K' up to rounding, so R
 //!   is computed on K' alone, the iterate is built only on the unknowns those
@@ -545,7 +546,7 @@ impl Transient {
     /// It stops at √rtol with s = g̃(x_p) + σ in `s_total` (x = y − Z·s, built
     /// whole only for elements that read beyond C): that form loses digits to
     /// cancellation when J0 is large (near closure), and the delta-form steps
-    /// of `refine_ports` that follow restore them.
+    /// of `refine_ports_with` that follow restore them.
     /// The fast path's step: y = A0⁻¹·(b − h) (the one sparse solve), then
     /// either a warm start in port coordinates, u extrapolated from the last
     /// two steps (valid while A0 is unchanged; the port iterations are then
@@ -584,7 +585,7 @@ impl Transient {
         let max_it = self.circuit.settings.newton_max_iterations;
         let (n, k, nc) = (self.n, lr.rows.len(), lr.cols.len());
         // The port iterations only bring the ports close: the delta-form steps
-        // of `refine_ports` converge to rtol, and Newton's quadratic rate takes a
+        // of `refine_ports_with` converge to rtol, and Newton's quadratic rate takes a
         // port step of √rtol to about rtol in one of them.
         let loose = 1.0 / rtol.sqrt();
         self.x_iter.copy_from_slice(&self.x);
@@ -825,7 +826,7 @@ impl Transient {
     }
 
     /// Newton from `self.x`: on the fast path in the port space, then in delta
-    /// form by `refine_ports`; else in delta form, refactoring J at every
+    /// form by `refine_ports_with`; else in delta form, refactoring J at every
     /// iteration. The result is left in `self.x`.
     /// Failures carry no strings, so a failed fast attempt that falls back
     /// allocates nothing.
