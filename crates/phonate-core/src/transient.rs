@@ -277,32 +277,33 @@ impl Transient {
         let dt = self.dt;
         let method = self.circuit.settings.integrator;
         let first = self.step_index == 0;
+        let (hist, q, q2, qd) = (&mut self.hist[..], &self.q_prev[..], &self.q_prev2[..], &self.qdot_prev[..]);
         match method {
             Integrator::Trapezoidal => {
                 let a = 2.0 / dt;
-                for i in 0..self.n {
-                    self.hist[i] = -(a * self.q_prev[i] + self.qdot_prev[i]);
+                for ((h, q), qd) in hist.iter_mut().zip(q).zip(qd) {
+                    *h = -(a * q + qd);
                 }
                 a
             }
             Integrator::BackwardEuler => {
                 let a = 1.0 / dt;
-                for i in 0..self.n {
-                    self.hist[i] = -a * self.q_prev[i];
+                for (h, q) in hist.iter_mut().zip(q) {
+                    *h = -a * q;
                 }
                 a
             }
             Integrator::Bdf2 if first => {
                 let a = 1.0 / dt;
-                for i in 0..self.n {
-                    self.hist[i] = -a * self.q_prev[i];
+                for (h, q) in hist.iter_mut().zip(q) {
+                    *h = -a * q;
                 }
                 a
             }
             Integrator::Bdf2 => {
                 let a = 1.5 / dt;
-                for i in 0..self.n {
-                    self.hist[i] = -(4.0 * self.q_prev[i] - self.q_prev2[i]) / (2.0 * dt);
+                for ((h, q), q2) in hist.iter_mut().zip(q).zip(q2) {
+                    *h = -(4.0 * q - q2) / (2.0 * dt);
                 }
                 a
             }
@@ -988,8 +989,11 @@ impl Transient {
         } else {
             self.q_prev.copy_from_slice(&self.q_nl);
         }
+        // Slices held in locals: a store through `self.q_prev` would otherwise
+        // make the compiler reload every pointer of `self` per entry.
+        let (q, x) = (&mut self.q_prev[..], &self.x[..]);
         for &(r, c, v) in &self.c_entries {
-            self.q_prev[r as usize] += v * self.x[c as usize];
+            q[r as usize] += v * x[c as usize];
         }
         for ((qd, q), h) in self.qdot_prev.iter_mut().zip(&self.q_prev).zip(&self.hist) {
             *qd = alpha * q + h;
