@@ -113,6 +113,8 @@ pub struct Transient {
     /// as it must for elements that read unknowns beyond their Jacobian's
     /// columns (tests set it to exercise that mode on every graph).
     pub full_iterates: bool,
+    /// Whether `q_nl` already holds Q_nl at the accepted point of this step.
+    q_at_accepted: bool,
 }
 
 impl Transient {
@@ -216,6 +218,7 @@ impl Transient {
             probe_base_prev: vec![0.0; n_probes],
             newton_iterations: 0,
             full_iterates: false,
+            q_at_accepted: false,
             circuit,
         })
     }
@@ -753,7 +756,22 @@ impl Transient {
             self.x_iter[0] = 0.0;
             if ok {
                 self.x.copy_from_slice(&self.x_iter);
-                return if self.finite_and_bounded() { Ok(()) } else { Err(Failure::NotFinite) };
+                if !self.finite_and_bounded() {
+                    return Err(Failure::NotFinite);
+                }
+                // Q_nl at the accepted point x − Δ to first order, from the
+                // last load at x: Q(x − Δ) = Q(x) − dQ/dx·Δ + O(Δ²), and
+                // |Δ| ≤ rtol·(|x| + scale), so the remainder is below rounding.
+                // Q_nl lives on K and reads C, where Δ = Z'_C·t.
+                for ci in 0..lr.cols.len() {
+                    let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
+                    lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, t)| z * t).sum::<f64>();
+                }
+                for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+                    self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
+                }
+                self.q_at_accepted = true;
+                return Ok(());
             }
             // Not converged: the next iterate is built on D (or whole, above).
         }
@@ -931,6 +949,7 @@ impl Transient {
             self.check_finite(t_s)?;
         } else {
             self.set_linear_jacobian(alpha);
+            self.q_at_accepted = false;
             let fast = self.circuit.settings.fast_path && self.low_rank.is_some();
             let mut use_fast = fast;
             if fast && !(self.low_rank.as_ref().unwrap().ready && self.low_rank.as_ref().unwrap().alpha == alpha) {
@@ -977,9 +996,12 @@ impl Transient {
                     }
                 }
             }
-            // Storage terms at the accepted point, for the history.
-            self.x_iter.copy_from_slice(&self.x);
-            self.load_nonlinear(t_s);
+            // Storage terms at the accepted point, for the history (the fast
+            // path has them to first order in the last step, exact to rounding).
+            if !self.q_at_accepted {
+                self.x_iter.copy_from_slice(&self.x);
+                self.load_nonlinear(t_s);
+            }
         }
 
         // Q_n = C·x + Q_nl(x); Q̇_n = α·Q_n + h.
