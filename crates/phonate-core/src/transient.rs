@@ -538,19 +538,6 @@ impl Transient {
         writes_k_only
     }
 
-    /// Newton in the port space: the fast path. A0 = G + αC + J0 is factored
-    /// once (J0 the nonlinear Jacobian at a reference point) with Z = A0⁻¹·P_K.
-    /// With v = A0⁻¹·R(x_p) at the predictor x_p, every x = x_p + Δ with
-    /// A0·Δ = −R(x_p) − P_K·σ is Δ = −v − Z·σ, and R(x) = 0 becomes σ = G(x)
-    /// on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with g = F_nl + α·Q_nl.
-    /// The Newton step on σ from any x, by the Woodbury identity, is
-    ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
-    /// and reads only the unknowns C of the nonlinear entries, so one sparse
-    /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
-    /// It stops at √rtol with s = g̃(x_p) + σ in `s_total` (x = y − Z·s, built
-    /// whole only for elements that read beyond C): that form loses digits to
-    /// cancellation when J0 is large (near closure), and the delta-form steps
-    /// of `refine_ports_with` that follow restore them.
     /// The fast path's step: y = A0⁻¹·(b − h) (the one sparse solve), then
     /// either a warm start in port coordinates, u extrapolated from the last
     /// two steps (valid while A0 is unchanged; the port iterations are then
@@ -584,6 +571,19 @@ impl Transient {
         r
     }
 
+    /// Newton in the port space: the fast path. A0 = G + αC + J0 is factored
+    /// once (J0 the nonlinear Jacobian at a reference point) with Z = A0⁻¹·P_K.
+    /// With v = A0⁻¹·R(x_p) at the predictor x_p, every x = x_p + Δ with
+    /// A0·Δ = −R(x_p) − P_K·σ is Δ = −v − Z·σ, and R(x) = 0 becomes σ = G(x)
+    /// on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with g = F_nl + α·Q_nl.
+    /// The Newton step on σ from any x, by the Woodbury identity, is
+    ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
+    /// and reads only the unknowns C of the nonlinear entries, so one sparse
+    /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
+    /// It stops at √rtol with s = g̃(x_p) + σ in `s_total` (x = y − Z·s, built
+    /// whole only for elements that read beyond C): that form loses digits to
+    /// cancellation when J0 is large (near closure), and the delta-form steps
+    /// of `refine_ports_with` that follow restore them.
     fn newton_reduced_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
         let rtol = self.circuit.settings.newton_rtol;
         let max_it = self.circuit.settings.newton_max_iterations;
@@ -814,7 +814,7 @@ impl Transient {
 
     /// As `load_nonlinear`, clearing F and Q only on `rows`: the fast path's
     /// rows K', where its elements were checked to write (`check_ports`) and
-    /// the only rows it reads. The accepted point is loaded whole.
+    /// the only rows it reads. The general path loads whole.
     fn load_nonlinear_on(&mut self, t_s: f64, rows: &[usize]) {
         for &r in rows {
             self.f_nl[r] = 0.0;
