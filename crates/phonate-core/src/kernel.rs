@@ -146,8 +146,8 @@ unsafe fn sweep<const BACKWARD: bool>(y: &mut [f64], runs: &[Run], col: &[u32], 
 /// check against faer rejects them when the pivots are not good enough, and
 /// faer's orders are used instead; `None` when no order was found.
 pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero: &[bool], last: &[bool]) -> Option<(Vec<usize>, Vec<usize>)> {
-    // The row of A at position i is row swap[i] (B = P·A). `rows_of[j]` are
-    // the rows of column j, `cols_of[i]` the columns of row i (sorted).
+    // The row of A at position i is row swap[i] (B = P·A). `cols_of[i]` are
+    // the columns of row i; column j's rows are row_idx[col_ptr[j]..].
     let mut cols_of: Vec<Vec<usize>> = vec![Vec::new(); m];
     for j in 0..m {
         for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
@@ -379,5 +379,71 @@ impl CompiledLu {
         for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
             v[s as usize] = yj;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tridiagonal m × m pattern and values (diagonally dominant, unsymmetric).
+    fn chain(m: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let (mut col_ptr, mut row_idx, mut vals) = (vec![0], Vec::new(), Vec::new());
+        for j in 0..m {
+            for i in j.saturating_sub(1)..(j + 2).min(m) {
+                row_idx.push(i);
+                vals.push(if i == j { 4.0 + j as f64 * 0.01 } else if i < j { -1.0 } else { -1.5 });
+            }
+            col_ptr.push(row_idx.len());
+        }
+        (col_ptr, row_idx, vals)
+    }
+
+    #[test]
+    fn when_chain_is_ordered_by_levels_expect_cyclic_reduction_and_the_thomas_solution() {
+        let m = 63;
+        let (col_ptr, row_idx, vals) = chain(m);
+        let (rows, cols) = level_order(m, &col_ptr, &row_idx, &vec![true; m], &vec![false; m]).expect("an order");
+        // Cyclic reduction's first round is every other unknown: 0, 2, …, 62.
+        let mut first: Vec<usize> = cols[..32].to_vec();
+        first.sort_unstable();
+        assert_eq!(first, (0..m).step_by(2).collect::<Vec<_>>());
+        assert_eq!(rows, cols, "no zero diagonal, so no row swaps");
+        let k = CompiledLu::new(m, &col_ptr, &row_idx, &vals, &rows, &cols).expect("diagonal pivots");
+        // Reference: the Thomas algorithm on the same tridiagonal system.
+        let (a, b, c) = (vec![-1.5; m], (0..m).map(|j| 4.0 + j as f64 * 0.01).collect::<Vec<_>>(), vec![-1.0; m]);
+        let d: Vec<f64> = (0..m).map(|i| ((i * 7) % 11) as f64 - 5.0).collect();
+        let (mut cp, mut dp) = (vec![0.0; m], vec![0.0; m]);
+        for i in 0..m {
+            let den = b[i] - if i > 0 { a[i] * cp[i - 1] } else { 0.0 };
+            cp[i] = c[i] / den;
+            dp[i] = (d[i] - if i > 0 { a[i] * dp[i - 1] } else { 0.0 }) / den;
+        }
+        let mut x = vec![0.0; m];
+        for i in (0..m).rev() {
+            x[i] = dp[i] - if i + 1 < m { cp[i] * x[i + 1] } else { 0.0 };
+        }
+        let (mut v, mut work) = (d.clone(), vec![0.0; m]);
+        k.solve(&mut v, &mut work);
+        // Both are backward stable on a diagonally dominant system: 1e-13 is
+        // a few hundred roundings of an O(1) solution.
+        let worst = v.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-13, "level-order kernel vs Thomas: {worst:e}");
+    }
+
+    #[test]
+    fn when_source_and_junction_have_zero_diagonals_expect_their_rows_swapped() {
+        // p (unknown 0) with no shunt element, a source row u_s = "p = P_s"
+        // (unknown 1) and a branch u (unknown 2) with its own diagonal: neither
+        // p nor u_s has a diagonal, and only a row swap gives both a pivot.
+        // Pattern: p's KCL reads u_s and u; u_s's row reads p; u's row reads p and u.
+        let col_ptr = vec![0, 2, 3, 5];
+        let row_idx = vec![1, 2, 0, 0, 2];
+        let (rows, cols) = level_order(3, &col_ptr, &row_idx, &[false, false, true], &[false; 3]).expect("an order");
+        for (r, c) in rows.iter().zip(&cols) {
+            let has = row_idx[col_ptr[*c]..col_ptr[*c + 1]].contains(r);
+            assert!(has, "pivot ({r}, {c}) is structurally zero");
+        }
+        assert_ne!(rows, cols, "rows 0 and 1 are swapped");
     }
 }
