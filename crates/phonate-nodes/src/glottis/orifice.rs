@@ -72,8 +72,35 @@ pub struct OrificeTerms {
     pub l_g2: f64,
 }
 
-/// Evaluates the orifice law; `a1`, `a2` may be ≤ 0 (they pass through [`positive_area`]).
-pub fn orifice_terms(g: &OrificeGeometry, u: f64, a1: f64, a2: f64) -> OrificeTerms {
+/// The parts of the orifice law that depend on the areas alone: with areas
+/// lagged by a step (IF72 eq. 18) they are constant over a step's Newton
+/// iterations, so a glottis computes them once per step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OrificeAreas {
+    /// The areas these values are for (before the positive part), cm².
+    pub a1: f64,
+    pub a2: f64,
+    /// A⁺ and dA⁺/dA of each.
+    pub p1: f64,
+    pub dp1: f64,
+    pub p2: f64,
+    pub dp2: f64,
+    /// A2⁺/A_t.
+    pub n: f64,
+    /// Kinetic coefficient k (dp_kin = k·U|U|) and its derivatives by A⁺.
+    pub k: f64,
+    pub dk_dp1: f64,
+    pub dk_dp2: f64,
+    /// Viscous resistances R_v1, R_v2 and inertances L_g1, L_g2.
+    pub rv1: f64,
+    pub rv2: f64,
+    pub l1: f64,
+    pub l2: f64,
+}
+
+/// The area-dependent parts at (A1, A2); the areas may be ≤ 0 (they pass
+/// through [`positive_area`]).
+pub fn orifice_areas(g: &OrificeGeometry, a1: f64, a2: f64) -> OrificeAreas {
     let (p1, dp1) = positive_area(a1);
     let (p2, dp2) = positive_area(a2);
     let rho = g.rho_g_cm3;
@@ -87,13 +114,26 @@ pub fn orifice_terms(g: &OrificeGeometry, u: f64, a1: f64, a2: f64) -> OrificeTe
     let lg2 = g.length_cm * g.length_cm;
     let rv1 = 12.0 * g.mu_poise * lg2 * g.d1_cm / (p1 * p1 * p1);
     let rv2 = 12.0 * g.mu_poise * lg2 * g.d2_cm / (p2 * p2 * p2);
+    let l1 = rho * g.d1_cm / p1;
+    let l2 = rho * g.d2_cm / p2;
+    OrificeAreas { a1, a2, p1, dp1, p2, dp2, n, k, dk_dp1, dk_dp2, rv1, rv2, l1, l2 }
+}
+
+/// Evaluates the orifice law; `a1`, `a2` may be ≤ 0 (they pass through [`positive_area`]).
+pub fn orifice_terms(g: &OrificeGeometry, u: f64, a1: f64, a2: f64) -> OrificeTerms {
+    orifice_terms_for(g, &orifice_areas(g, a1, a2), u)
+}
+
+/// The orifice law at flow `u` from its area-dependent parts.
+pub fn orifice_terms_for(g: &OrificeGeometry, ar: &OrificeAreas, u: f64) -> OrificeTerms {
+    let OrificeAreas { p1, dp1, p2, dp2, n, k, dk_dp1, dk_dp2, rv1, rv2, l1, l2, .. } = *ar;
+    let rho = g.rho_g_cm3;
+    let at = g.tract_area_cm2;
     let uu = u * u.abs();
     let dp = k * uu + (rv1 + rv2) * u;
     let ddp_du = 2.0 * k * u.abs() + rv1 + rv2;
     let ddp_da1 = (dk_dp1 * uu - 3.0 * rv1 / p1 * u) * dp1;
     let ddp_da2 = (dk_dp2 * uu - 3.0 * rv2 / p2 * u) * dp2;
-    let l1 = rho * g.d1_cm / p1;
-    let l2 = rho * g.d2_cm / p2;
     let au = u.abs();
     OrificeTerms {
         dp,

@@ -117,7 +117,7 @@ use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
-use super::orifice::{orifice_terms, positive_area, OrificeGeometry};
+use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 
 /// Mechanical parameters of the folds after the Q scaling (one or two masses).
 #[derive(Clone, Debug, PartialEq)]
@@ -159,12 +159,13 @@ pub struct PressureTerm {
 /// flow `u` and raw areas `a1`, `a2` (which pass through the smooth positive part
 /// of the orifice law). The inertive parts are storage terms, see [`MassGlottis`].
 pub fn mass_pressures(g: &OrificeGeometry, ps: f64, u: f64, a1: f64, a2: f64) -> (PressureTerm, PressureTerm) {
+    mass_pressures_for(g, &orifice_areas(g, a1, a2), ps, u)
+}
+
+/// [`mass_pressures`] from the orifice's area-dependent parts.
+pub fn mass_pressures_for(g: &OrificeGeometry, ar: &OrificeAreas, ps: f64, u: f64) -> (PressureTerm, PressureTerm) {
     let rho = g.rho_g_cm3;
-    let (p1, dp1) = positive_area(a1);
-    let (p2, dp2) = positive_area(a2);
-    let lg2 = g.length_cm * g.length_cm;
-    let rv1 = 12.0 * g.mu_poise * lg2 * g.d1_cm / (p1 * p1 * p1);
-    let rv2 = 12.0 * g.mu_poise * lg2 * g.d2_cm / (p2 * p2 * p2);
+    let OrificeAreas { p1, dp1, p2, dp2, rv1, rv2, .. } = *ar;
     let uu = u * u.abs();
     let au = u.abs();
     // Lower mass: entry loss 1.37(ρ/2)U|U|/A1² then half the lower-mass drop.
@@ -230,6 +231,9 @@ pub struct MassGlottis {
     pub area_prev_cm2: [f64; 2],
     /// Whether the glottal elements use the previous step's areas (IF72 eq. 18).
     pub lag_areas: bool,
+    /// The orifice's area-dependent parts at the lagged areas (as the air
+    /// sees them, max(A, 0)), refreshed with `area_prev_cm2`.
+    lagged: OrificeAreas,
     unknowns: [Unknown; N_LOCAL],
     /// Local (row, col) and handle of each nonlinear entry.
     entries: Vec<(usize, usize, Entry)>,
@@ -241,7 +245,7 @@ pub struct MassGlottis {
 impl MassGlottis {
     pub fn new(kind: &'static str, params: FoldParams, geometry: OrificeGeometry) -> Self {
         let mut g =
-            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), linear_entries: Vec::new(), kind };
+            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, lagged: OrificeAreas::default(), unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), linear_entries: Vec::new(), kind };
         g.reset_contact();
         g
     }
@@ -252,6 +256,12 @@ impl MassGlottis {
             self.contact[j] = self.params.rest_area_cm2[j] <= 0.0;
         }
         self.area_prev_cm2 = if self.params.n_masses == 2 { self.params.rest_area_cm2 } else { [self.params.rest_area_cm2[0]; 2] };
+        self.refresh_lagged();
+    }
+
+    fn refresh_lagged(&mut self) {
+        let [a1, a2] = self.area_prev_cm2.map(|a| if a > 0.0 { a } else { 0.0 });
+        self.lagged = orifice_areas(&self.geometry, a1, a2);
     }
 
     /// Number of local unknowns (5 for one mass, 7 for two).
@@ -318,7 +328,15 @@ impl MassGlottis {
         }
 
         // Flow row: Δp(U, A) + d/dt(L(A)·U) − (P_s − P_1) = 0.
-        let t = orifice_terms(&self.geometry, u, a1, a2);
+        // With lagged areas the area-dependent parts were computed at accept.
+        let fresh;
+        let ar = if self.lagged.a1 == a1 && self.lagged.a2 == a2 {
+            &self.lagged
+        } else {
+            fresh = orifice_areas(&self.geometry, a1, a2);
+            &fresh
+        };
+        let t = orifice_terms_for(&self.geometry, ar, u);
         l.f[U] = t.dp - ps + p1;
         l.df[U][U] += t.ddp_du;
         l.df[U][IN] -= 1.0;
@@ -336,7 +354,7 @@ impl MassGlottis {
         let inertive = [(0.5, 0.0), (1.0, 0.5)];
 
         // Driving pressures with the (lagged) closure table.
-        let (pm1, pm2) = mass_pressures(&self.geometry, ps, u, a1, a2);
+        let (pm1, pm2) = mass_pressures_for(&self.geometry, ar, ps, u);
         let sub = PressureTerm { value: ps, d_ps: 1.0, ..Default::default() };
         let zero = PressureTerm::default();
         let open = !self.contact[0] && (!two || !self.contact[1]);
@@ -462,6 +480,7 @@ impl Element for MassGlottis {
         self.contact = [s[X1] <= self.params.x_min_cm(0), x2 <= self.params.x_min_cm(if self.params.n_masses == 2 { 1 } else { 0 })];
         let (a1, a2) = self.areas(s[X1], x2);
         self.area_prev_cm2 = [a1, a2];
+        self.refresh_lagged();
     }
     fn reset(&mut self) {
         self.reset_contact();
