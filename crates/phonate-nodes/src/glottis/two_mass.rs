@@ -811,6 +811,7 @@ impl TwoMassSpec {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::glottis::orifice::orifice_terms;
 
     pub(crate) fn check_jacobian(g: &MassGlottis, s: &[f64; N_LOCAL]) {
         let n = g.n_local();
