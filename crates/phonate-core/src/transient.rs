@@ -160,14 +160,13 @@ impl Transient {
         for &p in &circuit.nonlinear_positions {
             last[circuit.value_rc[p as usize].0 as usize - 1] = true;
         }
-        let mut diag_nonzero = vec![false; m];
-        for j in 0..m {
-            for k in circuit.col_ptr[j]..circuit.col_ptr[j + 1] {
-                if circuit.row_idx[k] == j {
-                    diag_nonzero[j] = circuit.g[k] != 0.0 || circuit.c[k] != 0.0 || circuit.nonlinear_positions.binary_search(&(k as u32)).is_ok();
-                }
-            }
-        }
+        let diag_nonzero: Vec<bool> = (0..m)
+            .map(|j| {
+                (circuit.col_ptr[j]..circuit.col_ptr[j + 1])
+                    .filter(|&k| circuit.row_idx[k] == j)
+                    .any(|k| circuit.g[k] != 0.0 || circuit.c[k] != 0.0 || circuit.nonlinear_positions.binary_search(&(k as u32)).is_ok())
+            })
+            .collect();
         Ok(Transient {
             dt,
             step_index: 0,
