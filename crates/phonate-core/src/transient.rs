@@ -15,7 +15,7 @@
 //!   Z = A0⁻¹P_K, the responses to the k rows K of the nonlinear elements (the
 //!   tract seen from the glottis as a source behind an impedance). Each step
 //!   makes one sparse solve, then runs Newton in the k-dimensional port space
-//!   on the few unknowns C the nonlinear elements read (`newton_reduced`) to
+//!   on the few unknowns C the nonlinear elements read (`newton_reduced_with`) to
 //!   √rtol, or, while A0 is unchanged, starts from port coordinates
 //!   extrapolated from the last two steps (`newton_fast`), and finishes with
 //!   delta-form steps J⁻¹R by the Woodbury identity to rtol (`refine_ports_with`). Every iterate is x = y − Z'·u (Z' = A0⁻¹P_K',
