@@ -17,6 +17,14 @@ pub struct AcArgs {
     pub graph: GraphArgs,
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub ac: AcOptions,
+}
+
+/// What an AC analysis drives and measures, and its frequency grid (`ac`
+/// and `compare`).
+#[derive(Args, Debug, Clone)]
+pub struct AcOptions {
     /// Node driven by the unit volume velocity (default `glottis`).
     #[arg(long)]
     pub input: Option<String>,
@@ -29,6 +37,20 @@ pub struct AcArgs {
     pub df_hz: f64,
 }
 
+impl AcOptions {
+    /// The driven node, with its default.
+    pub fn input(&self) -> &str {
+        self.input.as_deref().unwrap_or(DEFAULT_INPUT)
+    }
+    /// The measured output, with its default.
+    pub fn output(&self) -> &str {
+        self.output.as_deref().unwrap_or(DEFAULT_OUTPUT)
+    }
+}
+
+const DEFAULT_INPUT: &str = "glottis";
+const DEFAULT_OUTPUT: &str = "lips.flow";
+
 /// An AC response and its resonances.
 pub struct AcOutputData {
     pub f_hz: Vec<f64>,
@@ -39,9 +61,9 @@ pub struct AcOutputData {
 
 /// Resolves `--input` and `--output` against a circuit.
 pub fn resolve_ports(c: &Circuit, input: Option<&str>, output: Option<&str>) -> Result<AcPorts, CliError> {
-    let input = input.unwrap_or("glottis");
+    let input = input.unwrap_or(DEFAULT_INPUT);
     let input_element = c.element_index(input).ok_or_else(|| CliError::BadInput(format!("--input: no node `{input}`; nodes: {}", c.element_names().join(", "))))?;
-    let output = output.unwrap_or("lips.flow");
+    let output = output.unwrap_or(DEFAULT_OUTPUT);
     let (oe, oi) = if let Some(p) = c.probes.iter().find(|p| p.name == output) {
         (p.element, p.output)
     } else {
@@ -74,8 +96,8 @@ pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Resul
 pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
     let c = Circuit::build(&g)?;
-    let ports = resolve_ports(&c, a.input.as_deref(), a.output.as_deref())?;
-    let r = analyse(&c, &ports, a.f_max_hz, a.df_hz)?;
+    let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
+    let r = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
     create_dir(&a.out)?;
     let mut csv = String::from("f_hz,magnitude_db,phase_rad\n");
     for i in 0..r.f_hz.len() {

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde_json::{json, Value};
 
-use super::ac::{analyse, resolve_ports, AcOutputData};
+use super::ac::{analyse, resolve_ports, AcOptions, AcOutputData};
 use super::{create_dir, parse_sets};
 use crate::CliError;
 use phonate_core::ac::{self as core_ac, AcPorts};
@@ -39,16 +39,8 @@ pub struct CompareArgs {
     /// Edit a node field in every graph: NODE.FIELD=RON_VALUE (repeatable).
     #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
     pub sets: Vec<String>,
-    /// Node driven by the unit volume velocity (default `glottis`).
-    #[arg(long)]
-    pub input: Option<String>,
-    /// Probe name or NODE.OUTPUT measured (default `lips.flow`).
-    #[arg(long)]
-    pub output: Option<String>,
-    #[arg(long, default_value_t = 5000.0)]
-    pub f_max_hz: f64,
-    #[arg(long, default_value_t = 1.0)]
-    pub df_hz: f64,
+    #[command(flatten)]
+    pub ac: AcOptions,
     /// Also run a transient of this many seconds and overlay the spectra of the
     /// first audio probe (0: no transient). AC-only graphs are skipped.
     #[arg(long, default_value_t = 0.0)]
@@ -189,8 +181,8 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
         let c = Circuit::build(&g)?;
         constants.get_or_insert_with(|| g.constants.clone());
-        let ports = resolve_ports(&c, a.input.as_deref(), a.output.as_deref())?;
-        let ac = analyse(&c, &ports, a.f_max_hz, a.df_hz)?;
+        let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
+        let ac = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
         let dev = radiation_deviations(&g, &c)?;
         let capable = (0..c.element_names().len()).all(|i| c.element(i).transient_capable());
         let (spec, note) = if a.transient_s == 0.0 {
@@ -198,7 +190,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         } else if !capable {
             (None, Some("skipped: the graph has an AC-only node".to_string()))
         } else {
-            (transient_spectrum(&g, a.f_max_hz)?, None)
+            (transient_spectrum(&g, a.ac.f_max_hz)?, None)
         };
         results.push((ac, dev, spec, note));
     }
@@ -246,10 +238,10 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         graphs.push(entry);
     }
     let doc = json!({
-        "f_max_hz": a.f_max_hz,
-        "df_hz": a.df_hz,
-        "input": a.input.as_deref().unwrap_or("glottis"),
-        "output": a.output.as_deref().unwrap_or("lips.flow"),
+        "f_max_hz": a.ac.f_max_hz,
+        "df_hz": a.ac.df_hz,
+        "input": a.ac.input(),
+        "output": a.ac.output(),
         "deviation": "RMS over 1..=5000 Hz (1 Hz steps) of |Z_load - Z_exact_baffled_piston| / (rho c / A)",
         "graphs": graphs,
         "radiation_loads": loads,
