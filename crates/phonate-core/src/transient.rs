@@ -433,7 +433,7 @@ impl Transient {
         }
     }
 
-    /// Factors A0 at the current iterate and precomputes Z = A0⁻¹·P_K.
+    /// Factors A0 at the current iterate and precomputes Z' = A0⁻¹·P_K' (whose columns K are Z).
     fn prepare_low_rank(&mut self, alpha: f64) -> bool {
         self.compiled_valid = false;
         let Some(lr) = self.low_rank.as_mut() else { return false };
@@ -465,10 +465,6 @@ impl Transient {
             self.solve_main(col);
             finite &= col.iter().all(|v| v.is_finite());
         }
-        for j in 0..k {
-            let jc = lr.k_in_check[j];
-            lr.z[j * n..(j + 1) * n].copy_from_slice(&lr.z_check[jc * n..(jc + 1) * n]);
-        }
         self.low_rank = Some(lr);
         if !finite {
             return false;
@@ -477,7 +473,7 @@ impl Transient {
         let nc = lr.cols.len();
         for ci in 0..nc {
             for j in 0..k {
-                lr.zc[ci * k + j] = lr.z[j * n + lr.cols[ci]];
+                lr.zc[ci * k + j] = lr.z_check[lr.k_in_check[j] * n + lr.cols[ci]];
             }
             for j in 0..kr {
                 lr.zc_check[ci * kr + j] = lr.z_check[j * n + lr.cols[ci]];
@@ -556,10 +552,6 @@ impl Transient {
             }
         } else {
             self.newton_reduced_with(lr, t_s, alpha)?;
-            lr.u.iter_mut().for_each(|v| *v = 0.0);
-            for (&jc, &s) in lr.k_in_check.iter().zip(&lr.s_total) {
-                lr.u[jc] = s;
-            }
         }
         let r = self.refine_ports_with(lr, t_s, alpha);
         if r.is_ok() {
@@ -579,7 +571,7 @@ impl Transient {
     ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
     /// and reads only the unknowns C of the nonlinear entries, so one sparse
     /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
-    /// It stops at √rtol with s = g̃(x_p) + σ in `s_total` (x = y − Z·s, built
+    /// It stops at √rtol with u = P_K·(g̃(x_p) + σ) in `u` (x = y − Z'·u, built
     /// whole only for elements that read beyond C): that form loses digits to
     /// cancellation when J0 is large (near closure), and the delta-form steps
     /// of `refine_ports_with` that follow restore them.
@@ -654,13 +646,14 @@ impl Transient {
                 self.x.copy_from_slice(&self.x_iter);
                 return Err(Failure::NotFinite);
             }
-            // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ).
-            for ((t, g), s) in lr.s_total.iter_mut().zip(&lr.gtp).zip(&lr.s) {
-                *t = g + s;
+            // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ) = y − Z'·u, u = P_K·(g̃(x_p) + σ).
+            lr.u.iter_mut().for_each(|v| *v = 0.0);
+            for ((&jc, g), s) in lr.k_in_check.iter().zip(&lr.gtp).zip(&lr.s) {
+                lr.u[jc] = g + s;
             }
             if !lr.ports_only {
                 self.x_iter.copy_from_slice(&lr.y);
-                subtract_z_times(&mut self.x_iter, &lr.z, &lr.s_total, n);
+                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, n);
                 self.x_iter[0] = 0.0;
             }
             if ok {
@@ -1059,9 +1052,8 @@ struct LowRank {
     pos_ci: Vec<usize>,
     /// Nonlinear Jacobian values at the reference point, per nonlinear position (J0).
     j0: Vec<f64>,
-    /// Z = A0⁻¹·P_K, column-major n × k.
-    z: Vec<f64>,
-    /// The rows C of Z, row-major |C| × k.
+    /// The rows C of Z = A0⁻¹·P_K (the columns K of Z' below), row-major
+    /// |C| × k, for the port iterations.
     zc: Vec<f64>,
     /// The rows K' ⊇ K where the closing step computes the residual, each
     /// row of K's index in them, Z' = A0⁻¹·P_K' (n × k'), its rows C
@@ -1086,11 +1078,9 @@ struct LowRank {
     /// `Transient::x` until the step ends).
     y: Vec<f64>,
     v_c: Vec<f64>,
-    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ, and
-    /// g̃(x_p) + σ.
+    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ.
     gp: Vec<f64>,
     gtp: Vec<f64>,
-    s_total: Vec<f64>,
     gt: Vec<f64>,
     s: Vec<f64>,
     /// Δ + v + Z·G on C (or any vector on C whose image E·a is wanted), and
@@ -1180,7 +1170,6 @@ impl LowRank {
             pos_row,
             pos_ci,
             j0: vec![0.0; c.nonlinear_positions.len()],
-            z: vec![0.0; n * k],
             zc: vec![0.0; nc * k],
             check_rows,
             k_in_check,
@@ -1198,7 +1187,6 @@ impl LowRank {
             v_c: vec![0.0; nc],
             gp: vec![0.0; k],
             gtp: vec![0.0; k],
-            s_total: vec![0.0; k],
             gt: vec![0.0; k],
             s: vec![0.0; k],
             a_c: vec![0.0; nc],
