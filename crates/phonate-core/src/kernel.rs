@@ -366,18 +366,21 @@ impl CompiledLu {
         let m = self.m;
         assert!(v.len() >= m && work.len() >= m);
         let y = &mut work[..m];
-        for (yi, &g) in y.iter_mut().zip(&self.gather) {
-            *yi = v[g as usize];
-        }
-        // SAFETY: every run, pointer and column index was built below m (and
-        // within the value arrays) in `rebuild`; y has length m.
-        unsafe { sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val) };
-        for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
-            *yi *= d;
-        }
-        unsafe { sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val) };
-        for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
-            v[s as usize] = yj;
+        // SAFETY: `gather` and `scatter` are permutations of 0..m and every
+        // run, pointer and column index was built below m (and within the
+        // value arrays) in `rebuild`; y and v have length ≥ m (asserted).
+        unsafe {
+            for (yi, &g) in y.iter_mut().zip(&self.gather) {
+                *yi = *v.get_unchecked(g as usize);
+            }
+            sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val);
+            for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
+                *yi *= d;
+            }
+            sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val);
+            for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
+                *v.get_unchecked_mut(s as usize) = yj;
+            }
         }
     }
 }

@@ -97,8 +97,12 @@ pub struct Transient {
     faer_cols: Vec<usize>,
     check_a: Vec<f64>,
     check_b: Vec<f64>,
-    /// Nonzero storage entries (row, col, dQ/dx) of the linear part.
-    c_entries: Vec<(u32, u32, f64)>,
+    /// The linear storage C split into its diagonal (by unknown; most
+    /// storage sits on one unknown: a capacitance to ground, an inertance)
+    /// and its other nonzero entries (row, col, value), so Q = C·x is one
+    /// vectorized pass plus a short scatter.
+    c_diag: Vec<f64>,
+    c_off: Vec<(u32, u32, f64)>,
     inv_scale: Vec<f64>,
     /// Typical magnitude of each unknown (the absolute part of the Newton tolerance).
     scale: Vec<f64>,
@@ -167,6 +171,15 @@ impl Transient {
                     .any(|k| circuit.g[k] != 0.0 || circuit.c[k] != 0.0 || circuit.nonlinear_positions.binary_search(&(k as u32)).is_ok())
             })
             .collect();
+        let mut c_diag = vec![0.0; n];
+        let mut c_off = Vec::new();
+        for (k, &(r, c)) in circuit.value_rc.iter().enumerate().take(nnz) {
+            match circuit.c[k] {
+                0.0 => {}
+                v if r == c => c_diag[r as usize] = v,
+                v => c_off.push((r, c, v)),
+            }
+        }
         Ok(Transient {
             dt,
             step_index: 0,
@@ -208,7 +221,8 @@ impl Transient {
             faer_cols: vec![0; n - 1],
             check_a: vec![0.0; n],
             check_b: vec![0.0; n],
-            c_entries: (0..nnz).filter(|&k| circuit.c[k] != 0.0).map(|k| (circuit.value_rc[k].0, circuit.value_rc[k].1, circuit.c[k])).collect(),
+            c_diag,
+            c_off,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
             numeric_general: splu::NumericLu::new(),
@@ -998,15 +1012,19 @@ impl Transient {
 
         // Q_n = C·x + Q_nl(x); Q̇_n = α·Q_n + h.
         std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
-        if self.circuit.is_linear() {
-            self.q_prev.iter_mut().for_each(|v| *v = 0.0);
-        } else {
-            self.q_prev.copy_from_slice(&self.q_nl);
-        }
         // Slices held in locals: a store through `self.q_prev` would otherwise
         // make the compiler reload every pointer of `self` per entry.
-        let (q, x) = (&mut self.q_prev[..], &self.x[..]);
-        for &(r, c, v) in &self.c_entries {
+        let (q, x, cd) = (&mut self.q_prev[..], &self.x[..], &self.c_diag[..]);
+        if self.circuit.is_linear() {
+            for ((q, x), c) in q.iter_mut().zip(x).zip(cd) {
+                *q = c * x;
+            }
+        } else {
+            for (((q, x), c), qn) in q.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
+                *q = qn + c * x;
+            }
+        }
+        for &(r, c, v) in &self.c_off {
             q[r as usize] += v * x[c as usize];
         }
         for ((qd, q), h) in self.qdot_prev.iter_mut().zip(&self.q_prev).zip(&self.hist) {
