@@ -365,23 +365,57 @@ impl CompiledLu {
     pub fn solve(&self, v: &mut [f64], work: &mut [f64]) {
         let m = self.m;
         assert!(v.len() >= m && work.len() >= m);
-        let y = &mut work[..m];
-        // SAFETY: `gather` and `scatter` are permutations of 0..m and every
-        // run, pointer and column index was built below m (and within the
-        // value arrays) in `rebuild`; y and v have length ≥ m (asserted).
-        unsafe {
-            for (yi, &g) in y.iter_mut().zip(&self.gather) {
-                *yi = *v.get_unchecked(g as usize);
-            }
-            sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val);
-            for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
-                *yi *= d;
-            }
-            sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val);
-            for (&s, &yj) in self.scatter.iter().zip(y.iter()) {
-                *v.get_unchecked_mut(s as usize) = yj;
-            }
+        // SAFETY: `gather` and `scatter` were built below m in `rebuild`;
+        // v has length ≥ m (asserted).
+        unsafe { self.gather_from(v, &mut work[..m]) };
+        self.sweeps(&mut work[..m]);
+        unsafe { self.scatter_into(&work[..m], v) };
+    }
+
+    /// Solves A·x = b into `x` (m unknowns each): the permutations read `b`
+    /// and write `x` directly, with no copy of the right-hand side.
+    pub fn solve_into(&self, b: &[f64], x: &mut [f64], work: &mut [f64]) {
+        let m = self.m;
+        assert!(b.len() >= m && x.len() >= m && work.len() >= m);
+        // SAFETY: as in `solve`, for b and x.
+        unsafe { self.gather_from(b, &mut work[..m]) };
+        self.sweeps(&mut work[..m]);
+        unsafe { self.scatter_into(&work[..m], x) };
+    }
+
+    /// y[i] = b[gather[i]].
+    ///
+    /// # Safety
+    /// `b` must have length ≥ m.
+    #[inline(always)]
+    unsafe fn gather_from(&self, b: &[f64], y: &mut [f64]) {
+        for (yi, &g) in y.iter_mut().zip(&self.gather) {
+            *yi = unsafe { *b.get_unchecked(g as usize) };
         }
+    }
+
+    /// x[scatter[j]] = y[j].
+    ///
+    /// # Safety
+    /// `x` must have length ≥ m.
+    #[inline(always)]
+    unsafe fn scatter_into(&self, y: &[f64], x: &mut [f64]) {
+        for (&s, &yj) in self.scatter.iter().zip(y) {
+            unsafe { *x.get_unchecked_mut(s as usize) = yj };
+        }
+    }
+
+    /// Both substitutions on y (length m, in pivot order).
+    #[inline(always)]
+    fn sweeps(&self, y: &mut [f64]) {
+        assert_eq!(y.len(), self.m);
+        // SAFETY: every run, pointer and column index was built below m (and
+        // within the value arrays) in `rebuild`; y has length m.
+        unsafe { sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val) };
+        for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
+            *yi *= d;
+        }
+        unsafe { sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val) };
     }
 }
 

@@ -358,10 +358,19 @@ impl Transient {
         }
     }
 
-    fn solve_into_x(&mut self) {
-        let mut x = std::mem::take(&mut self.x);
-        self.solve_main(&mut x);
-        self.x = x;
+    /// Solves A·x = b (`b` into `x`) with the factorization in `numeric`:
+    /// the kernel reads b and writes x directly; faer's solve copies first.
+    fn solve_main_into(&mut self, b: &[f64], x: &mut [f64]) {
+        match self.compiled.as_ref().filter(|_| self.compiled_valid) {
+            Some(k) => {
+                k.solve_into(&b[1..], &mut x[1..], &mut self.kernel_work);
+                x[0] = 0.0;
+            }
+            None => {
+                x.copy_from_slice(b);
+                Self::solve(&self.symbolic, &self.numeric, &mut self.solve_mem, x);
+            }
+        }
     }
 
     /// Compiles the matrix in `jac` (factored by faer in `numeric`) into the
@@ -553,8 +562,9 @@ impl Transient {
     /// not needed), or the port iterations from the predictor; then the
     /// delta-form steps of `refine_ports_with`.
     fn newton_fast(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
-        lr.y.copy_from_slice(&self.base_rhs);
-        self.solve_main(&mut lr.y);
+        let (b, mut y) = (std::mem::take(&mut self.base_rhs), std::mem::take(&mut lr.y));
+        self.solve_main_into(&b, &mut y);
+        (self.base_rhs, lr.y) = (b, y);
         if lr.u_history >= 2 {
             for ((u, u1), u2) in lr.u.iter_mut().zip(&lr.u_prev).zip(&lr.u_prev2) {
                 *u = 2.0 * u1 - u2;
@@ -949,8 +959,9 @@ impl Transient {
                 self.compile_kernel();
                 self.factored_alpha = alpha;
             }
-            self.x.copy_from_slice(&self.base_rhs);
-            self.solve_into_x();
+            let (b, mut x) = (std::mem::take(&mut self.base_rhs), std::mem::take(&mut self.x));
+            self.solve_main_into(&b, &mut x);
+            (self.base_rhs, self.x) = (b, x);
             self.newton_iterations += 1;
             self.check_finite(t_s)?;
         } else {
