@@ -57,9 +57,11 @@ pub struct Transient {
     x_iter: Vec<f64>,
     q_prev: Vec<f64>,
     q_prev2: Vec<f64>,
-    qdot_prev: Vec<f64>,
+    /// h_n of `dQ/dt ≈ α·Q_n + h_n`. The trapezoidal rule carries it from
+    /// step to step (built at the end of the last one); the others build it
+    /// from Q at the start of each.
     hist: Vec<f64>,
-    b: Vec<f64>,
+    /// b − h: the sources' excitation minus the history.
     base_rhs: Vec<f64>,
     jac: Vec<f64>,
     f_nl: Vec<f64>,
@@ -189,9 +191,7 @@ impl Transient {
             x_iter: vec![0.0; n],
             q_prev: vec![0.0; n],
             q_prev2: vec![0.0; n],
-            qdot_prev: vec![0.0; n],
             hist: vec![0.0; n],
-            b: vec![0.0; n],
             base_rhs: vec![0.0; n],
             jac: vec![0.0; nnz + 1],
             f_nl: vec![0.0; n],
@@ -239,7 +239,7 @@ impl Transient {
     /// Back to the zero initial state.
     pub fn reset(&mut self) {
         self.step_index = 0;
-        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.qdot_prev, &mut self.x_prev2] {
+        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.x_prev2, &mut self.hist] {
             v.iter_mut().for_each(|z| *z = 0.0);
         }
         self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
@@ -293,15 +293,10 @@ impl Transient {
         let dt = self.dt;
         let method = self.circuit.settings.integrator;
         let first = self.step_index == 0;
-        let (hist, q, q2, qd) = (&mut self.hist[..], &self.q_prev[..], &self.q_prev2[..], &self.qdot_prev[..]);
+        let (hist, q, q2) = (&mut self.hist[..], &self.q_prev[..], &self.q_prev2[..]);
         match method {
-            Integrator::Trapezoidal => {
-                let a = 2.0 / dt;
-                for ((h, q), qd) in hist.iter_mut().zip(q).zip(qd) {
-                    *h = -(a * q + qd);
-                }
-                a
-            }
+            // h is carried from the end of the last step (`step`).
+            Integrator::Trapezoidal => 2.0 / dt,
             Integrator::BackwardEuler => {
                 let a = 1.0 / dt;
                 for (h, q) in hist.iter_mut().zip(q) {
@@ -937,16 +932,16 @@ impl Transient {
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t_s = self.step_index as f64 * self.dt;
-        self.b.iter_mut().for_each(|v| *v = 0.0);
+        let alpha = self.alpha_and_history();
+        // b − h: the sources add into −h.
+        for (r, h) in self.base_rhs.iter_mut().zip(&self.hist) {
+            *r = -h;
+        }
         {
-            let mut ex = Excite { t_s, dt_s: self.dt, b: &mut self.b };
+            let mut ex = Excite { t_s, dt_s: self.dt, b: &mut self.base_rhs };
             for e in &self.circuit.elements {
                 e.excite(&mut ex);
             }
-        }
-        let alpha = self.alpha_and_history();
-        for ((r, b), h) in self.base_rhs.iter_mut().zip(&self.b).zip(&self.hist) {
-            *r = b - h;
         }
         self.base_rhs[0] = 0.0;
 
@@ -1021,25 +1016,41 @@ impl Transient {
             }
         }
 
-        // Q_n = C·x + Q_nl(x); Q̇_n = α·Q_n + h.
-        std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
-        // Slices held in locals: a store through `self.q_prev` would otherwise
-        // make the compiler reload every pointer of `self` per entry.
-        let (q, x, cd) = (&mut self.q_prev[..], &self.x[..], &self.c_diag[..]);
-        if self.circuit.is_linear() {
-            for ((q, x), c) in q.iter_mut().zip(x).zip(cd) {
-                *q = c * x;
+        // Slices held in locals: a store through `self` would otherwise make
+        // the compiler reload every pointer of `self` per entry.
+        let (x, cd, h) = (&self.x[..], &self.c_diag[..], &mut self.hist[..]);
+        if self.circuit.settings.integrator == Integrator::Trapezoidal {
+            // With Q_n = C·x + Q_nl(x) and Q̇_n = α·Q_n + h_n, the next step's
+            // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇ kept.
+            let a2 = 2.0 * alpha;
+            if self.circuit.is_linear() {
+                for ((h, x), c) in h.iter_mut().zip(x).zip(cd) {
+                    *h = -(a2 * (c * x) + *h);
+                }
+            } else {
+                for (((h, x), c), qn) in h.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
+                    *h = -(a2 * (qn + c * x) + *h);
+                }
+            }
+            for &(r, c, v) in &self.c_off {
+                h[r as usize] -= a2 * (v * x[c as usize]);
             }
         } else {
-            for (((q, x), c), qn) in q.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
-                *q = qn + c * x;
+            // Q_n = C·x + Q_nl(x), from which the next step builds its h.
+            std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
+            let q = &mut self.q_prev[..];
+            if self.circuit.is_linear() {
+                for ((q, x), c) in q.iter_mut().zip(x).zip(cd) {
+                    *q = c * x;
+                }
+            } else {
+                for (((q, x), c), qn) in q.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
+                    *q = qn + c * x;
+                }
             }
-        }
-        for &(r, c, v) in &self.c_off {
-            q[r as usize] += v * x[c as usize];
-        }
-        for ((qd, q), h) in self.qdot_prev.iter_mut().zip(&self.q_prev).zip(&self.hist) {
-            *qd = alpha * q + h;
+            for &(r, c, v) in &self.c_off {
+                q[r as usize] += v * x[c as usize];
+            }
         }
         let view = View { x: &self.x, t_s };
         for e in &mut self.circuit.elements {
