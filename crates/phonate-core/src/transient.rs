@@ -958,7 +958,10 @@ impl Transient {
             self.solve_main_into(&b, &mut x);
             (self.base_rhs, self.x) = (b, x);
             self.newton_iterations += 1;
-            self.check_finite(t_s)?;
+            // The trapezoidal history pass below checks x on its way.
+            if self.circuit.settings.integrator != Integrator::Trapezoidal {
+                self.check_finite(t_s)?;
+            }
         } else {
             self.set_linear_jacobian(alpha);
             self.q_at_accepted = false;
@@ -1019,13 +1022,16 @@ impl Transient {
         // Slices held in locals: a store through `self` would otherwise make
         // the compiler reload every pointer of `self` per entry.
         let (x, cd, h) = (&self.x[..], &self.c_diag[..], &mut self.hist[..]);
+        let mut bounded = true;
         if self.circuit.settings.integrator == Integrator::Trapezoidal {
             // With Q_n = C·x + Q_nl(x) and Q̇_n = α·Q_n + h_n, the next step's
             // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇ kept.
             let a2 = 2.0 * alpha;
             if self.circuit.is_linear() {
-                for ((h, x), c) in h.iter_mut().zip(x).zip(cd) {
+                // The divergence test of `finite_and_bounded`, in the same pass.
+                for (((h, x), c), s) in h.iter_mut().zip(x).zip(cd).zip(&self.inv_scale) {
                     *h = -(a2 * (c * x) + *h);
+                    bounded &= (x * s).abs() <= 1e12;
                 }
             } else {
                 for (((h, x), c), qn) in h.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
@@ -1051,6 +1057,9 @@ impl Transient {
             for &(r, c, v) in &self.c_off {
                 q[r as usize] += v * x[c as usize];
             }
+        }
+        if !bounded {
+            self.check_finite(t_s)?;
         }
         let view = View { x: &self.x, t_s };
         for e in &mut self.circuit.elements {

@@ -313,7 +313,16 @@ impl FlowSource {
             }
             Waveform::PulseTrain { f0_hz, amplitude_cm3_s, open_quotient, speed_quotient } => {
                 let period = 1.0 / f0_hz;
-                let tau = t.rem_euclid(period);
+                // t mod period by the truncated quotient (one conversion
+                // instruction): `rem_euclid` is exact but runs a software
+                // fmod that cost about 6% of a step of /ɑ/; this differs from
+                // it by a few ulps of t.
+                let mut tau = t - ((t / period) as i64) as f64 * period;
+                if tau < 0.0 {
+                    tau += period;
+                } else if tau >= period {
+                    tau -= period;
+                }
                 amplitude_cm3_s * rosenberg(tau, period, *open_quotient, *speed_quotient)
             }
             Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => amplitude_cm3_s * (2.0 * PI * f_hz * t + phase_rad).sin(),
