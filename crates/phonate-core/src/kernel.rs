@@ -11,7 +11,7 @@
 //! the factors of P·A·Q are recomputed here densely (the matrices of acoustic
 //! graphs have a few hundred unknowns, so this costs milliseconds once) and
 //! stored by rows as flat arrays of their nonzeros, with both permutations
-//! folded into gather/scatter indices; rows fall into runs of equal length,
+//! folded into the row and column indices; rows fall into runs of equal length,
 //! each run one loop specialised to its length. A solve is then one pass over
 //! L and one over U with no dispatch, no permutation passes and no
 //! bounds-checked indirection beyond the index arrays. A solve is checked
@@ -24,12 +24,16 @@
 /// accumulated in a register and stored once: the dependency chain runs
 /// through one multiply-add per link, not through a read-modify-write of
 /// memory per update (which costs a store-to-load forwarding each time).
+/// Both permutations are folded into the indices: pivot row i reads the
+/// right-hand side at `src[i]` and its unknown lives at `dst[i]` of the
+/// solution, and the stored columns name solution positions, so a solve
+/// works in the caller's numbering with no permutation passes.
 pub struct CompiledLu {
     m: usize,
-    /// y[i] = b[gather[i]] (the row order).
-    gather: Vec<u32>,
-    /// x[scatter[j]] = y[j] (the column order).
-    scatter: Vec<u32>,
+    /// Pivot row i reads b[src[i]] (the row order) and solves x[dst[i]]
+    /// (the column order).
+    src: Vec<u32>,
+    dst: Vec<u32>,
     l_ptr: Vec<u32>,
     l_col: Vec<u32>,
     l_val: Vec<f64>,
@@ -40,6 +44,7 @@ pub struct CompiledLu {
     /// is one loop specialised to its length, with no per-row pointers.
     l_runs: Vec<Run>,
     u_runs: Vec<Run>,
+    /// 1/D by solution position (x[dst[i]] is scaled by 1/D_i).
     inv_diag: Vec<f64>,
     /// Work space of the dense recomputation (kept for rebuilds).
     dense: Vec<f64>,
@@ -67,56 +72,74 @@ fn runs_of(ptr: &[u32], runs: &mut Vec<Run>) {
     }
 }
 
-/// One substitution sweep: visited row r is unknown r (forward) or m − 1 − r
-/// (backward); y[i] −= Σ val·y[col] over the row.
+/// One substitution sweep. Forward, visited row r is pivot r: x[dst[r]] =
+/// b[src[r]] − Σ val·x[col] (`b` is the right-hand side). Backward, visited
+/// row r is pivot m − 1 − r, in place: x[dst] −= Σ val·x[col] (`b` unused).
 ///
 /// # Safety
-/// Every run, pointer and column index must lie within `y`, `col` and `val`.
+/// Every run, pointer and index must lie within `x`, `b`, `col`, `val`,
+/// `src` and `dst`.
 #[inline(always)]
-unsafe fn sweep<const BACKWARD: bool>(y: &mut [f64], runs: &[Run], col: &[u32], val: &[f64]) {
-    let m = y.len();
-    let at = |r: usize| if BACKWARD { m - 1 - r } else { r };
+unsafe fn sweep<const BACKWARD: bool>(b: &[f64], x: &mut [f64], runs: &[Run], col: &[u32], val: &[f64], src: &[u32], dst: &[u32]) {
+    let m = dst.len();
     unsafe {
         let v = |e: usize| *val.get_unchecked(e);
+        let target = |r: usize| *dst.get_unchecked(if BACKWARD { m - 1 - r } else { r }) as usize;
+        macro_rules! xc {
+            ($e:expr) => {
+                *x.get_unchecked(*col.get_unchecked($e) as usize)
+            };
+        }
+        macro_rules! start {
+            ($r:expr, $t:expr) => {
+                if BACKWARD {
+                    *x.get_unchecked($t)
+                } else {
+                    *b.get_unchecked(*src.get_unchecked($r) as usize)
+                }
+            };
+        }
         for run in runs {
             let mut e = run.first as usize;
             let (start, end) = (run.start as usize, run.end as usize);
-            macro_rules! yc {
-                ($e:expr) => {
-                    *y.get_unchecked(*col.get_unchecked($e) as usize)
-                };
-            }
             match run.len {
-                0 => {}
+                0 => {
+                    if !BACKWARD {
+                        for r in start..end {
+                            let t = target(r);
+                            *x.get_unchecked_mut(t) = start!(r, t);
+                        }
+                    }
+                }
                 1 => {
                     for r in start..end {
-                        let i = at(r);
-                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e);
+                        let t = target(r);
+                        *x.get_unchecked_mut(t) = start!(r, t) - v(e) * xc!(e);
                         e += 1;
                     }
                 }
                 2 => {
                     for r in start..end {
-                        let i = at(r);
-                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e) - v(e + 1) * yc!(e + 1);
+                        let t = target(r);
+                        *x.get_unchecked_mut(t) = start!(r, t) - v(e) * xc!(e) - v(e + 1) * xc!(e + 1);
                         e += 2;
                     }
                 }
                 3 => {
                     for r in start..end {
-                        let i = at(r);
-                        *y.get_unchecked_mut(i) = *y.get_unchecked(i) - v(e) * yc!(e) - v(e + 1) * yc!(e + 1) - v(e + 2) * yc!(e + 2);
+                        let t = target(r);
+                        *x.get_unchecked_mut(t) = start!(r, t) - v(e) * xc!(e) - v(e + 1) * xc!(e + 1) - v(e + 2) * xc!(e + 2);
                         e += 3;
                     }
                 }
                 len => {
                     for r in start..end {
-                        let i = at(r);
-                        let mut acc = *y.get_unchecked(i);
+                        let t = target(r);
+                        let mut acc = start!(r, t);
                         for k in e..e + len as usize {
-                            acc -= v(k) * yc!(k);
+                            acc -= v(k) * xc!(k);
                         }
-                        *y.get_unchecked_mut(i) = acc;
+                        *x.get_unchecked_mut(t) = acc;
                         e += len as usize;
                     }
                 }
@@ -248,8 +271,8 @@ impl CompiledLu {
         }
         let mut c = CompiledLu {
             m,
-            gather: vec![0; m],
-            scatter: vec![0; m],
+            src: vec![0; m],
+            dst: vec![0; m],
             l_ptr: vec![0; m + 1],
             l_col: Vec::new(),
             l_val: Vec::new(),
@@ -284,10 +307,10 @@ impl CompiledLu {
         let m = self.m;
         for (i, &r) in rows_fwd.iter().enumerate() {
             self.row_inv[r] = i;
-            self.gather[i] = r as u32;
+            self.src[i] = r as u32;
         }
         for (j, &c) in cols_fwd.iter().enumerate() {
-            self.scatter[j] = c as u32;
+            self.dst[j] = c as u32;
         }
         // B[i][j] = A[rows_fwd[i]][cols_fwd[j]], row-major dense.
         let b = &mut self.dense;
@@ -324,7 +347,7 @@ impl CompiledLu {
         self.l_val.clear();
         self.u_val.clear();
         for j in 0..m {
-            self.inv_diag[j] = 1.0 / b[j * m + j];
+            self.inv_diag[self.dst[j] as usize] = 1.0 / b[j * m + j];
         }
         // Forward: rows top-down, columns ascending.
         for i in 0..m {
@@ -332,7 +355,7 @@ impl CompiledLu {
             for j in 0..i {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    self.l_col.push(j as u32);
+                    self.l_col.push(self.dst[j]);
                     self.l_val.push(v);
                 }
             }
@@ -345,7 +368,7 @@ impl CompiledLu {
             for j in (i + 1..m).rev() {
                 let v = b[i * m + j];
                 if v != 0.0 {
-                    self.u_col.push(j as u32);
+                    self.u_col.push(self.dst[j]);
                     self.u_val.push(v / b[i * m + i]);
                 }
             }
@@ -364,58 +387,24 @@ impl CompiledLu {
     /// Solves A·x = v in place; `v` holds the m unknowns, `work` has length ≥ m.
     pub fn solve(&self, v: &mut [f64], work: &mut [f64]) {
         let m = self.m;
-        assert!(v.len() >= m && work.len() >= m);
-        // SAFETY: `gather` and `scatter` were built below m in `rebuild`;
-        // v has length ≥ m (asserted).
-        unsafe { self.gather_from(v, &mut work[..m]) };
-        self.sweeps(&mut work[..m]);
-        unsafe { self.scatter_into(&work[..m], v) };
+        work[..m].copy_from_slice(&v[..m]);
+        self.solve_into(&work[..m], v);
     }
 
-    /// Solves A·x = b into `x` (m unknowns each): the permutations read `b`
-    /// and write `x` directly, with no copy of the right-hand side.
-    pub fn solve_into(&self, b: &[f64], x: &mut [f64], work: &mut [f64]) {
+    /// Solves A·x = b into `x` (m unknowns each), reading b once per row and
+    /// writing each unknown of x where the caller numbers it.
+    pub fn solve_into(&self, b: &[f64], x: &mut [f64]) {
         let m = self.m;
-        assert!(b.len() >= m && x.len() >= m && work.len() >= m);
-        // SAFETY: as in `solve`, for b and x.
-        unsafe { self.gather_from(b, &mut work[..m]) };
-        self.sweeps(&mut work[..m]);
-        unsafe { self.scatter_into(&work[..m], x) };
-    }
-
-    /// y[i] = b[gather[i]].
-    ///
-    /// # Safety
-    /// `b` must have length ≥ m.
-    #[inline(always)]
-    unsafe fn gather_from(&self, b: &[f64], y: &mut [f64]) {
-        for (yi, &g) in y.iter_mut().zip(&self.gather) {
-            *yi = unsafe { *b.get_unchecked(g as usize) };
+        assert!(b.len() >= m && x.len() >= m);
+        let x = &mut x[..m];
+        // SAFETY: `src`, `dst` and every run, pointer and column index were
+        // built below m (and within the value arrays) in `rebuild`; b and x
+        // have length ≥ m (asserted).
+        unsafe { sweep::<false>(b, x, &self.l_runs, &self.l_col, &self.l_val, &self.src, &self.dst) };
+        for (xi, d) in x.iter_mut().zip(&self.inv_diag) {
+            *xi *= d;
         }
-    }
-
-    /// x[scatter[j]] = y[j].
-    ///
-    /// # Safety
-    /// `x` must have length ≥ m.
-    #[inline(always)]
-    unsafe fn scatter_into(&self, y: &[f64], x: &mut [f64]) {
-        for (&s, &yj) in self.scatter.iter().zip(y) {
-            unsafe { *x.get_unchecked_mut(s as usize) = yj };
-        }
-    }
-
-    /// Both substitutions on y (length m, in pivot order).
-    #[inline(always)]
-    fn sweeps(&self, y: &mut [f64]) {
-        assert_eq!(y.len(), self.m);
-        // SAFETY: every run, pointer and column index was built below m (and
-        // within the value arrays) in `rebuild`; y has length m.
-        unsafe { sweep::<false>(y, &self.l_runs, &self.l_col, &self.l_val) };
-        for (yi, d) in y.iter_mut().zip(&self.inv_diag) {
-            *yi *= d;
-        }
-        unsafe { sweep::<true>(y, &self.u_runs, &self.u_col, &self.u_val) };
+        unsafe { sweep::<true>(b, x, &self.u_runs, &self.u_col, &self.u_val, &self.src, &self.dst) };
     }
 }
 

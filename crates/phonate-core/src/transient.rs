@@ -358,7 +358,7 @@ impl Transient {
     fn solve_main_into(&mut self, b: &[f64], x: &mut [f64]) {
         match self.compiled.as_ref().filter(|_| self.compiled_valid) {
             Some(k) => {
-                k.solve_into(&b[1..], &mut x[1..], &mut self.kernel_work);
+                k.solve_into(&b[1..], &mut x[1..]);
                 x[0] = 0.0;
             }
             None => {
