@@ -565,8 +565,7 @@ impl Transient {
                 *u = 2.0 * u1 - u2;
             }
             if !lr.ports_only {
-                self.x_iter.copy_from_slice(&lr.y);
-                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, self.n);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, self.n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
         } else {
@@ -671,8 +670,7 @@ impl Transient {
                 lr.u[jc] = g + s;
             }
             if !lr.ports_only {
-                self.x_iter.copy_from_slice(&lr.y);
-                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, n);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
             if ok {
@@ -738,9 +736,14 @@ impl Transient {
             // (so a loose bound cannot fail a converged iterate) and for elements
             // that read the whole iterate.
             let bound: f64 = lr.zmax.iter().zip(&lr.r_check).map(|(z, t)| z * t.abs()).sum();
-            let ok = if bound <= rtol {
-                self.x_iter.copy_from_slice(&lr.y);
-                subtract_z_times(&mut self.x_iter, &lr.z_check, &lr.u, n);
+            // Accepted on the bound: x = y − Z'·u is built straight into x,
+            // with the divergence test in the same pass.
+            let accepted_whole = bound <= rtol;
+            let ok = if accepted_whole {
+                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale) {
+                    return Err(Failure::NotFinite);
+                }
+                self.x[0] = 0.0;
                 true
             } else if it + 1 < max_it && lr.ports_only {
                 false
@@ -766,9 +769,11 @@ impl Transient {
             };
             self.x_iter[0] = 0.0;
             if ok {
-                self.x.copy_from_slice(&self.x_iter);
-                if !self.finite_and_bounded() {
-                    return Err(Failure::NotFinite);
+                if !accepted_whole {
+                    self.x.copy_from_slice(&self.x_iter);
+                    if !self.finite_and_bounded() {
+                        return Err(Failure::NotFinite);
+                    }
                 }
                 // Q_nl at the accepted point x − Δ to first order, from the
                 // last load at x: Q(x − Δ) = Q(x) − dQ/dx·Δ + O(Δ²), and
@@ -1252,32 +1257,36 @@ impl LowRank {
     }
 }
 
-/// x −= Z·s over all n unknowns (Z column-major n × k). With AVX2 the same
-/// operations run four lanes wide: the result is identical to the bit.
-fn subtract_z_times(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
+/// x = y − Z·s over all n unknowns (Z column-major n × k); with `CHECK`,
+/// also the divergence test of `finite_and_bounded` on the result (`inv_scale`
+/// unread otherwise), true when it passes. With AVX2 the same operations run
+/// four lanes wide: the result is identical to the bit.
+fn y_minus_z_times<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { subtract_z_times_avx2(x, z, s, n) };
+        return unsafe { y_minus_z_times_avx2::<CHECK>(x, y, z, s, n, inv_scale) };
     }
-    subtract_z_times_body(x, z, s, n);
+    y_minus_z_times_body::<CHECK>(x, y, z, s, n, inv_scale)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn subtract_z_times_avx2(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
-    subtract_z_times_body(x, z, s, n);
+unsafe fn y_minus_z_times_avx2<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    y_minus_z_times_body::<CHECK>(x, y, z, s, n, inv_scale)
 }
 
 /// Blocks of eight unknowns, each kept in registers across all k columns.
 #[inline(always)]
-fn subtract_z_times_body(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
-    let x = &mut x[..n];
+fn y_minus_z_times_body<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    let (x, y) = (&mut x[..n], &y[..n]);
+    let inv_scale = if CHECK { &inv_scale[..n] } else { inv_scale };
     let blocks = n / 8;
+    let mut ok = true;
     for b in 0..blocks {
         let i = 8 * b;
         let mut acc = [0.0f64; 8];
-        acc.copy_from_slice(&x[i..i + 8]);
+        acc.copy_from_slice(&y[i..i + 8]);
         for (j, &sj) in s.iter().enumerate() {
             let zj = &z[j * n + i..j * n + i + 8];
             for l in 0..8 {
@@ -1285,14 +1294,23 @@ fn subtract_z_times_body(x: &mut [f64], z: &[f64], s: &[f64], n: usize) {
             }
         }
         x[i..i + 8].copy_from_slice(&acc);
+        if CHECK {
+            for l in 0..8 {
+                ok &= (acc[l] * inv_scale[i + l]).abs() <= 1e12;
+            }
+        }
     }
     for i in 8 * blocks..n {
-        let mut v = x[i];
+        let mut v = y[i];
         for (j, &sj) in s.iter().enumerate() {
             v -= z[j * n + i] * sj;
         }
         x[i] = v;
+        if CHECK {
+            ok &= (v * inv_scale[i]).abs() <= 1e12;
+        }
     }
+    ok
 }
 
 /// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
