@@ -1143,7 +1143,6 @@ struct LowRank {
     d_c: Vec<f64>,
     m: Vec<f64>,
     w: Vec<f64>,
-    piv: Vec<usize>,
     alpha: f64,
     ready: bool,
     /// Whether the nonlinear elements were checked to read only C and write
@@ -1190,7 +1189,7 @@ impl LowRank {
                 *mij += e * z;
             }
         }
-        dense_solve(&mut self.m, &mut self.w, &mut self.piv, k)
+        dense_solve(&mut self.m, &mut self.w, k)
     }
 
     fn new(c: &Circuit, n: usize) -> Option<LowRank> {
@@ -1247,7 +1246,6 @@ impl LowRank {
             d_c: vec![0.0; nc],
             m: vec![0.0; k * k],
             w: vec![0.0; k],
-            piv: vec![0; k],
             alpha: f64::NAN,
             ready: false,
             checked: false,
@@ -1316,7 +1314,7 @@ fn y_minus_z_times_body<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], 
 /// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
 /// elimination with partial pivoting; false when a pivot vanishes.
 #[inline(always)]
-fn dense_solve(m: &mut [f64], w: &mut [f64], piv: &mut [usize], k: usize) -> bool {
+fn dense_solve(m: &mut [f64], w: &mut [f64], k: usize) -> bool {
     let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for col in 0..k {
         let mut best = col;
@@ -1325,7 +1323,6 @@ fn dense_solve(m: &mut [f64], w: &mut [f64], piv: &mut [usize], k: usize) -> boo
                 best = r;
             }
         }
-        piv[col] = best;
         if !(m[best * k + col].abs() > 1e-14 * scale) {
             return false;
         }
