@@ -239,7 +239,7 @@ impl Transient {
     /// Back to the zero initial state.
     pub fn reset(&mut self) {
         self.step_index = 0;
-        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.x_prev2, &mut self.hist] {
+        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.x_prev2, &mut self.hist, &mut self.base_rhs] {
             v.iter_mut().for_each(|z| *z = 0.0);
         }
         self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
@@ -938,9 +938,12 @@ impl Transient {
     pub fn step(&mut self) -> Result<(), SimError> {
         let t_s = self.step_index as f64 * self.dt;
         let alpha = self.alpha_and_history();
-        // b − h: the sources add into −h.
-        for (r, h) in self.base_rhs.iter_mut().zip(&self.hist) {
-            *r = -h;
+        // b − h: the sources add into −h (which the trapezoidal rule's
+        // history pass at the end of the last step already wrote).
+        if self.circuit.settings.integrator != Integrator::Trapezoidal {
+            for (r, h) in self.base_rhs.iter_mut().zip(&self.hist) {
+                *r = -h;
+            }
         }
         {
             let mut ex = Excite { t_s, dt_s: self.dt, b: &mut self.base_rhs };
@@ -1026,25 +1029,29 @@ impl Transient {
 
         // Slices held in locals: a store through `self` would otherwise make
         // the compiler reload every pointer of `self` per entry.
-        let (x, cd, h) = (&self.x[..], &self.c_diag[..], &mut self.hist[..]);
+        let (x, cd, h, rhs) = (&self.x[..], &self.c_diag[..], &mut self.hist[..], &mut self.base_rhs[..]);
         let mut bounded = true;
         if self.circuit.settings.integrator == Integrator::Trapezoidal {
             // With Q_n = C·x + Q_nl(x) and Q̇_n = α·Q_n + h_n, the next step's
-            // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇ kept.
+            // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇
+            // kept, and −h_{n+1} is the next right-hand side before its sources.
             let a2 = 2.0 * alpha;
             if self.circuit.is_linear() {
                 // The divergence test of `finite_and_bounded`, in the same pass.
-                for (((h, x), c), s) in h.iter_mut().zip(x).zip(cd).zip(&self.inv_scale) {
+                for ((((h, r), x), c), s) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(&self.inv_scale) {
                     *h = -(a2 * (c * x) + *h);
+                    *r = -*h;
                     bounded &= (x * s).abs() <= 1e12;
                 }
             } else {
-                for (((h, x), c), qn) in h.iter_mut().zip(x).zip(cd).zip(&self.q_nl) {
+                for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(&self.q_nl) {
                     *h = -(a2 * (qn + c * x) + *h);
+                    *r = -*h;
                 }
             }
             for &(r, c, v) in &self.c_off {
                 h[r as usize] -= a2 * (v * x[c as usize]);
+                rhs[r as usize] = -h[r as usize];
             }
         } else {
             // Q_n = C·x + Q_nl(x), from which the next step builds its h.
