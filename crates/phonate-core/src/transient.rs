@@ -988,13 +988,20 @@ impl Transient {
             // parts of the solution it is O(dt²) accurate and saves an iteration;
             // the converged point does not depend on the start. `x_prev2` then
             // holds x_{n−1}, the restart point of a failed attempt.
-            let extrapolate = self.step_index >= 2;
-            for (x, x2) in self.x.iter_mut().zip(self.x_prev2.iter_mut()) {
-                let last = *x;
-                if extrapolate {
-                    *x = 2.0 * last - *x2;
+            // A warm start (`newton_fast`) reads no predictor and rebuilds x
+            // whole, so x_{n−1} only moves to `x_prev2`.
+            let warm = use_fast && self.low_rank.as_ref().is_some_and(|lr| lr.u_history >= 2);
+            if warm {
+                std::mem::swap(&mut self.x, &mut self.x_prev2);
+            } else {
+                let extrapolate = self.step_index >= 2;
+                for (x, x2) in self.x.iter_mut().zip(self.x_prev2.iter_mut()) {
+                    let last = *x;
+                    if extrapolate {
+                        *x = 2.0 * last - *x2;
+                    }
+                    *x2 = last;
                 }
-                *x2 = last;
             }
             if self.newton(t_s, alpha, use_fast).is_err() {
                 // The reference point of the low-rank update is too far from this
