@@ -168,8 +168,9 @@ pub fn minimum_area_cm2(kin: &impl FoldDisplacement, grid: &Grid, t_s: f64) -> f
 
 /// A grid precomputed for a single-harmonic motion ξ = s + a·sin(ωt − θ):
 /// per point s, a·cos θ and a·sin θ, so ξ(t) = s + sin ωt·(a cos θ) − cos ωt·(a sin θ)
-/// costs two multiply-adds, and all three areas come from one pass. It gives
-/// the same values as [`areas_at`] (to rounding; a test checks 1e-12).
+/// costs two multiply-adds, and all three areas come from one pass over the
+/// rows, each a few vector loops over depth. It gives the same values as
+/// [`areas_at`] (to rounding; a test checks 1e-12).
 pub struct GridEvaluator {
     n_length: usize,
     n_depth: usize,
@@ -180,8 +181,15 @@ pub struct GridEvaluator {
     ac: Vec<f64>,
     as_: Vec<f64>,
     z_weight: Vec<f64>,
-    contact: ContactCorrection,
-    levels: std::cell::RefCell<Vec<f64>>,
+    /// The contact weight h(ξ) = w0 − w1·ξ of a closed cell (ξ ≤ 0), from
+    /// [`ContactCorrection::weight`]: (1, 0) without correction, (1, 1/b)
+    /// for the incompressible one.
+    contact_w: (f64, f64),
+    /// Per depth: the level sums of the minimum area, the contact sums, and
+    /// the displacements of the row at hand. Summing contact per depth, not
+    /// into one scalar, keeps the pass free of a serial chain of additions
+    /// through all the points.
+    sums: std::cell::RefCell<Vec<f64>>,
 }
 
 impl GridEvaluator {
@@ -208,30 +216,54 @@ impl GridEvaluator {
             ac,
             as_,
             z_weight: (0..grid.n_depth).map(|k| grid.z_weight(k)).collect(),
-            contact: *contact,
-            levels: std::cell::RefCell::new(vec![0.0; grid.n_depth]),
+            contact_w: match *contact {
+                ContactCorrection::None => (1.0, 0.0),
+                ContactCorrection::Incompressible { boundary_cm } => (1.0, 1.0 / boundary_cm),
+            },
+            sums: std::cell::RefCell::new(vec![0.0; 3 * grid.n_depth]),
         })
     }
 
     /// The three areas at `t_s`; allocation-free.
     pub fn areas_at(&self, t_s: f64) -> AreasAt {
         let (sn, cs) = (self.omega * t_s).sin_cos();
-        let mut levels = self.levels.borrow_mut();
-        levels.iter_mut().for_each(|v| *v = 0.0);
-        let (mut projected, mut contact_sum) = (0.0, 0.0);
+        let nd = self.n_depth;
+        let mut sums = self.sums.borrow_mut();
+        sums.iter_mut().for_each(|v| *v = 0.0);
+        let (levels, rest) = sums.split_at_mut(nd);
+        let (contact, xs) = rest.split_at_mut(nd);
+        let (w0, w1) = self.contact_w;
+        let z_weight = &self.z_weight[..nd];
+        let mut projected = 0.0;
         for j in 0..self.n_length {
-            let row = j * self.n_depth;
-            let mut xi_min = f64::INFINITY;
-            for k in 0..self.n_depth {
-                let i = row + k;
-                let xi = self.s[i] + sn * self.ac[i] - cs * self.as_[i];
-                xi_min = xi_min.min(xi);
-                contact_sum += self.contact.weight(xi) * self.z_weight[k];
-                levels[k] += 2.0 * xi.max(0.0);
+            let row = j * nd;
+            let (s, ac, as_) = (&self.s[row..row + nd], &self.ac[row..row + nd], &self.as_[row..row + nd]);
+            // Elementwise passes over the row (each one vector loop), then
+            // the minimum over depth in four lanes. The comparisons are
+            // written as selects, which are single min/max instructions (a NaN
+            // displacement falls to the other operand, as with f64::min/max).
+            for (((x, s), a), b) in xs.iter_mut().zip(s).zip(ac).zip(as_) {
+                *x = s + sn * a - cs * b;
             }
+            for (l, x) in levels.iter_mut().zip(xs.iter()) {
+                *l += 2.0 * if *x > 0.0 { *x } else { 0.0 };
+            }
+            for ((c, x), z) in contact.iter_mut().zip(xs.iter()).zip(z_weight) {
+                let h = if *x > 0.0 { 0.0 } else { w0 - w1 * x };
+                *c += h * z;
+            }
+            let mut mins = [f64::INFINITY; 4];
+            let mut chunks = xs.chunks_exact(4);
+            for c in &mut chunks {
+                for lane in 0..4 {
+                    mins[lane] = if c[lane] < mins[lane] { c[lane] } else { mins[lane] };
+                }
+            }
+            let xi_min = chunks.remainder().iter().chain(&mins).fold(f64::INFINITY, |m, v| m.min(*v));
             projected += 2.0 * xi_min.max(0.0);
         }
         let minimum = levels.iter().fold(f64::INFINITY, |m, v| m.min(*v));
+        let contact_sum: f64 = contact.iter().sum();
         AreasAt {
             projected_area_cm2: projected * self.dy_cm,
             minimum_area_cm2: minimum * self.dy_cm,
