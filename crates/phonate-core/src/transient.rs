@@ -3,7 +3,9 @@
 //! The system `F(x) + dQ(x)/dt = b(t)` is discretized by the integrator the
 //! graph selects. Every method writes the derivative at step n as
 //! `dQ/dt ≈ α·Q_n + h_n`, with `h_n` built from past values only:
-//! - trapezoidal: α = 2/dt, h = −(α·Q_{n−1} + Q̇_{n−1});
+//! - trapezoidal: α = 2/dt, h = −(α·Q_{n−1} + Q̇_{n−1}) = −(2α·Q_{n−1} + h_{n−1})
+//!   (Q̇_{n−1} = α·Q_{n−1} + h_{n−1}), so h is carried from step to step and
+//!   updated in one pass at the end of each, with no Q or Q̇ stored;
 //! - backward Euler: α = 1/dt, h = −α·Q_{n−1};
 //! - BDF2: α = 3/(2dt), h = −(4·Q_{n−1} − Q_{n−2})/(2dt) (backward Euler first).
 //!
