@@ -117,7 +117,7 @@ impl Ladder {
     fn source(&self, t: f64) -> f64 {
         let ramp = if t < 0.01 { 0.5 * (1.0 - (std::f64::consts::PI * t / 0.01).cos()) } else { 1.0 };
         let period = 1.0 / 120.0;
-        ramp * 500.0 * phonate_nodes::sources::rosenberg(t.rem_euclid(period), period, 0.6, 2.0)
+        ramp * 500.0 * phonate_nodes::sources::rosenberg(phonate_nodes::sources::phase_in_period(t, period), period, 0.6, 2.0)
     }
 
     /// One trapezoidal step; returns the lip volume velocity.

@@ -286,6 +286,20 @@ struct FlowSource {
     dt_s: f64,
 }
 
+/// t mod `period` in [0, period), by the truncated quotient (one conversion
+/// instruction): `rem_euclid` is exact but runs a software fmod that cost
+/// about 6% of a step of /ɑ/; this differs from it by a few ulps of t.
+pub fn phase_in_period(t: f64, period: f64) -> f64 {
+    let tau = t - ((t / period) as i64) as f64 * period;
+    if tau < 0.0 {
+        tau + period
+    } else if tau >= period {
+        tau - period
+    } else {
+        tau
+    }
+}
+
 /// Rosenberg pulse value in [0, 1] at phase `tau` (s) within a period `period`.
 pub fn rosenberg(tau: f64, period: f64, oq: f64, sq: f64) -> f64 {
     let tp = oq * period * sq / (1.0 + sq);
@@ -313,16 +327,7 @@ impl FlowSource {
             }
             Waveform::PulseTrain { f0_hz, amplitude_cm3_s, open_quotient, speed_quotient } => {
                 let period = 1.0 / f0_hz;
-                // t mod period by the truncated quotient (one conversion
-                // instruction): `rem_euclid` is exact but runs a software
-                // fmod that cost about 6% of a step of /ɑ/; this differs from
-                // it by a few ulps of t.
-                let mut tau = t - ((t / period) as i64) as f64 * period;
-                if tau < 0.0 {
-                    tau += period;
-                } else if tau >= period {
-                    tau -= period;
-                }
+                let tau = phase_in_period(t, period);
                 amplitude_cm3_s * rosenberg(tau, period, *open_quotient, *speed_quotient)
             }
             Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => amplitude_cm3_s * (2.0 * PI * f_hz * t + phase_rad).sin(),
