@@ -65,6 +65,9 @@ pub struct Transient {
     hist: Vec<f64>,
     /// b − h: the sources' excitation minus the history.
     base_rhs: Vec<f64>,
+    /// Whether `base_rhs` holds −h and no excitation yet: the trapezoidal
+    /// history pass leaves it so; a step that failed after its sources did not.
+    rhs_is_minus_h: bool,
     jac: Vec<f64>,
     f_nl: Vec<f64>,
     q_nl: Vec<f64>,
@@ -195,6 +198,7 @@ impl Transient {
             q_prev2: vec![0.0; n],
             hist: vec![0.0; n],
             base_rhs: vec![0.0; n],
+            rhs_is_minus_h: true,
             jac: vec![0.0; nnz + 1],
             f_nl: vec![0.0; n],
             q_nl: vec![0.0; n],
@@ -245,6 +249,7 @@ impl Transient {
             v.iter_mut().for_each(|z| *z = 0.0);
         }
         self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
+        self.rhs_is_minus_h = true;
         for e in &mut self.circuit.elements {
             e.reset();
         }
@@ -942,11 +947,12 @@ impl Transient {
         let alpha = self.alpha_and_history();
         // b − h: the sources add into −h (which the trapezoidal rule's
         // history pass at the end of the last step already wrote).
-        if self.circuit.settings.integrator != Integrator::Trapezoidal {
+        if !(self.rhs_is_minus_h && self.circuit.settings.integrator == Integrator::Trapezoidal) {
             for (r, h) in self.base_rhs.iter_mut().zip(&self.hist) {
                 *r = -h;
             }
         }
+        self.rhs_is_minus_h = false;
         {
             let mut ex = Excite { t_s, dt_s: self.dt, b: &mut self.base_rhs };
             for e in &self.circuit.elements {
@@ -1062,6 +1068,7 @@ impl Transient {
                 h[r as usize] -= a2 * (v * x[c as usize]);
                 rhs[r as usize] = -h[r as usize];
             }
+            self.rhs_is_minus_h = true;
         } else {
             // Q_n = C·x + Q_nl(x), from which the next step builds its h.
             std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
