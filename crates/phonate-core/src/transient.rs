@@ -1195,24 +1195,25 @@ impl LowRank {
 
     #[inline(always)]
     fn solve_capacitance_k(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
-        self.m.iter_mut().for_each(|v| *v = 0.0);
+        // Locals, so the stores below need not reload `self`'s pointers.
+        let (m, w, a_c, zc) = (&mut self.m[..k * k], &mut self.w[..k], &self.a_c[..], &self.zc[..]);
+        m.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..k {
-            self.m[i * k + i] = 1.0;
+            m[i * k + i] = 1.0;
         }
-        self.w.iter_mut().for_each(|v| *v = 0.0);
-        for (idx, &p) in positions.iter().enumerate() {
+        w.iter_mut().for_each(|v| *v = 0.0);
+        for (((&p, &j0), &i), &ci) in positions.iter().zip(&self.j0).zip(&self.pos_row).zip(&self.pos_ci) {
             let p = p as usize;
-            let e = df[p] + alpha * dq[p] - self.j0[idx];
+            let e = df[p] + alpha * dq[p] - j0;
             if e == 0.0 {
                 continue;
             }
-            let (i, ci) = (self.pos_row[idx], self.pos_ci[idx]);
-            self.w[i] += e * self.a_c[ci];
-            for (mij, z) in self.m[i * k..(i + 1) * k].iter_mut().zip(&self.zc[ci * k..(ci + 1) * k]) {
+            w[i] += e * a_c[ci];
+            for (mij, z) in m[i * k..(i + 1) * k].iter_mut().zip(&zc[ci * k..(ci + 1) * k]) {
                 *mij += e * z;
             }
         }
-        dense_solve(&mut self.m, &mut self.w, k)
+        dense_solve(m, w, k)
     }
 
     fn new(c: &Circuit, n: usize) -> Option<LowRank> {
