@@ -974,10 +974,7 @@ impl Transient {
             self.solve_main_into(&b, &mut x);
             (self.base_rhs, self.x) = (b, x);
             self.newton_iterations += 1;
-            // The trapezoidal history pass below checks x on its way.
-            if self.circuit.settings.integrator != Integrator::Trapezoidal {
-                self.check_finite(t_s)?;
-            }
+            self.check_finite(t_s)?;
         } else {
             self.set_linear_jacobian(alpha);
             self.q_at_accepted = false;
@@ -1045,18 +1042,15 @@ impl Transient {
         // Slices held in locals: a store through `self` would otherwise make
         // the compiler reload every pointer of `self` per entry.
         let (x, cd, h, rhs) = (&self.x[..], &self.c_diag[..], &mut self.hist[..], &mut self.base_rhs[..]);
-        let mut bounded = true;
         if self.circuit.settings.integrator == Integrator::Trapezoidal {
             // With Q_n = C·x + Q_nl(x) and Q̇_n = α·Q_n + h_n, the next step's
             // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇
             // kept, and −h_{n+1} is the next right-hand side before its sources.
             let a2 = 2.0 * alpha;
             if self.circuit.is_linear() {
-                // The divergence test of `finite_and_bounded`, in the same pass.
-                for ((((h, r), x), c), s) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(&self.inv_scale) {
+                for (((h, r), x), c) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd) {
                     *h = -(a2 * (c * x) + *h);
                     *r = -*h;
-                    bounded &= (x * s).abs() <= 1e12;
                 }
             } else {
                 for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(&self.q_nl) {
@@ -1085,9 +1079,6 @@ impl Transient {
             for &(r, c, v) in &self.c_off {
                 q[r as usize] += v * x[c as usize];
             }
-        }
-        if !bounded {
-            self.check_finite(t_s)?;
         }
         let view = View { x: &self.x, t_s };
         for e in &mut self.circuit.elements {
