@@ -107,9 +107,9 @@ impl Ladder {
         diag[n] += 1.0 / r_rad + lad.gl;
         // Thomas elimination of the constant matrix (sub = sup, symmetric).
         lad.inv_d[0] = 1.0 / diag[0];
-        for j in 1..=n {
+        for (j, &d) in diag.iter().enumerate().take(n + 1).skip(1) {
             lad.w[j] = lad.sup[j - 1] * lad.inv_d[j - 1];
-            lad.inv_d[j] = 1.0 / (diag[j] - lad.w[j] * lad.sup[j - 1]);
+            lad.inv_d[j] = 1.0 / (d - lad.w[j] * lad.sup[j - 1]);
         }
         lad
     }

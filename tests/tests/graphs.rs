@@ -23,7 +23,7 @@ fn when_running_every_example_graph_expect_finite_outputs_and_summary() {
         assert_eq!(s["steps"].as_u64().unwrap() as f64, (0.05 * s["sample_rate_hz"].as_f64().unwrap()).round());
         for (probe, v) in s["probes"].as_object().unwrap() {
             for k in ["min", "max", "rms"] {
-                assert!(v[k].as_f64().map_or(false, f64::is_finite), "{name}: probe {probe} {k} = {}", v[k]);
+                assert!(v[k].as_f64().is_some_and(f64::is_finite), "{name}: probe {probe} {k} = {}", v[k]);
             }
         }
         let csv = std::fs::read_to_string(out.join("signals.csv")).unwrap();

@@ -218,7 +218,8 @@ fn when_loads_in_ac_analysis_expect_their_analytic_impedance() {
     let f: Vec<f64> = (1..=100).map(|i| i as f64 * 100.0).collect();
     let area = 5.0;
     let z0 = k.rho_c() / area;
-    let cases: Vec<(String, Box<dyn Fn(f64) -> Complex>)> = vec![
+    type Case<'a> = (String, Box<dyn Fn(f64) -> Complex + 'a>);
+    let cases: Vec<Case> = vec![
         (Load::Flanagan.kind_ron(area), Box::new(|f| Load::Flanagan.impedance(&k, area, s_of_omega(2.0 * PI * f)))),
         (Load::Stevens(3.27).kind_ron(area), Box::new(|f| Load::Stevens(3.27).impedance(&k, area, s_of_omega(2.0 * PI * f)))),
         (r#"{"piston_radiation": (area_cm2: 5.0)}"#.to_string(), Box::new(|f| baffled_piston_impedance(&k, area, f))),

@@ -210,9 +210,14 @@ fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }
 
+/// One field of a RON struct body: its name, where the field starts, where
+/// its value starts (after the colon) and where it ends.
+type FieldSpan = (String, usize, usize, usize);
+
 /// Byte ranges of the top-level `name: value` fields of a RON struct body
-/// `( … )` starting at `open` (the index of `(`). Skips strings and comments.
-fn struct_fields(text: &str, open: usize) -> Option<(Vec<(String, usize, usize, usize)>, usize)> {
+/// `( … )` starting at `open` (the index of `(`), and the index of the
+/// closing `)`. Skips strings and comments.
+fn struct_fields(text: &str, open: usize) -> Option<(Vec<FieldSpan>, usize)> {
     let b = text.as_bytes();
     let mut i = open + 1;
     let mut depth = 0i32;

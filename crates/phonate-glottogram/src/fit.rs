@@ -748,7 +748,7 @@ fn levenberg_marquardt(obj: &mut FineObjective, x0: &[f64], max_evals: usize) ->
     let mut lambda = 1e-3;
     let m = r.len();
     let mut jac = vec![0.0; m * d];
-    'outer: while evals + d + 1 <= max_evals {
+    'outer: while evals + d < max_evals {
         for k in 0..d {
             let mut xp = x.clone();
             xp[k] += H;

@@ -142,7 +142,7 @@ impl Element for PressureSource {
         let n = 16;
         for k in 0..=n {
             let t = self.delay_s + self.onset_s * k as f64 / n as f64;
-            pwl.push_str(&format!(" {:.17e} {:.17e}", t + if k == 0 { 0.0 } else { 0.0 }, self.value(t)));
+            pwl.push_str(&format!(" {:.17e} {:.17e}", t, self.value(t)));
         }
         pwl.push(')');
         let name = w.voltage_source(&out, "0", &pwl);
@@ -264,7 +264,7 @@ impl NodeSpec for FlowSourceSpec {
                 }
             }
             Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => {
-                if !(f_hz.is_finite() && *f_hz > 0.0) || !amplitude_cm3_s.is_finite() || !phase_rad.is_finite() {
+                if !(f_hz.is_finite() && *f_hz > 0.0 && amplitude_cm3_s.is_finite() && phase_rad.is_finite()) {
                     c.push("waveform", "Sinusoid needs f_hz > 0 and finite amplitude_cm3_s and phase_rad");
                 }
             }

@@ -90,7 +90,7 @@ mod tests {
     #[test]
     fn when_plotting_a_sine_expect_a_png_file() {
         let x: Vec<f64> = (0..200).map(|i| i as f64 / 200.0).collect();
-        let y: Vec<f64> = x.iter().map(|t| (6.28 * t).sin()).collect();
+        let y: Vec<f64> = x.iter().map(|t| (std::f64::consts::TAU * t).sin()).collect();
         let dir = std::env::temp_dir().join("phonate_plot_test");
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("sine.png");

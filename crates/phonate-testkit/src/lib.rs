@@ -123,7 +123,7 @@ impl Default for Config {
             sample_rate_hz: 44100.0,
             steps: 400,
             jacobian_states: 6,
-            seed: 0x5eed_0f_a10,
+            seed: 0x0005_eed0_fa10,
             // Central differences with h = 1e-6 of the scale: truncation ~1e-12 and
             // rounding ~1e-10 relative; 1e-5 leaves room for steep terms (1/A³,
             // U|U| near 0) while a wrong factor or a missing entry (≥ 1e-3) fails.

@@ -57,7 +57,7 @@ struct TestElement {
 }
 
 impl TestElement {
-    fn new(k: f64, flaw: Flaw) -> Box<dyn Element> {
+    fn boxed(k: f64, flaw: Flaw) -> Box<dyn Element> {
         Box::new(TestElement { k, flaw, a: Unknown::GROUND, b: Unknown::GROUND, pair: None, steps: 0 })
     }
     fn linear(&self) -> bool {
@@ -148,7 +148,7 @@ macro_rules! test_kind {
                 info($tag, $example)
             }
             fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-                Ok(TestElement::new(self.k, $flaw))
+                Ok(TestElement::boxed(self.k, $flaw))
             }
         }
     };
@@ -181,7 +181,7 @@ impl NodeSpec for LossySerdeSpec {
         info("testkit_lossy_serde", LOSSY_EXAMPLE)
     }
     fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        Ok(TestElement::new(self.k * self.gain, Flaw::Linear))
+        Ok(TestElement::boxed(self.k * self.gain, Flaw::Linear))
     }
 }
 

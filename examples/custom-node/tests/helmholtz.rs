@@ -46,7 +46,7 @@ fn when_resonator_hangs_from_a_lossless_tract_expect_zero_at_kinsler_frey_freque
     assert!((f_h - 685.71).abs() < 0.01);
     // With a lossless neck (R = 0) the branch impedance vanishes at f_h, so the
     // junction pressure and with it the lip flow are exactly zero there.
-    let tube = vec!["5.0"; 10].join(", ");
+    let tube = ["5.0"; 10].join(", ");
     let text = format!(
         r#"#![enable(implicit_some)]
 (
