@@ -149,3 +149,13 @@ fn when_simulation_input_bad_at_run_expect_exit_two_not_panic() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("sample_rate_hz") && err.contains("must be > 0"), "{err}");
 }
+
+#[test]
+fn when_run_would_have_no_steps_or_too_many_expect_exit_two_naming_duration() {
+    // 1 ns at 44.1 kHz rounds to 0 steps: a run that would write empty outputs.
+    let t = GOOD.replace("(\n    nodes:", "(\n    solver: (sample_rate_hz: 44100.0, duration_s: 1e-9),\n    nodes:");
+    expect_bad("no_steps", &t, &["g.ron:3:", "node `solver`", "field `duration_s`", "0 steps", "one step is 2.2675736961451248e-5 s"]);
+    // 0.03 s at 1e308 Hz is 3e306 steps: once a capacity-overflow panic.
+    let t = GOOD.replace("(\n    nodes:", "(\n    solver: (sample_rate_hz: 1e308, duration_s: 0.03),\n    nodes:");
+    expect_bad("too_many_steps", &t, &["g.ron:3:", "field `duration_s`", "3e306 steps", "more than the 4294967296"]);
+}

@@ -3,6 +3,16 @@
 
 use std::fmt;
 
+/// A number as a message shows it: plain in the usual range, in exponent
+/// form when very large or small (`{}` on 1e300 prints 301 digits).
+pub fn fmt_value(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// One problem in a graph file, located as precisely as the input allows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {

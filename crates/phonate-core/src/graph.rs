@@ -11,7 +11,7 @@ use ron::value::RawValue;
 use serde::{Deserialize, Serialize};
 
 use crate::constants::PhysicalConstants;
-use crate::error::{Diagnostic, LoadError};
+use crate::error::{fmt_value, Diagnostic, LoadError};
 use crate::params::{self, NodeInfo};
 use crate::spec::{BuildCtx, NodeSpec};
 
@@ -213,6 +213,10 @@ fn ron_options() -> ron::Options {
 /// One field of a RON struct body: its name, where the field starts, where
 /// its value starts (after the colon) and where it ends.
 type FieldSpan = (String, usize, usize, usize);
+
+/// The most time steps one run may have (duration_s · sample_rate_hz): 2³²,
+/// 27 h at 44.1 kHz. Each probe stores one f64 per step.
+pub const MAX_STEPS: u64 = 1 << 32;
 
 /// Byte ranges of the top-level `name: value` fields of a RON struct body
 /// `( … )` starting at `open` (the index of `(`), and the index of the
@@ -443,10 +447,30 @@ impl Graph {
         let solver_off = raw.solver.map_or(0, |s| src.offset_of(s.get_ron()));
         let solver_field_off = |f: &str| raw.solver.and_then(|s| field_offset(s.get_ron(), f)).map_or(solver_off, |o| solver_off + o);
         if !(solver.sample_rate_hz.is_finite() && solver.sample_rate_hz > 0.0) {
-            diags.push(src.diag(solver_field_off("sample_rate_hz"), Some("solver"), Some("sample_rate_hz"), format!("must be > 0, got {}", solver.sample_rate_hz)));
+            diags.push(src.diag(solver_field_off("sample_rate_hz"), Some("solver"), Some("sample_rate_hz"), format!("must be > 0, got {}", fmt_value(solver.sample_rate_hz))));
         }
         if !(solver.duration_s.is_finite() && solver.duration_s > 0.0) {
-            diags.push(src.diag(solver_field_off("duration_s"), Some("solver"), Some("duration_s"), format!("must be > 0, got {}", solver.duration_s)));
+            diags.push(src.diag(solver_field_off("duration_s"), Some("solver"), Some("duration_s"), format!("must be > 0, got {}", fmt_value(solver.duration_s))));
+        } else if solver.sample_rate_hz.is_finite() && solver.sample_rate_hz > 0.0 {
+            // A run is duration_s · sample_rate_hz steps, rounded: zero steps
+            // would write empty outputs, and a count beyond MAX_STEPS cannot
+            // be held in memory or counted exactly.
+            let steps = (solver.duration_s * solver.sample_rate_hz).round();
+            if steps < 1.0 {
+                diags.push(src.diag(
+                    solver_field_off("duration_s"),
+                    Some("solver"),
+                    Some("duration_s"),
+                    format!("{} s is less than half a time step at {} Hz (0 steps); one step is {} s", fmt_value(solver.duration_s), fmt_value(solver.sample_rate_hz), fmt_value(1.0 / solver.sample_rate_hz)),
+                ));
+            } else if steps > MAX_STEPS as f64 {
+                diags.push(src.diag(
+                    solver_field_off("duration_s"),
+                    Some("solver"),
+                    Some("duration_s"),
+                    format!("{} s at {} Hz is {} steps, more than the {MAX_STEPS} one run can hold", fmt_value(solver.duration_s), fmt_value(solver.sample_rate_hz), fmt_value(steps)),
+                ));
+            }
         }
         if !(solver.newton_rtol.is_finite() && solver.newton_rtol > 0.0 && solver.newton_rtol < 1e-2) {
             diags.push(src.diag(solver_field_off("newton_rtol"), Some("solver"), Some("newton_rtol"), format!("must be between 0 and 1e-2 (exclusive), got {}", solver.newton_rtol)));

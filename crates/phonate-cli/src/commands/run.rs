@@ -51,7 +51,19 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
     let fs = g.solver.sample_rate_hz;
     let steps = (g.solver.duration_s * fs).round() as u64;
     let n_probes = tr.circuit.probes.len();
-    let mut cols: Vec<Vec<f64>> = (0..n_probes).map(|_| Vec::with_capacity(steps as usize)).collect();
+    let mut cols: Vec<Vec<f64>> = Vec::with_capacity(n_probes);
+    for _ in 0..n_probes {
+        let mut c = Vec::new();
+        c.try_reserve_exact(steps as usize).map_err(|_| {
+            CliError::BadInput(format!(
+                "{}: solver: duration_s: {} steps of {n_probes} probes need {:.1} GB of memory, which is not available; shorten duration_s or lower sample_rate_hz",
+                g.file,
+                steps,
+                steps as f64 * n_probes as f64 * 8.0 / 1e9
+            ))
+        })?;
+        cols.push(c);
+    }
     let bar = if progress && steps > 20_000 && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(steps);
         b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {eta}").unwrap());
@@ -211,7 +223,7 @@ pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(),
         g.file,
         r.steps,
         r.duration_s,
-        r.sample_rate_hz,
+        phonate_core::error::fmt_value(r.sample_rate_hz),
         r.wall_time_s,
         s["realtime_factor"].as_f64().unwrap_or(0.0),
         a.out.display()
