@@ -232,6 +232,8 @@ fn when_bad_area_csv_expect_exit_two_naming_file_and_line() {
     check_bad("nan", "t_s,area_cm2\n0,0.1\n0.001,NaN\n", &[":3:", "not a finite number"]);
     check_bad("text", "t_s,area_cm2\n0,0.1\n0.001,abc\n", &[":3:", "not a number"]);
     check_bad("one_column", "0\n", &[":1:", "two columns"]);
+    // A third column is not dropped silently.
+    check_bad("three_columns", "t_s,area_cm2\n0,0.1,7\n", &[":2:", "two columns", "got 3"]);
     check_bad("time_back", "t,a\n0,0.1\n0.001,0.1\n0.001,0.2\n", &[":4:", "does not increase"]);
     // 1.5 cycles of a 100 Hz pulse.
     let rows: String = (0..150).map(|i| format!("{},{}\n", i as f64 * 1e-4, 0.1 * (1.0 - (2.0 * PI * 100.0 * i as f64 * 1e-4).cos()))).collect();

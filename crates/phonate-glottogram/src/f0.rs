@@ -22,6 +22,12 @@ pub fn f0_autocorrelation_hz(x: &[f64], sample_rate_hz: f64, f_min_hz: f64, f_ma
     }
     let mean = x.iter().sum::<f64>() / n as f64;
     let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    // A constant whose mean is inexact leaves deviations of a few ulps, which
+    // correlate at some lag like a signal: below 1e-12 of the level is none.
+    let level = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if d.iter().all(|v| v.abs() <= 1e-12 * level) {
+        return None;
+    }
     let r = |tau: usize| -> f64 {
         let (mut s, mut e0, mut e1) = (0.0, 0.0, 0.0);
         for i in 0..n - tau {
@@ -77,5 +83,10 @@ mod tests {
     #[test]
     fn when_noise_free_constant_expect_none() {
         assert_eq!(f0_autocorrelation_hz(&[1.0; 4000], 44100.0, 60.0, 500.0), None);
+        // The mean of 4000 × −0.1 is not exactly −0.1: the ulp-level
+        // deviations once gave an F0 (606 Hz on a 20 kHz record).
+        let mean = [-0.1f64; 4000].iter().sum::<f64>() / 4000.0;
+        assert_ne!(mean, -0.1, "the case needs an inexact mean");
+        assert_eq!(f0_autocorrelation_hz(&[-0.1; 4000], 44100.0, 60.0, 500.0), None);
     }
 }

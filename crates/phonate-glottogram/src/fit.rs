@@ -343,6 +343,13 @@ struct Prepared {
 
 fn prepare(area: &Waveform, egg: Option<&Waveform>, cfg: &FitConfig) -> Result<Prepared, FitError> {
     check_waveform("area", area)?;
+    // An area is an opening: measurement noise may dip below zero at closure,
+    // but a mean that is not positive is a sign or offset error, which the
+    // fit would otherwise absorb into a poor error distance.
+    let mean_area = area.values.iter().sum::<f64>() / area.values.len() as f64;
+    if !(mean_area > 0.0) {
+        return Err(FitError::BadWaveform { signal: "area", message: format!("the mean area is {mean_area} cm², not positive; a glottal area is an opening (≥ 0, up to noise at closure)") });
+    }
     if let Some(e) = egg {
         check_waveform("egg", e)?;
     }
@@ -1015,5 +1022,10 @@ mod tests {
         let mut nan = w(400, 100.0);
         nan.values[3] = f64::NAN;
         assert!(matches!(fit_ribbon(&nan, None, &cfg, &|_| {}), Err(FitError::BadWaveform { .. })));
+        // A sign-flipped area is refused, not fitted.
+        let mut neg = w(400, 100.0);
+        neg.values.iter_mut().for_each(|v| *v = -*v);
+        let e = fit_ribbon(&neg, None, &cfg, &|_| {}).unwrap_err();
+        assert!(matches!(&e, FitError::BadWaveform { signal: "area", message } if message.starts_with("the mean area is -0.05")), "{e}");
     }
 }

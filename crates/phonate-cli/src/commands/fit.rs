@@ -98,8 +98,8 @@ pub fn read_waveform_csv(path: &Path) -> Result<Waveform, CliError> {
             continue;
         }
         first_data = false;
-        if cols.len() < 2 {
-            return Err(CliError::BadInput(format!("{f}:{line_no}: expected two columns `time_s,value`, got `{l}`")));
+        if cols.len() != 2 {
+            return Err(CliError::BadInput(format!("{f}:{line_no}: expected two columns `time_s,value`, got {} in `{l}`", cols.len())));
         }
         let num = |s: &str, what: &str| -> Result<f64, CliError> {
             let v: f64 = s.parse().map_err(|_| CliError::BadInput(format!("{f}:{line_no}: {what} `{s}` is not a number")))?;
