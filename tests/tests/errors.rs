@@ -159,3 +159,27 @@ fn when_run_would_have_no_steps_or_too_many_expect_exit_two_naming_duration() {
     let t = GOOD.replace("(\n    nodes:", "(\n    solver: (sample_rate_hz: 1e308, duration_s: 0.03),\n    nodes:");
     expect_bad("too_many_steps", &t, &["g.ron:3:", "field `duration_s`", "3e306 steps", "more than the 4294967296"]);
 }
+
+#[test]
+fn when_area_table_is_ragged_or_column_ambiguous_expect_exit_two_naming_file_and_line() {
+    let dir = scratch("area_table");
+    let run = |name: &str, csv: &str, column: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, csv).unwrap();
+        let v = format!("\"{}{column}\"", p.display());
+        let (code, _, err) = cli(&["check", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--set", &format!("tract.areas_file={v}")]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains("node `tract`") && err.contains("field `areas_file`") && err.contains(name), "{name}: {err}");
+        err
+    };
+    // A row with a value more than the header: once silently dropped.
+    let err = run("ragged.csv", "length_cm,area_cm2\n8.0,1.0\n9.0,7.0,3.0\n", "");
+    assert!(err.contains("ragged.csv:3: 3 values, but the header has 2 columns"), "{err}");
+    // Two columns answering to `aa`: once the first was taken.
+    let err = run("twice.csv", "section,aa(ɑ),aa(a)\n1,1.0,2.0\n2,3.0,4.0\n", "#aa");
+    assert!(err.contains("`aa` names more than one column: `aa(ɑ)` (column 2), `aa(a)` (column 3)"), "{err}");
+    // The tube's error alone: the lips, which take their area from it, once
+    // added that no tube was connected.
+    let err = run("empty.csv", "", "");
+    assert!(err.contains("empty.csv: empty file") && !err.contains("node `lips`"), "{err}");
+}

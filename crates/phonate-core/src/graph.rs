@@ -632,16 +632,48 @@ impl Graph {
                 }
             }
         }
+        let mut build_problems: Vec<Vec<crate::spec::FieldProblem>> = vec![Vec::new(); specs.len()];
         for (i, s) in specs.iter().enumerate() {
             let Some((spec, _)) = s else { continue };
+            let ctx = BuildCtx { constants: &constants, base_dir, sample_rate_hz: solver.sample_rate_hz, node_name: &raw.nodes[i].name, adjacent_area_cm2: &adjacent[i] };
+            if let Err(problems) = spec.build(&ctx) {
+                build_problems[i] = problems;
+            }
+        }
+        // A tube that failed offers no end area, so a neighbour that takes its
+        // area from it (a radiation load, a glottis) fails too, with a message
+        // that no tube is connected. Such a node is built again with a
+        // stand-in area at those ports; if that succeeds, its problems were
+        // only the consequence, and the tube's own are the ones to fix.
+        let failed: Vec<bool> = build_problems.iter().map(|p| !p.is_empty()).collect();
+        for i in 0..specs.len() {
+            let Some((spec, _)) = &specs[i] else { continue };
+            if !failed[i] {
+                continue;
+            }
+            let mut stand_in = adjacent[i].clone();
+            let mut any = false;
+            for junction in &junctions {
+                for p in junction {
+                    let PortRef::Port { node, port } = p else { continue };
+                    let next_to_failed = junction.iter().any(|q| matches!(q, PortRef::Port { node: qn, .. } if qn != node && failed[*qn]));
+                    if *node == i && stand_in[*port].is_none() && next_to_failed {
+                        stand_in[*port] = Some(1.0);
+                        any = true;
+                    }
+                }
+            }
+            let ctx = BuildCtx { constants: &constants, base_dir, sample_rate_hz: solver.sample_rate_hz, node_name: &raw.nodes[i].name, adjacent_area_cm2: &stand_in };
+            if any && spec.build(&ctx).is_ok() {
+                build_problems[i].clear();
+            }
+        }
+        for (i, problems) in build_problems.into_iter().enumerate() {
             let n = &raw.nodes[i];
             let off = src.offset_of(n.kind.get_ron());
-            let ctx = BuildCtx { constants: &constants, base_dir, sample_rate_hz: solver.sample_rate_hz, node_name: &n.name, adjacent_area_cm2: &adjacent[i] };
-            if let Err(problems) = spec.build(&ctx) {
-                for p in problems {
-                    let o = p.field.as_deref().and_then(|f| field_offset(n.kind.get_ron(), f)).map_or(off, |x| off + x);
-                    diags.push(src.diag(o, Some(&n.name), p.field.as_deref(), p.message));
-                }
+            for p in problems {
+                let o = p.field.as_deref().and_then(|f| field_offset(n.kind.get_ron(), f)).map_or(off, |x| off + x);
+                diags.push(src.diag(o, Some(&n.name), p.field.as_deref(), p.message));
             }
         }
         // Dangling ports.

@@ -349,10 +349,15 @@ pub fn read_area_file(path: &Path, column: Option<&str>, section_length_cm: Opti
     let head: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
     let (lcol, acol) = match column {
         Some(name) => {
-            let idx = head.iter().position(|h| h == name || h.split('(').next() == Some(name) || h.split('(').nth(1).map(|x| x.trim_end_matches(')')) == Some(name));
-            match idx {
-                Some(i) => (None, i),
-                None => return Err(format!("{}: no column `{name}`; columns: {}", path.display(), head.join(", "))),
+            let matches = |h: &String| h == name || h.split('(').next() == Some(name) || h.split('(').nth(1).map(|x| x.trim_end_matches(')')) == Some(name);
+            let found: Vec<usize> = (0..head.len()).filter(|&i| matches(&head[i])).collect();
+            match found.as_slice() {
+                [i] => (None, *i),
+                [] => return Err(format!("{}: no column `{name}`; columns: {}", path.display(), head.join(", "))),
+                many => {
+                    let names: Vec<String> = many.iter().map(|&i| format!("`{}` (column {})", head[i], i + 1)).collect();
+                    return Err(format!("{}: `{name}` names more than one column: {}", path.display(), names.join(", ")));
+                }
             }
         }
         None => {
@@ -367,6 +372,9 @@ pub fn read_area_file(path: &Path, column: Option<&str>, section_length_cm: Opti
     let (mut lengths, mut areas) = (Vec::new(), Vec::new());
     for (ln, line) in rows {
         let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cols.len() != head.len() {
+            return Err(format!("{}:{}: {} values, but the header has {} columns", path.display(), ln + 1, cols.len(), head.len()));
+        }
         let get = |i: usize| cols.get(i).and_then(|s| s.parse::<f64>().ok()).filter(|v| v.is_finite());
         let a = get(acol).ok_or_else(|| format!("{}:{}: area is not a finite number", path.display(), ln + 1))?;
         let l = match lcol {
