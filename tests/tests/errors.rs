@@ -183,3 +183,10 @@ fn when_area_table_is_ragged_or_column_ambiguous_expect_exit_two_naming_file_and
     let err = run("empty.csv", "", "");
     assert!(err.contains("empty.csv: empty file") && !err.contains("node `lips`"), "{err}");
 }
+
+#[test]
+fn when_set_value_has_wrong_type_expect_field_and_assignment_named() {
+    let (code, _, err) = cli(&["check", graph_path("two_mass_a.ron").to_str().unwrap(), "--set", "glottis.mass1_g=(1)"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node `glottis`: field `mass1_g`: Expected float (after --set glottis.mass1_g=(1))"), "{err}");
+}

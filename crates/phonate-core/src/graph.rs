@@ -27,6 +27,10 @@ pub enum Integrator {
     Bdf2,
 }
 
+/// The most time steps one run may have (duration_s · sample_rate_hz): 2³²,
+/// 27 h at 44.1 kHz. Each probe stores one f64 per step.
+pub const MAX_STEPS: u64 = 1 << 32;
+
 /// Solver settings of a graph.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -214,10 +218,6 @@ fn ron_options() -> ron::Options {
 /// its value starts (after the colon) and where it ends.
 type FieldSpan = (String, usize, usize, usize);
 
-/// The most time steps one run may have (duration_s · sample_rate_hz): 2³²,
-/// 27 h at 44.1 kHz. Each probe stores one f64 per step.
-pub const MAX_STEPS: u64 = 1 << 32;
-
 /// Byte ranges of the top-level `name: value` fields of a RON struct body
 /// `( … )` starting at `open` (the index of `(`), and the index of the
 /// closing `)`. Skips strings and comments.
@@ -321,6 +321,13 @@ fn body_open(kind_text: &str) -> Option<usize> {
         i += 1;
     }
     None
+}
+
+/// The top-level field of a node's RON text whose `name: value` holds the byte `at`.
+fn field_at(kind_text: &str, at: usize) -> Option<String> {
+    let open = body_open(kind_text)?;
+    let (fields, _) = struct_fields(kind_text, open)?;
+    fields.into_iter().find(|f| f.1 <= at && at <= f.3).map(|f| f.0)
 }
 
 /// Offset (within `kind_text`) of the field named `field`, for diagnostics.
@@ -562,9 +569,13 @@ impl Graph {
                 Ok(s) => s,
                 Err(e) => {
                     if edited {
+                        // The position is in the edited text, which the file
+                        // does not hold: name the field it falls in instead.
                         let msg = e.code.to_string();
-                        let field = field_of_ron_error(&msg);
-                        diags.push(src.diag(off, Some(&n.name), field.as_deref(), format!("{msg} (after --set)")));
+                        let at = offset_in(&texts[i], e.span.start.line, e.span.start.col);
+                        let field = field_of_ron_error(&msg).or_else(|| field_at(&texts[i], at));
+                        let sets: Vec<String> = opts.sets.iter().filter(|(p, _)| p.split('.').next() == Some(n.name.as_str())).map(|(p, v)| format!("{p}={v}")).collect();
+                        diags.push(src.diag(off, Some(&n.name), field.as_deref(), format!("{msg} (after --set {})", sets.join(" --set "))));
                     } else {
                         diags.push(src.ron_diag(orig, &e, Some(&n.name)));
                     }
