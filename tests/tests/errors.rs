@@ -189,4 +189,8 @@ fn when_set_value_has_wrong_type_expect_field_and_assignment_named() {
     let (code, _, err) = cli(&["check", graph_path("two_mass_a.ron").to_str().unwrap(), "--set", "glottis.mass1_g=(1)"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("node `glottis`: field `mass1_g`: Expected float (after --set glottis.mass1_g=(1))"), "{err}");
+    // A --set has no place in the file: the assignment is the location.
+    let (code, _, err) = cli(&["check", graph_path("two_mass_a.ron").to_str().unwrap(), "--set", "glottis.q=1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("error: --set glottis.q=1: node `glottis`: field `q`: "), "{err}");
 }

@@ -17,6 +17,7 @@ pub fn fmt_value(x: f64) -> String {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
     pub file: String,
+    /// 1-based; 0 when the problem has no place in a file (a --set, an unreadable file).
     pub line: usize,
     pub col: usize,
     pub node: Option<String>,
@@ -26,7 +27,12 @@ pub struct Diagnostic {
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: ", self.file, self.line, self.col)?;
+        // Line 0: no place in a file (a command-line --set, an unreadable file).
+        if self.line == 0 {
+            write!(f, "{}: ", self.file)?;
+        } else {
+            write!(f, "{}:{}:{}: ", self.file, self.line, self.col)?;
+        }
         if let Some(n) = &self.node {
             write!(f, "node `{n}`: ")?;
         }

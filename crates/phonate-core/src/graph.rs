@@ -520,22 +520,22 @@ impl Graph {
         };
         for (path, value) in &opts.sets {
             let Some((node, field)) = path.split_once('.') else {
-                diags.push(Diagnostic { file: "--set".into(), line: 0, col: 0, node: None, field: None, message: format!("`{path}` is not NODE.FIELD") });
+                diags.push(Diagnostic { file: format!("--set {path}={value}"), line: 0, col: 0, node: None, field: None, message: format!("`{path}` is not NODE.FIELD") });
                 continue;
             };
             let Some(&idx) = names.get(node) else {
                 let mut known: Vec<&String> = names.keys().collect();
                 known.sort();
-                diags.push(Diagnostic { file: "--set".into(), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: format!("no node `{node}`; nodes: {}", known.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")) });
+                diags.push(Diagnostic { file: format!("--set {path}={value}"), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: format!("no node `{node}`; nodes: {}", known.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")) });
                 continue;
             };
             let Some(info) = known_tag(&texts[idx]).and_then(|t| params::lookup(&t)) else {
-                diags.push(Diagnostic { file: "--set".into(), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: "the node's kind did not load".into() });
+                diags.push(Diagnostic { file: format!("--set {path}={value}"), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: "the node's kind did not load".into() });
                 continue;
             };
             if !info.params.iter().any(|p| p.name == field) {
                 diags.push(Diagnostic {
-                    file: "--set".into(), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()),
+                    file: format!("--set {path}={value}"), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()),
                     message: format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")),
                 });
                 continue;
@@ -543,7 +543,7 @@ impl Graph {
             let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
             match set_field(&texts[idx], field, value, replaces) {
                 Ok(t) => texts[idx] = t,
-                Err(m) => diags.push(Diagnostic { file: "--set".into(), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: m }),
+                Err(m) => diags.push(Diagnostic { file: format!("--set {path}={value}"), line: 0, col: 0, node: Some(node.into()), field: Some(field.into()), message: m }),
             }
         }
 
