@@ -194,3 +194,11 @@ fn when_set_value_has_wrong_type_expect_field_and_assignment_named() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("error: --set glottis.q=1: node `glottis`: field `q`: "), "{err}");
 }
+
+#[test]
+fn when_ac_grid_is_too_fine_expect_exit_two_not_an_allocation_abort() {
+    // 1e12 Hz in steps of 1 mHz is 1e15 frequencies: once an abort (exit 134).
+    let (code, _, err) = cli(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", scratch("ac_grid").to_str().unwrap(), "--f-max-hz", "1e12", "--df-hz", "1e-3"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("1e15 frequencies, more than 1000000"), "{err}");
+}

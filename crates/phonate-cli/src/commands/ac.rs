@@ -79,12 +79,20 @@ pub fn resolve_ports(c: &Circuit, input: Option<&str>, output: Option<&str>) -> 
     Ok(AcPorts { input_element, output_element: oe, output: oi })
 }
 
+/// The most frequencies one AC analysis evaluates.
+pub const MAX_FREQUENCIES: usize = 1_000_000;
+
 /// The AC analysis on a uniform grid df..=f_max.
 pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Result<AcOutputData, CliError> {
     if !(f_max_hz > 0.0 && df_hz > 0.0 && df_hz < f_max_hz) {
         return Err(CliError::BadInput(format!("need 0 < df-hz < f-max-hz, got {df_hz}, {f_max_hz}")));
     }
-    let n = (f_max_hz / df_hz).floor() as usize;
+    // One complex sparse factorization per frequency: a million is minutes.
+    let points = (f_max_hz / df_hz).floor();
+    if points > MAX_FREQUENCIES as f64 {
+        return Err(CliError::BadInput(format!("--f-max-hz {f_max_hz} / --df-hz {df_hz} is {points:e} frequencies, more than {MAX_FREQUENCIES}; raise df-hz")));
+    }
+    let n = points as usize;
     let f: Vec<f64> = (1..=n).map(|i| i as f64 * df_hz).collect();
     let h = ac::transfer(c, ports, &f)?;
     let magnitude_db: Vec<f64> = h.iter().map(|z| 10.0 * (z.re * z.re + z.im * z.im).max(1e-300).log10()).collect();
