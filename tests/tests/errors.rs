@@ -202,3 +202,21 @@ fn when_ac_grid_is_too_fine_expect_exit_two_not_an_allocation_abort() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("1e15 frequencies, more than 1000000"), "{err}");
 }
+
+#[test]
+fn when_plot_or_animate_options_are_out_of_range_expect_exit_two_before_any_run() {
+    let g = graph_path("vowel_a_tract.ron");
+    let dir = scratch("view_options");
+    // A window longer than the 0.5 s run was silently shortened to the run.
+    let (code, _, err) = cli(&["plot", g.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--window-ms", "600"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--window-ms 600 is 26460 samples; it must be 2 to 22050 (the run is 500 ms at 44100 Hz)"), "{err}");
+    // Frames and image sizes that once ran unbounded or aborted allocating.
+    let r = graph_path("ribbon_a.ron");
+    let (code, _, err) = cli(&["animate", r.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--frames-per-cycle", "1000000"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("more than 10000 frames"), "{err}");
+    let (code, _, err) = cli(&["animate", r.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--width", "100000"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("must be 200 to 8192 pixels, got 100000 x 600"), "{err}");
+}

@@ -44,6 +44,11 @@ pub struct AnimateArgs {
     pub height: u32,
 }
 
+/// Largest image side: a frame is held as RGB in memory (8192² is 200 MB).
+const MAX_SIDE_PX: u32 = 8192;
+/// Most frames in one animation (every frame is rendered and kept in the GIF).
+const MAX_FRAMES: usize = 10_000;
+
 /// Samples of the traces per cycle (smooth curves at any F0).
 const TRACE_SAMPLES_PER_CYCLE: usize = 400;
 
@@ -51,8 +56,11 @@ pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if a.frames_per_cycle < 2 || a.cycles < 1 {
         return Err(CliError::BadInput(format!("--frames-per-cycle must be >= 2 and --cycles >= 1, got {} and {}", a.frames_per_cycle, a.cycles)));
     }
-    if a.width < 200 || a.height < 200 {
-        return Err(CliError::BadInput(format!("--width and --height must be >= 200 pixels, got {} x {}", a.width, a.height)));
+    if a.width < 200 || a.height < 200 || a.width > MAX_SIDE_PX || a.height > MAX_SIDE_PX {
+        return Err(CliError::BadInput(format!("--width and --height must be 200 to {MAX_SIDE_PX} pixels, got {} x {}", a.width, a.height)));
+    }
+    if a.frames_per_cycle.saturating_mul(a.cycles) > MAX_FRAMES {
+        return Err(CliError::BadInput(format!("--frames-per-cycle {} × --cycles {} is more than {MAX_FRAMES} frames", a.frames_per_cycle, a.cycles)));
     }
     let g = load_graph(&a.graph)?;
     let ribbons: Vec<_> = g.nodes.iter().filter(|n| n.info.kind == "ribbon_glottis").collect();

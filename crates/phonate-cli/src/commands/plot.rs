@@ -32,6 +32,18 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
         return Err(CliError::BadInput(format!("--window-ms must be > 0, got {}", a.window_ms)));
     }
     let g = load_graph(&a.graph)?;
+    // The panels end at the end of the run: a window longer than the run (or
+    // shorter than two samples) has nothing to show and is not shortened.
+    let window_samples = (a.window_ms * 1e-3 * g.solver.sample_rate_hz).round();
+    let run_samples = (g.solver.duration_s * g.solver.sample_rate_hz).round();
+    if window_samples < 2.0 || window_samples > run_samples {
+        return Err(CliError::BadInput(format!(
+            "--window-ms {} is {window_samples} samples; it must be 2 to {run_samples} (the run is {} ms at {} Hz)",
+            a.window_ms,
+            g.solver.duration_s * 1e3,
+            g.solver.sample_rate_hz
+        )));
+    }
     let missing = |what: &str| CliError::BadInput(format!("{}: plot needs a probe of {what}", g.file));
     let glottis = Some(run::GLOTTIS_NODE);
     // Check the probes before the (long) run.
@@ -48,7 +60,7 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     let flow = probe(&g, &r, glottis, "flow").ok_or_else(|| missing("`glottis.flow`"))?;
     let speech = probe(&g, &r, None, "radiated_pressure").ok_or_else(|| missing("`radiated_pressure`"))?;
     let n = flow.len();
-    let n_win = ((a.window_ms * 1e-3 * fs).round() as usize).clamp(2, n.max(2)).min(n);
+    let n_win = window_samples as usize;
     let start = n - n_win;
     let t_ms: Vec<f64> = (start..n).map(|i| i as f64 / fs * 1e3).collect();
     let mut areas = Vec::new();
