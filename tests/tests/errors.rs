@@ -220,3 +220,11 @@ fn when_plot_or_animate_options_are_out_of_range_expect_exit_two_before_any_run(
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("must be 200 to 8192 pixels, got 100000 x 600"), "{err}");
 }
+
+#[test]
+fn when_ac_response_overflows_expect_exit_one_naming_the_frequency_not_a_time() {
+    // A last section (and so a lip area) of 1e308 cm² takes the response out of floating-point range.
+    let (code, _, err) = cli(&["ac", graph_path("uniform_tube.ron").to_str().unwrap(), "--out", scratch("ac_overflow").to_str().unwrap(), "--set", "tract.areas_cm2=[5.0, 1e308]"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("AC analysis at 1 Hz: the response is not finite"), "{err}");
+}

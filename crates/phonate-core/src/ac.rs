@@ -70,7 +70,7 @@ pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<
     }
     let sym = SymbolicSparseColMatRef::new_checked(m, m, &circuit.col_ptr, None, &circuit.row_idx);
     let symbolic = splu::factorize_symbolic_lu(sym, Default::default())
-        .map_err(|e| SimError::Singular { t_s: 0.0, node: "-".into(), unknown: "-".into(), detail: format!("{e:?}") })?;
+        .map_err(|e| SimError::AcFailed { f_hz: 0.0, detail: format!("the sparsity pattern could not be factored ({e:?})") })?;
     let mut numeric = splu::NumericLu::<usize, c64>::new();
     let mut fmem = MemBuffer::new(symbolic.factorize_numeric_lu_scratch::<c64>(Par::Seq, Default::default()));
     let mut smem = MemBuffer::new(symbolic.solve_in_place_scratch::<c64>(1, Par::Seq));
@@ -94,7 +94,7 @@ pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<
         let a = SparseColMatRef::new(sym, &vals[..nnz]);
         symbolic
             .factorize_numeric_lu(&mut numeric, a, Par::Seq, MemStack::new(&mut fmem), Default::default())
-            .map_err(|e| SimError::Singular { t_s: 0.0, node: "-".into(), unknown: "-".into(), detail: format!("{e:?} at {f} Hz") })?;
+            .map_err(|e| SimError::AcFailed { f_hz: f, detail: format!("the matrix is singular ({e:?})") })?;
         x.iter_mut().for_each(|v| *v = c64::new(0.0, 0.0));
         x[input.index() - 1] = c64::new(1.0, 0.0);
         let lu = splu::LuRef::new_unchecked(&symbolic, &numeric);
@@ -115,7 +115,7 @@ pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<
             }
         }
         if !(h.re.is_finite() && h.im.is_finite()) {
-            return Err(SimError::Singular { t_s: 0.0, node: "-".into(), unknown: "-".into(), detail: format!("non-finite AC response at {f} Hz") });
+            return Err(SimError::AcFailed { f_hz: f, detail: "the response is not finite (a field value may overflow: an area or length near 1e308, say)".into() });
         }
         out.push(Complex { re: h.re, im: h.im });
     }

@@ -72,8 +72,12 @@ pub enum SimError {
     Diverged { t_s: f64, node: String, unknown: String, value: f64 },
     #[error("Newton did not converge in {iterations} iterations at t = {t_s:.6} s; worst unknown `{unknown}` of node `{node}` (value {value:e}, last change {change:e})")]
     NewtonFailed { t_s: f64, iterations: usize, node: String, unknown: String, value: f64, change: f64 },
-    #[error("singular system at t = {t_s:.6} s (pivot near unknown `{unknown}` of node `{node}`): {detail}")]
-    Singular { t_s: f64, node: String, unknown: String, detail: String },
+    /// The factorization failed; faer does not say at which pivot.
+    #[error("the system matrix could not be factored at t = {t_s:.6} s: {detail}")]
+    Singular { t_s: f64, detail: String },
+    /// The AC analysis failed at one frequency (no time is involved).
+    #[error("AC analysis at {f_hz} Hz: {detail}")]
+    AcFailed { f_hz: f64, detail: String },
     #[error("{0}")]
     Unsupported(String),
 }

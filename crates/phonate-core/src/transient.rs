@@ -141,7 +141,7 @@ impl Transient {
         let m = n - 1;
         let sym = SymbolicSparseColMatRef::new_checked(m, m, &circuit.col_ptr, None, &circuit.row_idx);
         let symbolic = splu::factorize_symbolic_lu(sym, Default::default())
-            .map_err(|e| SimError::Singular { t_s: 0.0, node: "-".into(), unknown: "-".into(), detail: format!("{e:?}") })?;
+            .map_err(|e| SimError::Singular { t_s: 0.0, detail: format!("the sparsity pattern could not be factored ({e:?})") })?;
         let factor_mem = MemBuffer::new(symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()));
         let solve_mem = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         let dt = 1.0 / circuit.settings.sample_rate_hz;
@@ -337,7 +337,7 @@ impl Transient {
         self.symbolic
             .factorize_numeric_lu(num, a, Par::Seq, MemStack::new(&mut self.factor_mem), Default::default())
             .map(|_| ())
-            .map_err(|e| SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: format!("{e:?}") })
+            .map_err(|e| SimError::Singular { t_s, detail: format!("{e:?}") })
     }
 
     /// Solves in place with the main (`general = false`) or general-path LU.
@@ -924,7 +924,7 @@ impl Transient {
     /// The error a user sees for a failure of the last Newton attempt.
     fn describe_failure(&self, f: Failure, t_s: f64) -> SimError {
         match f {
-            Failure::Singular => SimError::Singular { t_s, node: "-".into(), unknown: "-".into(), detail: "the Newton matrix could not be factored".into() },
+            Failure::Singular => SimError::Singular { t_s, detail: "the Newton matrix is singular".into() },
             Failure::NotFinite => self.check_finite(t_s).err().unwrap_or(SimError::Unsupported("non-finite state".into())),
             Failure::NotConverged { worst, ratio } => {
                 let (node, unknown) = self.circuit.describe(worst);
