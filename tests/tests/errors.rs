@@ -228,3 +228,12 @@ fn when_ac_response_overflows_expect_exit_one_naming_the_frequency_not_a_time() 
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("AC analysis at 1 Hz: the response is not finite"), "{err}");
 }
+
+#[test]
+fn when_out_names_an_existing_file_expect_exit_two_before_running() {
+    let file = scratch("out_is_file").join("f");
+    std::fs::write(&file, "").unwrap();
+    let (code, _, err) = cli(&["run", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", file.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is an existing file, not a directory"), "{err}");
+}

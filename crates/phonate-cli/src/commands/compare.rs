@@ -172,6 +172,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let sets = parse_sets(&a.sets)?;
     let vars = variants(a)?;
+    create_dir(&a.out)?;
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
     for v in &vars {
@@ -246,7 +247,6 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "graphs": graphs,
         "radiation_loads": loads,
     });
-    create_dir(&a.out)?;
     std::fs::write(a.out.join("compare.json"), serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| CliError::Failure(format!("cannot write compare.json: {e}")))?;
     let transfer: Vec<Curve> = vars.iter().zip(&results).map(|(v, r)| Curve { label: v.label.clone(), f_hz: r.0.f_hz.clone(), y_db: r.0.magnitude_db.clone() }).collect();
     let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();

@@ -235,6 +235,8 @@ pub fn run(a: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         egg_weight: a.egg_weight,
         ..FitConfig::default()
     };
+    // Before the fit, so a bad --out does not cost the annealing.
+    create_dir(&a.out)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(progress_total(&cfg));
         b.set_style(indicatif::ProgressStyle::with_template("fit {bar:40} {percent}% {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
@@ -254,7 +256,6 @@ pub fn run(a: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         b.finish_and_clear();
     }
 
-    create_dir(&a.out)?;
     let mut params = Map::new();
     for (k, v) in parameter_fields(&r) {
         params.insert(k.to_string(), json!(v));

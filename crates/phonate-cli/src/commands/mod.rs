@@ -119,6 +119,11 @@ pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
     Ok(phonate_core::Graph::load(&a.graph, &opts)?)
 }
 
+/// Creates the output directory. A path that names an existing file is the
+/// user's mistake (exit 2); anything else that fails is the system's (exit 1).
 pub fn create_dir(dir: &std::path::Path) -> Result<(), CliError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::BadInput(format!("--out {} is an existing file, not a directory", dir.display())));
+    }
     std::fs::create_dir_all(dir).map_err(|e| CliError::Failure(format!("cannot create {}: {e}", dir.display())))
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{load_graph, run, GraphArgs};
+use super::{create_dir, load_graph, run, GraphArgs};
 use crate::CliError;
 
 #[derive(Args, Debug)]
@@ -54,6 +54,7 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     if !has(None, "radiated_pressure") {
         return Err(missing("a `radiated_pressure` output (e.g. `lips.radiated_pressure`)"));
     }
+    create_dir(&a.out)?;
     let r = run::simulate(&g, true)?;
     run::write_outputs(&r, &a.out, run::summary_extra(&g, &r))?;
     let fs = r.sample_rate_hz;

@@ -215,6 +215,8 @@ pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Valu
 
 pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
+    // Before the run, so a bad --out does not cost a long simulation.
+    create_dir(&a.out)?;
     let r = simulate(&g, true)?;
     let s = write_outputs(&r, &a.out, summary_extra(&g, &r))?;
     let _ = writeln!(
