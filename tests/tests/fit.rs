@@ -239,3 +239,13 @@ fn when_bad_area_csv_expect_exit_two_naming_file_and_line() {
     let rows: String = (0..150).map(|i| format!("{},{}\n", i as f64 * 1e-4, 0.1 * (1.0 - (2.0 * PI * 100.0 * i as f64 * 1e-4).cos()))).collect();
     check_bad("short", &rows, &["two"]);
 }
+
+#[test]
+fn when_egg_weight_given_without_egg_expect_exit_two_not_ignored() {
+    let dir = scratch("fit_egg_weight");
+    let csv = dir.join("a.csv");
+    std::fs::write(&csv, "t_s,area_cm2\n0,0.1\n0.001,0.2\n").unwrap();
+    let (code, _, err) = cli(&["fit", "--area", csv.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "--egg-weight", "2"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--egg <EGG>"), "{err}");
+}

@@ -66,8 +66,8 @@ pub struct FitArgs {
     /// Threads (0 = one per core); the result does not depend on it.
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
-    /// Weight w of the EGG error in the objective e_area² + w e_egg².
-    #[arg(long, default_value_t = 1.0)]
+    /// Weight w of the EGG error in the objective e_area² + w e_egg² (needs --egg).
+    #[arg(long, default_value_t = 1.0, requires = "egg")]
     pub egg_weight: f64,
     /// Which model area the measured area is compared with.
     #[arg(long, value_enum, default_value_t = AreaKind::Projected)]
