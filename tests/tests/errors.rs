@@ -237,3 +237,14 @@ fn when_out_names_an_existing_file_expect_exit_two_before_running() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("is an existing file, not a directory"), "{err}");
 }
+
+#[test]
+fn when_time_options_given_to_a_command_that_runs_nothing_in_time_expect_exit_two() {
+    // ac and animate used to accept and ignore them.
+    let (code, _, err) = cli(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", scratch("ac_time").to_str().unwrap(), "--duration-s", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("ac does not use --duration-s"), "{err}");
+    let (code, _, err) = cli(&["animate", graph_path("ribbon_a.ron").to_str().unwrap(), "--out", scratch("animate_time").to_str().unwrap(), "--sample-rate-hz", "8000"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("animate does not use --sample-rate-hz"), "{err}");
+}

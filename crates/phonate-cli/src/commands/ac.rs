@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 
-use super::{create_dir, load_graph, GraphArgs};
+use super::{create_dir, load_graph, refuse_time_options, GraphArgs};
 use crate::CliError;
 use phonate_core::ac::{self, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -102,6 +102,7 @@ pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Resul
 }
 
 pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    refuse_time_options("ac", &a.graph, "it solves the circuit in frequency (set the grid with --f-max-hz and --df-hz)")?;
     let g = load_graph(&a.graph)?;
     let c = Circuit::build(&g)?;
     let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;

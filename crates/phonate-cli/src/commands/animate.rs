@@ -16,7 +16,7 @@ use phonate_glottogram::{displacement_grid_cm, glottograms, FoldDisplacement, Sa
 use phonate_nodes::glottis::ribbon::RibbonGlottisSpec;
 use phonate_plot::folds::{fold_gif, fold_png, FoldAnimation, Trace, TracePanel};
 
-use super::{create_dir, load_graph, GraphArgs};
+use super::{create_dir, load_graph, refuse_time_options, GraphArgs};
 use crate::output;
 use crate::CliError;
 
@@ -62,6 +62,7 @@ pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if a.frames_per_cycle.saturating_mul(a.cycles) > MAX_FRAMES {
         return Err(CliError::BadInput(format!("--frames-per-cycle {} × --cycles {} is more than {MAX_FRAMES} frames", a.frames_per_cycle, a.cycles)));
     }
+    refuse_time_options("animate", &a.graph, "it draws the kinematic model over --cycles cycles of its own f0")?;
     let g = load_graph(&a.graph)?;
     let ribbons: Vec<_> = g.nodes.iter().filter(|n| n.info.kind == "ribbon_glottis").collect();
     let node = match &a.node {

@@ -119,6 +119,16 @@ pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
     Ok(phonate_core::Graph::load(&a.graph, &opts)?)
 }
 
+/// Refuses --duration-s and --sample-rate-hz for a command that runs nothing
+/// in time, rather than ignoring them; `why` says what the command uses instead.
+pub fn refuse_time_options(command: &str, g: &GraphArgs, why: &str) -> Result<(), CliError> {
+    let given: Vec<&str> = [("--duration-s", g.duration_s.is_some()), ("--sample-rate-hz", g.sample_rate_hz.is_some())].iter().filter(|(_, on)| *on).map(|(n, _)| *n).collect();
+    if given.is_empty() {
+        return Ok(());
+    }
+    Err(CliError::BadInput(format!("{command} does not use {}: {why}", given.join(" or "))))
+}
+
 /// Creates the output directory. A path that names an existing file is the
 /// user's mistake (exit 2); anything else that fails is the system's (exit 1).
 pub fn create_dir(dir: &std::path::Path) -> Result<(), CliError> {
