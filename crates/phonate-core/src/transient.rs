@@ -804,11 +804,7 @@ impl Transient {
 
     /// One pass: NaN fails the comparison, so it is caught with divergence.
     fn finite_and_bounded(&self) -> bool {
-        let mut ok = true;
-        for (v, s) in self.x.iter().zip(&self.inv_scale) {
-            ok &= (v * s).abs() <= 1e12;
-        }
-        ok
+        bounded(&self.x, &self.inv_scale)
     }
 
     fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
@@ -1047,17 +1043,8 @@ impl Transient {
             // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇
             // kept, and −h_{n+1} is the next right-hand side before its sources.
             let a2 = 2.0 * alpha;
-            if self.circuit.is_linear() {
-                for (((h, r), x), c) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd) {
-                    *h = -(a2 * (c * x) + *h);
-                    *r = -*h;
-                }
-            } else {
-                for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(&self.q_nl) {
-                    *h = -(a2 * (qn + c * x) + *h);
-                    *r = -*h;
-                }
-            }
+            let q_nl = if self.circuit.is_linear() { None } else { Some(&self.q_nl[..]) };
+            trapezoidal_history(h, rhs, x, cd, q_nl, a2);
             for &(r, c, v) in &self.c_off {
                 h[r as usize] -= a2 * (v * x[c as usize]);
                 rhs[r as usize] = -h[r as usize];
@@ -1267,6 +1254,68 @@ impl LowRank {
             ports_only: false,
             snap: vec![0.0; 3 * n + 2 * c.nonlinear_positions.len()],
         })
+    }
+}
+
+/// Whether every |x_i·inv_scale_i| ≤ 1e12 (NaN fails). AVX2 runs the same
+/// operations four lanes wide.
+fn bounded(x: &[f64], inv_scale: &[f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { bounded_avx2(x, inv_scale) };
+    }
+    bounded_body(x, inv_scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn bounded_avx2(x: &[f64], inv_scale: &[f64]) -> bool {
+    bounded_body(x, inv_scale)
+}
+
+#[inline(always)]
+fn bounded_body(x: &[f64], inv_scale: &[f64]) -> bool {
+    let mut ok = true;
+    for (v, s) in x.iter().zip(inv_scale) {
+        ok &= (v * s).abs() <= 1e12;
+    }
+    ok
+}
+
+/// The trapezoidal history pass on the diagonal storage: h ← −(2α·(Q_nl +
+/// c·x) + h) and rhs = −h, per unknown (`q_nl` None for a linear graph).
+/// AVX2 runs the same operations four lanes wide: identical to the bit.
+fn trapezoidal_history(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { trapezoidal_history_avx2(h, rhs, x, cd, q_nl, a2) };
+    }
+    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn trapezoidal_history_avx2(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+}
+
+#[inline(always)]
+fn trapezoidal_history_body(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    match q_nl {
+        None => {
+            for (((h, r), x), c) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd) {
+                *h = -(a2 * (c * x) + *h);
+                *r = -*h;
+            }
+        }
+        Some(q_nl) => {
+            for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(q_nl) {
+                *h = -(a2 * (qn + c * x) + *h);
+                *r = -*h;
+            }
+        }
     }
 }
 
