@@ -114,6 +114,28 @@ fn when_time_step_halved_expect_f0_change_below_1_percent() {
 }
 
 #[test]
+fn when_two_mass_a_runs_at_16_to_32_khz_expect_the_voice_f0_of_the_fold_motion() {
+    // At these rates the glottal flow falls back almost to zero just after
+    // opening (tract loading), which once made the mean-crossing detector see
+    // two cycles per period and report no F0. The reference is independent:
+    // the autocorrelation F0 of the lower-edge area over the same half.
+    for fs in [16000.0, 22050.0, 32000.0] {
+        let g = load("two_mass_a.ron", &[], Some(0.5), Some(fs));
+        let r = run::simulate(&g, false).unwrap_or_else(|e| panic!("{fs}: {}", e.message()));
+        let v = run::voice_summary(&g, &r).expect("a glottis");
+        let ag1 = r.probe("ag1").expect("ag1 probe");
+        let steady = &ag1[ag1.len() / 2..];
+        let reference = phonate_glottogram::f0::f0_autocorrelation_hz(steady, fs, 60.0, 500.0).expect("the folds oscillate");
+        let f0 = num(&v, "f0_hz");
+        eprintln!("{fs} Hz: voice f0 {f0:.3}, area autocorrelation {reference:.3}");
+        // Two estimators of one period: the crossing mean and the parabolic
+        // autocorrelation peak agree to a small fraction of a sample (1 sample
+        // of a 108-sample period at 16 kHz is 0.9%); 0.2% allows for that.
+        assert!((f0 / reference - 1.0).abs() < 2e-3, "{fs}: {f0} vs {reference}");
+    }
+}
+
+#[test]
 fn when_parameters_at_range_corners_expect_a_result_or_a_clear_error_never_nan() {
     // Ps 0–30 cm H2O, Q 0.5–3, rest areas −0.05–0.5 cm² (the ranges).
     for ps in ["0.0", "30.0"] {

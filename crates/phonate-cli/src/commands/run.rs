@@ -182,7 +182,19 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         "peak_flow_cm3_s": num(Some(peak_flow)), "max_flow_declination": null, "phase_lag_deg": null,
         "steady_from_s": (flow_all.len() / 2) as f64 / fs,
     });
-    if let Some(p) = voice::periods(&flow, min_pp) {
+    // The vibratory period is the folds': taken from the glottal area where
+    // the glottis reports one. The flow carries the tract's ripple on top, and
+    // at some rates (two_mass_a at 16 to 32 kHz) it falls back almost to zero
+    // just after opening, which a mean-crossing detector counts as a second
+    // cycle. A flow-driven tract (a flow source) has only the flow.
+    let periods = match &area {
+        Some(a) => {
+            let peak_area = a.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            voice::periods(a, 0.05 * peak_area.abs() + 1e-6)
+        }
+        None => voice::periods(&flow, min_pp),
+    };
+    if let Some(p) = periods {
         let oq = match &area {
             Some(a) => voice::open_quotient(a, &p, 0.01),
             None => {
