@@ -32,6 +32,13 @@ fn expect_bad(name: &str, text: &str, pieces: &[&str]) {
     assert!(!err.contains("panicked"));
 }
 
+/// Runs phonate with `args`: it must exit with `code` and name `piece` on stderr.
+fn expect_exit(args: &[&str], code: i32, piece: &str) {
+    let (got, _, err) = cli(args);
+    assert_eq!(got, code, "{args:?}: {err}");
+    assert!(err.contains(piece), "{args:?}: expected `{piece}` in:\n{err}");
+}
+
 #[test]
 fn when_graph_is_valid_expect_exit_zero() {
     let (code, err) = check_text("good", GOOD);
@@ -186,65 +193,49 @@ fn when_area_table_is_ragged_or_column_ambiguous_expect_exit_two_naming_file_and
 
 #[test]
 fn when_set_value_has_wrong_type_expect_field_and_assignment_named() {
-    let (code, _, err) = cli(&["check", graph_path("two_mass_a.ron").to_str().unwrap(), "--set", "glottis.mass1_g=(1)"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("node `glottis`: field `mass1_g`: Expected float (after --set glottis.mass1_g=(1))"), "{err}");
+    let g = graph_path("two_mass_a.ron");
+    expect_exit(&["check", g.to_str().unwrap(), "--set", "glottis.mass1_g=(1)"], 2, "node `glottis`: field `mass1_g`: Expected float (after --set glottis.mass1_g=(1))");
     // A --set has no place in the file: the assignment is the location.
-    let (code, _, err) = cli(&["check", graph_path("two_mass_a.ron").to_str().unwrap(), "--set", "glottis.q=1"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("error: --set glottis.q=1: node `glottis`: field `q`: "), "{err}");
+    expect_exit(&["check", g.to_str().unwrap(), "--set", "glottis.q=1"], 2, "error: --set glottis.q=1: node `glottis`: field `q`: ");
 }
 
 #[test]
 fn when_ac_grid_is_too_fine_expect_exit_two_not_an_allocation_abort() {
     // 1e12 Hz in steps of 1 mHz is 1e15 frequencies: once an abort (exit 134).
-    let (code, _, err) = cli(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", scratch("ac_grid").to_str().unwrap(), "--f-max-hz", "1e12", "--df-hz", "1e-3"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("1e15 frequencies, more than 1000000"), "{err}");
+    let out = scratch("ac_grid");
+    expect_exit(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", out.to_str().unwrap(), "--f-max-hz", "1e12", "--df-hz", "1e-3"], 2, "1e15 frequencies, more than 1000000");
 }
 
 #[test]
 fn when_plot_or_animate_options_are_out_of_range_expect_exit_two_before_any_run() {
-    let g = graph_path("vowel_a_tract.ron");
+    let (g, r) = (graph_path("vowel_a_tract.ron"), graph_path("ribbon_a.ron"));
     let dir = scratch("view_options");
+    let (g, r, dir) = (g.to_str().unwrap(), r.to_str().unwrap(), dir.to_str().unwrap());
     // A window longer than the 0.5 s run was silently shortened to the run.
-    let (code, _, err) = cli(&["plot", g.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--window-ms", "600"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--window-ms 600 is 26460 samples; it must be 2 to 22050 (the run is 500 ms at 44100 Hz)"), "{err}");
+    expect_exit(&["plot", g, "--out", dir, "--window-ms", "600"], 2, "--window-ms 600 is 26460 samples; it must be 2 to 22050 (the run is 500 ms at 44100 Hz)");
     // Frames and image sizes that once ran unbounded or aborted allocating.
-    let r = graph_path("ribbon_a.ron");
-    let (code, _, err) = cli(&["animate", r.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--frames-per-cycle", "1000000"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("more than 10000 frames"), "{err}");
-    let (code, _, err) = cli(&["animate", r.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--width", "100000"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("must be 200 to 8192 pixels, got 100000 x 600"), "{err}");
+    expect_exit(&["animate", r, "--out", dir, "--frames-per-cycle", "1000000"], 2, "more than 10000 frames");
+    expect_exit(&["animate", r, "--out", dir, "--width", "100000"], 2, "must be 200 to 8192 pixels, got 100000 x 600");
 }
 
 #[test]
 fn when_ac_response_overflows_expect_exit_one_naming_the_frequency_not_a_time() {
     // A last section (and so a lip area) of 1e308 cm² takes the response out of floating-point range.
-    let (code, _, err) = cli(&["ac", graph_path("uniform_tube.ron").to_str().unwrap(), "--out", scratch("ac_overflow").to_str().unwrap(), "--set", "tract.areas_cm2=[5.0, 1e308]"]);
-    assert_eq!(code, 1, "{err}");
-    assert!(err.contains("AC analysis at 1 Hz: the response is not finite"), "{err}");
+    let out = scratch("ac_overflow");
+    expect_exit(&["ac", graph_path("uniform_tube.ron").to_str().unwrap(), "--out", out.to_str().unwrap(), "--set", "tract.areas_cm2=[5.0, 1e308]"], 1, "AC analysis at 1 Hz: the response is not finite");
 }
 
 #[test]
 fn when_out_names_an_existing_file_expect_exit_two_before_running() {
     let file = scratch("out_is_file").join("f");
     std::fs::write(&file, "").unwrap();
-    let (code, _, err) = cli(&["run", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", file.to_str().unwrap()]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("is an existing file, not a directory"), "{err}");
+    expect_exit(&["run", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", file.to_str().unwrap()], 2, "is an existing file, not a directory");
 }
 
 #[test]
 fn when_time_options_given_to_a_command_that_runs_nothing_in_time_expect_exit_two() {
     // ac and animate used to accept and ignore them.
-    let (code, _, err) = cli(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", scratch("ac_time").to_str().unwrap(), "--duration-s", "1"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("ac does not use --duration-s"), "{err}");
-    let (code, _, err) = cli(&["animate", graph_path("ribbon_a.ron").to_str().unwrap(), "--out", scratch("animate_time").to_str().unwrap(), "--sample-rate-hz", "8000"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("animate does not use --sample-rate-hz"), "{err}");
+    let (ac_out, animate_out) = (scratch("ac_time"), scratch("animate_time"));
+    expect_exit(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", ac_out.to_str().unwrap(), "--duration-s", "1"], 2, "ac does not use --duration-s");
+    expect_exit(&["animate", graph_path("ribbon_a.ron").to_str().unwrap(), "--out", animate_out.to_str().unwrap(), "--sample-rate-hz", "8000"], 2, "animate does not use --sample-rate-hz");
 }

@@ -663,19 +663,18 @@ impl Graph {
                 continue;
             }
             let mut stand_in = adjacent[i].clone();
-            let mut any = false;
             for junction in &junctions {
+                let next_to_failed = junction.iter().any(|q| matches!(q, PortRef::Port { node, .. } if *node != i && failed[*node]));
                 for p in junction {
-                    let PortRef::Port { node, port } = p else { continue };
-                    let next_to_failed = junction.iter().any(|q| matches!(q, PortRef::Port { node: qn, .. } if qn != node && failed[*qn]));
-                    if *node == i && stand_in[*port].is_none() && next_to_failed {
-                        stand_in[*port] = Some(1.0);
-                        any = true;
+                    if let PortRef::Port { node, port } = p {
+                        if *node == i && next_to_failed && stand_in[*port].is_none() {
+                            stand_in[*port] = Some(1.0);
+                        }
                     }
                 }
             }
             let ctx = BuildCtx { constants: &constants, base_dir, sample_rate_hz: solver.sample_rate_hz, node_name: &raw.nodes[i].name, adjacent_area_cm2: &stand_in };
-            if any && spec.build(&ctx).is_ok() {
+            if stand_in != adjacent[i] && spec.build(&ctx).is_ok() {
                 build_problems[i].clear();
             }
         }
