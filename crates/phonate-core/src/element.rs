@@ -57,6 +57,8 @@ pub enum Quantity {
     Displacement,
     /// Velocity, cm/s.
     Velocity,
+    /// Volume (a wall's volume displacement), cm³.
+    Volume,
 }
 
 impl Quantity {
@@ -68,6 +70,8 @@ impl Quantity {
             Quantity::FlowRate => 1e6,
             Quantity::Displacement => 1e-2,
             Quantity::Velocity => 1e1,
+            // A wall patch moves ~1e-3 cm³ at F1 (U_w of a few cm³/s).
+            Quantity::Volume => 1e-3,
         }
     }
     pub fn unit(self) -> &'static str {
@@ -77,6 +81,7 @@ impl Quantity {
             Quantity::FlowRate => "cm3_s2",
             Quantity::Displacement => "cm",
             Quantity::Velocity => "cm_s",
+            Quantity::Volume => "cm3",
         }
     }
 }

@@ -2,6 +2,11 @@
 //! shunt C, G and yielding-wall R_w-L_w-C_w branches from junctions to the
 //! atmosphere (Childers Fig. A10.26/A10.27; Flanagan 1972 §3.8). Tube sections
 //! and area-function tracts both expand into one of these.
+//!
+//! The wall's unknowns are its flow U_w and its volume displacement ξ_w
+//! (dξ_w/dt = U_w), with the stiffness as an elastance E_w = 1/C_w: a wall of
+//! zero stiffness keeps the same unknowns and entries with E_w = 0, so the
+//! matrix pattern never depends on a value.
 
 use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View, AcOutput, Complex};
 
@@ -14,13 +19,13 @@ pub struct SeriesBranch {
     pub l: f64,
 }
 
-/// A yielding-wall branch to the atmosphere: p = R_w·U_w + L_w·dU_w/dt + v_w,
-/// C_w·dv_w/dt = U_w; `c_w = None` is a wall without stiffness (k = 0).
+/// A yielding-wall branch to the atmosphere: p = R_w·U_w + L_w·dU_w/dt + E_w·ξ_w,
+/// dξ_w/dt = U_w; E_w = 1/C_w (dyn/cm⁵) is 0 for a wall without stiffness.
 #[derive(Clone, Debug)]
 pub struct WallBranch {
     pub r: f64,
     pub l: f64,
-    pub c: Option<f64>,
+    pub elastance: f64,
 }
 
 /// Shunt elements at one ladder node.
@@ -50,13 +55,13 @@ struct SeriesHandles {
 
 struct WallHandles {
     u: Unknown,
-    v: Option<Unknown>,
+    xi: Unknown,
     e_p_u: Entry,
     e_u_p: Entry,
     e_uu: Entry,
-    e_u_v: Option<Entry>,
-    e_v_u: Option<Entry>,
-    e_vv: Option<Entry>,
+    e_u_xi: Entry,
+    e_xi_u: Entry,
+    e_xi_xi: Entry,
 }
 
 /// The runtime ladder.
@@ -91,18 +96,18 @@ impl Element for Ladder {
         for (i, sh) in self.spec.shunts.iter().enumerate() {
             let p = self.nodes[i];
             self.shunt_diag.push(s.entry(p, p));
-            let w = sh.wall.as_ref().map(|w| {
+            let w = sh.wall.as_ref().map(|_| {
                 let u = s.unknown(format!("u_wall[{i}]"), Quantity::Flow);
-                let v = w.c.map(|_| s.unknown(format!("p_wall[{i}]"), Quantity::Pressure));
+                let xi = s.unknown(format!("xi_wall[{i}]"), Quantity::Volume);
                 WallHandles {
                     u,
-                    v,
+                    xi,
                     e_p_u: s.entry(p, u),
                     e_u_p: s.entry(u, p),
                     e_uu: s.entry(u, u),
-                    e_u_v: v.map(|v| s.entry(u, v)),
-                    e_v_u: v.map(|v| s.entry(v, u)),
-                    e_vv: v.map(|v| s.entry(v, v)),
+                    e_u_xi: s.entry(u, xi),
+                    e_xi_u: s.entry(xi, u),
+                    e_xi_xi: s.entry(xi, xi),
                 }
             });
             self.walls.push(w);
@@ -123,16 +128,14 @@ impl Element for Ladder {
             s.g(self.shunt_diag[i], sh.g);
             s.c(self.shunt_diag[i], sh.c);
             if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
-                // Wall row: R_w·U_w + L_w·dU_w/dt + v_w − p = 0; compliance row: C_w·dv_w/dt − U_w = 0.
+                // Wall row: R_w·U_w + L_w·dU_w/dt + E_w·ξ_w − p = 0; displacement row: dξ_w/dt − U_w = 0.
                 s.g(h.e_p_u, 1.0);
                 s.g(h.e_u_p, -1.0);
                 s.g(h.e_uu, w.r);
                 s.c(h.e_uu, w.l);
-                if let (Some(cw), Some(e_uv), Some(e_vu), Some(e_vv)) = (w.c, h.e_u_v, h.e_v_u, h.e_vv) {
-                    s.g(e_uv, 1.0);
-                    s.g(e_vu, -1.0);
-                    s.c(e_vv, cw);
-                }
+                s.g(h.e_u_xi, w.elastance);
+                s.g(h.e_xi_u, -1.0);
+                s.c(h.e_xi_xi, 1.0);
             }
         }
     }
@@ -172,10 +175,7 @@ impl Element for Ladder {
         for (i, sh) in self.spec.shunts.iter().enumerate() {
             e += 0.5 * sh.c * v.x(self.nodes[i]).powi(2);
             if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
-                e += 0.5 * w.l * v.x(h.u).powi(2);
-                if let (Some(cw), Some(vu)) = (w.c, h.v) {
-                    e += 0.5 * cw * v.x(vu).powi(2);
-                }
+                e += 0.5 * w.l * v.x(h.u).powi(2) + 0.5 * w.elastance * v.x(h.xi).powi(2);
             }
         }
         e
@@ -204,13 +204,13 @@ impl Element for Ladder {
             if let Some(wall) = &sh.wall {
                 let m1 = w.internal("w");
                 w.resistor(&p, &m1, wall.r);
-                match wall.c {
-                    Some(cw) => {
-                        let m2 = w.internal("w");
-                        w.inductor(&m1, &m2, wall.l);
-                        w.capacitor(&m2, "0", cw);
-                    }
-                    None => w.inductor(&m1, "0", wall.l),
+                // SPICE has no zero elastance: a wall without stiffness is R-L to ground.
+                if wall.elastance > 0.0 {
+                    let m2 = w.internal("w");
+                    w.inductor(&m1, &m2, wall.l);
+                    w.capacitor(&m2, "0", 1.0 / wall.elastance);
+                } else {
+                    w.inductor(&m1, "0", wall.l);
                 }
             }
         }

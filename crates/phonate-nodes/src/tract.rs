@@ -48,7 +48,7 @@ pub enum SectionTopology {
 pub struct WallSpec {
     pub mass_g_cm2: f64,
     pub resistance_dyn_s_cm3: f64,
-    /// 0 means no stiffness (no compliance in the wall branch).
+    /// 0 means no stiffness (the wall branch keeps its entries with zero elastance).
     #[serde(default)]
     pub stiffness_dyn_cm3: f64,
 }
@@ -114,7 +114,7 @@ fn wall_branch(w: &WallSpec, wall_area_cm2: f64) -> WallBranch {
     WallBranch {
         r: w.resistance_dyn_s_cm3 / wall_area_cm2,
         l: w.mass_g_cm2 / wall_area_cm2,
-        c: if w.stiffness_dyn_cm3 > 0.0 { Some(wall_area_cm2 / w.stiffness_dyn_cm3) } else { None },
+        elastance: w.stiffness_dyn_cm3 / wall_area_cm2,
     }
 }
 
