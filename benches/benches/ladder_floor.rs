@@ -1,6 +1,6 @@
 //! The floor reference: a hand-written trapezoidal sweep of the same 44-section
 //! /ɑ/ tract as `graphs/vowel_a_tract.ron` (Π sections, viscous and thermal
-//! losses, yielding walls, Flanagan radiation, the same Rosenberg source).
+//! losses, yielding walls with stiffness, Flanagan radiation, the same Rosenberg source).
 //! Every branch is a Norton companion; the constant tridiagonal nodal matrix is
 //! eliminated once and each step is one forward and one backward sweep — close
 //! to the least work a tube of N sections needs. The bench first checks that it
@@ -23,14 +23,16 @@ struct Ladder {
     k_s: Vec<f64>,
     i_s: Vec<f64>,
     v_s: Vec<f64>,
-    // Shunts at nodes 0..=n: capacitor, conductance, wall (series R-L to ground).
+    // Shunts at nodes 0..=n: capacitor, conductance, wall (series R-L-C to ground).
     gc: Vec<f64>,
     ic: Vec<f64>,
     vc: Vec<f64>,
     gw: Vec<f64>,
     aw: Vec<f64>,
     kw: Vec<f64>,
+    qcw: Vec<f64>,
     iw: Vec<f64>,
+    qw: Vec<f64>,
     // Radiation: R_r parallel L_r at node n.
     r_rad: f64,
     gl: f64,
@@ -51,11 +53,20 @@ fn rl(r: f64, l: f64, dt: f64) -> (f64, f64) {
     (1.0 / a, (2.0 * l / dt - r) / a)
 }
 
+/// Series R-L-C (elastance E = 1/C, charge q) trapezoidal companion:
+/// i_n = g·v_n + h, g = 1/(2L/dt + R + E·dt/2),
+/// h = g·(v_{n−1} + (2L/dt − R − E·dt/2)·i_{n−1} − 2E·q_{n−1}); returns (g, a, qc)
+/// with h = g·v_{n−1} + a·i_{n−1} + qc·q_{n−1}.
+fn rlc(r: f64, l: f64, e: f64, dt: f64) -> (f64, f64, f64) {
+    let g = 1.0 / (2.0 * l / dt + r + 0.5 * e * dt);
+    (g, g * (2.0 * l / dt - r - 0.5 * e * dt), -2.0 * g * e)
+}
+
 impl Ladder {
     fn new(k: &PhysicalConstants, dt: f64) -> Ladder {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
         let (lengths, areas) = read_area_file(&root.join("data/story1996_letalker_44sections.csv"), Some("aa"), None).unwrap();
-        let losses = Losses { viscous: true, thermal: true, wall: Some(WallSpec { mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0, stiffness_dyn_cm3: 0.0 }), loss_frequency_hz: 1000.0, shape_factor: 1.0 };
+        let losses = Losses { viscous: true, thermal: true, wall: Some(WallSpec { mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1060.0, stiffness_dyn_cm3: 33300.0 }), loss_frequency_hz: 1000.0, shape_factor: 1.0 };
         let spec = build_ladder(k, &losses, SectionTopology::Pi, &lengths, &areas);
         let n = spec.series.len();
         let (r_rad, l_rad) = flanagan_values(k, areas[n - 1]);
@@ -73,7 +84,9 @@ impl Ladder {
             gw: vec![0.0; n + 1],
             aw: vec![0.0; n + 1],
             kw: vec![0.0; n + 1],
+            qcw: vec![0.0; n + 1],
             iw: vec![0.0; n + 1],
+            qw: vec![0.0; n + 1],
             r_rad,
             gl: dt / (2.0 * l_rad),
             il: 0.0,
@@ -98,10 +111,11 @@ impl Ladder {
             lad.gc[j] = 2.0 * sh.c / dt;
             diag[j] += lad.gc[j] + sh.g;
             let wall = sh.wall.as_ref().unwrap();
-            let (g, a) = rl(wall.r, wall.l, dt);
+            let (g, a, qc) = rlc(wall.r, wall.l, wall.elastance, dt);
             lad.gw[j] = g;
             lad.aw[j] = a;
             lad.kw[j] = g;
+            lad.qcw[j] = qc;
             diag[j] += g;
         }
         diag[n] += 1.0 / r_rad + lad.gl;
@@ -129,7 +143,7 @@ impl Ladder {
         for j in 0..=n {
             // Capacitor: i = gc·v + hc, hc = −gc·v_prev − i_prev; wall: i = gw·v + hw.
             let hc = -self.gc[j] * self.vc[j] - self.ic[j];
-            let hw = self.kw[j] * self.vc[j] + self.aw[j] * self.iw[j];
+            let hw = self.kw[j] * self.vc[j] + self.aw[j] * self.iw[j] + self.qcw[j] * self.qw[j];
             self.b[j] = -hc - hw;
         }
         for k in 0..n {
@@ -153,8 +167,10 @@ impl Ladder {
             let v = self.p[j];
             let hc = -self.gc[j] * self.vc[j] - self.ic[j];
             self.ic[j] = self.gc[j] * v + hc;
-            let hw = self.kw[j] * self.vc[j] + self.aw[j] * self.iw[j];
+            let hw = self.kw[j] * self.vc[j] + self.aw[j] * self.iw[j] + self.qcw[j] * self.qw[j];
+            let i_prev = self.iw[j];
             self.iw[j] = self.gw[j] * v + hw;
+            self.qw[j] += 0.5 * self.dt * (self.iw[j] + i_prev);
         }
         for k in 0..n {
             let v = self.p[k] - self.p[k + 1];

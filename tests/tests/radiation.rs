@@ -336,9 +336,15 @@ fn when_swapping_the_lips_kind_expect_one_entry_per_kind_and_the_piston_deviatio
     // The exact load against itself: zero up to rounding (1e-12 of ρc/A).
     let d = g[2]["radiation_loads"][0]["rms_deviation_from_baffled_piston"].as_f64().unwrap();
     assert!(d < 1e-12, "{d}");
-    // The swapped Flanagan run is the vowel_a_flanagan graph: the same formants.
+    // The swapped Flanagan run is the vowel_a_flanagan graph: the same formants
+    // as that graph's own `compare` entry (same grid, so to rounding).
     let f1 = g[0]["resonances"][0]["f_hz"].as_f64().unwrap();
-    assert!((f1 - 828.41).abs() < 0.1, "{f1}");
+    let own = scratch("radiation-swap-own");
+    let (code, out, err) = cli(&["compare", r.join("graphs/vowel_a_flanagan.ron").to_str().unwrap(), "--transient-s", "0.05", "--out", own.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let j_own: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(own.join("compare.json")).unwrap()).unwrap();
+    let f1_own = j_own["graphs"][0]["resonances"][0]["f_hz"].as_f64().unwrap();
+    assert!((f1 - f1_own).abs() < 1e-9 * f1_own, "{f1} vs {f1_own}");
 }
 
 #[test]
