@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 
 use phonate_tests::{cli, repo_root, scratch};
 
-use phonate_glottogram::fit::{fit_ribbon, FitConfig, Waveform, Xoshiro256};
+use phonate_glottogram::fit::{fit_ribbon, FitConfig, Waveform};
 use phonate_glottogram::{glottograms, ContactCorrection, EggParams, Grid, RibbonParams, Sampling};
+use phonate_rng::Xoshiro256;
 
 /// One synthetic recording: a ribbon (the default 40 × 20 grid and contact
 /// correction of the node) sampled at 10 kHz for `cycles` cycles, with white
