@@ -1,43 +1,14 @@
-//! No allocation in the per-step loop: a counting global allocator around
-//! `Transient::step` on a linear and a nonlinear graph.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! No allocation in the per-step loop: the testkit's counting global allocator
+//! around `Transient::step` on linear, nonlinear and self-oscillating graphs.
 
 use phonate_core::circuit::Circuit;
 use phonate_core::transient::Transient;
 use phonate_tests::*;
+use phonate_testkit::counting::allocations_on_this_thread;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the thread under test counts: the test harness's own threads allocate too.
-    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(|c| c.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+// The testkit's per-thread counter: the harness's own threads allocate too, and
+// only the thread under test is counted.
+phonate_testkit::install_counting_allocator!();
 
 fn allocations_in_steps(g: &phonate_core::Graph, fast: bool) -> usize {
     let mut c = Circuit::build(g).unwrap();
@@ -47,17 +18,19 @@ fn allocations_in_steps(g: &phonate_core::Graph, fast: bool) -> usize {
     for _ in 0..10 {
         t.step().unwrap();
     }
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
+    let before = allocations_on_this_thread();
     for _ in 0..4000 {
         t.step().unwrap();
     }
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    allocations_on_this_thread() - before
 }
 
 #[test]
 fn when_stepping_linear_and_nonlinear_graphs_expect_no_allocation() {
+    // The counter sees allocations, so the zeros below are not a missing allocator.
+    let before = allocations_on_this_thread();
+    std::hint::black_box(Vec::<u8>::with_capacity(16));
+    assert!(allocations_on_this_thread() > before, "the counting allocator is not installed");
     let linear = load_graph("vowel_a_tract.ron", &[]);
     assert_eq!(allocations_in_steps(&linear, true), 0);
     let nonlinear = graph_from_text(

@@ -7,6 +7,7 @@ use phonate_core::element::{OutputKind, View};
 use phonate_core::harness::{load_element, unknown_scales, StampBuffers};
 use phonate_core::transient::Transient;
 use phonate_core::{NodeInfo, NodeSpec};
+use phonate_rng::Xoshiro256;
 
 use crate::harness::{harness, parse_example, Drive, Harness};
 use crate::{Check, Config, ConformanceError, Outcome};
@@ -15,23 +16,6 @@ type CheckResult = Result<Outcome, ConformanceError>;
 
 fn fail(info: &NodeInfo, check: Check, detail: impl Into<String>) -> ConformanceError {
     ConformanceError::new(info.kind, check, detail)
-}
-
-/// A small deterministic generator (SplitMix64), so the checks need no dependency.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [−1, 1).
-    fn symmetric(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
 }
 
 fn ron_text(info: &NodeInfo, spec: &dyn NodeSpec, what: &str) -> Result<String, ConformanceError> {
@@ -132,7 +116,7 @@ pub fn check_jacobian(info: &NodeInfo, cfg: &Config) -> CheckResult {
     };
     let dut = circuit.element_index("dut").expect("the harness names the node under test `dut`");
     let scales = unknown_scales(&circuit);
-    let mut rng = SplitMix(cfg.seed);
+    let mut rng = Xoshiro256::seed_from_u64(cfg.seed);
     let mut worst = (0.0f64, String::new());
     for (t_s, base) in &snapshots {
         let x: Vec<f64> = base.iter().enumerate().map(|(i, v)| if i == 0 { 0.0 } else { v + 0.05 * scales[i] * rng.symmetric() }).collect();
