@@ -11,7 +11,8 @@ const HELP: &str = "\
 cargo xtask <task>
 
   ci       tidy, then .ci/run (installs ngspice if missing, then cargo test --release --workspace)
-  tidy     repository rules: no ignored tests, every graph named by a test, //! header lines, docs/nodes.md fresh
+  tidy     repository rules: no ignored tests, every graph named by a test, //! header lines, docs/nodes.md fresh,
+           crates/*/src files <= 700 lines and functions <= 120 lines (or a `// One piece:` comment saying why)
   docs     regenerate docs/nodes.md from the node registry (= phonate nodes --markdown)
   golden   refresh tests/golden/*.json (probe RMS, AC resonances, voice measures of every graph in graphs/)
   figures  regenerate docs/figures/*_ac.png (AC response of every graph in graphs/)
@@ -19,7 +20,9 @@ cargo xtask <task>
 ";
 
 fn tidy() -> Result<()> {
-    let problems = xtask::tidy::check(&xtask::repo_root());
+    let root = xtask::repo_root();
+    let mut problems = xtask::tidy::check(&root);
+    problems.extend(xtask::tidy::size_limits(&root).iter().map(|v| v.to_string()));
     if problems.is_empty() {
         println!("tidy: ok");
         return Ok(());
