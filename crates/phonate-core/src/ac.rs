@@ -7,14 +7,12 @@
 //! shorts, flow sources opens), and nonlinear elements are linearized at rest.
 
 use faer::c64;
-use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::lu as splu;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par};
 
 use crate::circuit::Circuit;
 use crate::element::{AcOutput, AcStamp, Complex, LinearStamp, Load, Unknown};
 use crate::error::SimError;
+use crate::transient::linear_solver::SparseLu;
 
 /// Where the unit source goes and what is measured.
 #[derive(Clone, Debug)]
@@ -38,7 +36,6 @@ pub fn input_port(circuit: &Circuit, element: usize) -> Unknown {
 pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<Complex>, SimError> {
     let n = circuit.unknowns.len();
     let nnz = circuit.nnz();
-    let m = n - 1;
     let mut g = vec![0.0; nnz + 1];
     let mut c = vec![0.0; nnz + 1];
     for (i, el) in circuit.elements.iter().enumerate() {
@@ -68,14 +65,12 @@ pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<
     if input.is_ground() {
         return Err(SimError::Unsupported("the AC input port is connected to ground".into()));
     }
-    let sym = SymbolicSparseColMatRef::new_checked(m, m, &circuit.col_ptr, None, &circuit.row_idx);
-    let symbolic = splu::factorize_symbolic_lu(sym, Default::default())
+    // The same symbolic analysis as the transient's, on complex values.
+    let mut lu = SparseLu::<c64>::new(&circuit.col_ptr, &circuit.row_idx)
         .map_err(|e| SimError::AcFailed { f_hz: 0.0, detail: format!("the sparsity pattern could not be factored ({e:?})") })?;
     let mut numeric = splu::NumericLu::<usize, c64>::new();
-    let mut fmem = MemBuffer::new(symbolic.factorize_numeric_lu_scratch::<c64>(Par::Seq, Default::default()));
-    let mut smem = MemBuffer::new(symbolic.solve_in_place_scratch::<c64>(1, Par::Seq));
     let mut vals = vec![c64::new(0.0, 0.0); nnz + 1];
-    let mut x = vec![c64::new(0.0, 0.0); m];
+    let mut x = vec![c64::new(0.0, 0.0); n - 1];
     let mut terms = Vec::new();
     let mut out = Vec::with_capacity(f_hz.len());
     for &f in f_hz {
@@ -91,14 +86,11 @@ pub fn transfer(circuit: &Circuit, ports: &AcPorts, f_hz: &[f64]) -> Result<Vec<
         for &k in &decouple {
             vals[k] = c64::new(1.0, 0.0);
         }
-        let a = SparseColMatRef::new(sym, &vals[..nnz]);
-        symbolic
-            .factorize_numeric_lu(&mut numeric, a, Par::Seq, MemStack::new(&mut fmem), Default::default())
+        lu.factor(&mut numeric, &circuit.col_ptr, &circuit.row_idx, &vals[..nnz])
             .map_err(|e| SimError::AcFailed { f_hz: f, detail: format!("the matrix is singular ({e:?})") })?;
         x.iter_mut().for_each(|v| *v = c64::new(0.0, 0.0));
         x[input.index() - 1] = c64::new(1.0, 0.0);
-        let lu = splu::LuRef::new_unchecked(&symbolic, &numeric);
-        lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(&mut x, m, 1), Par::Seq, MemStack::new(&mut smem));
+        lu.solve(&numeric, &mut x);
         terms.clear();
         let ok = circuit.elements[ports.output_element].ac_output(ports.output, &mut AcOutput { omega, terms: &mut terms });
         if !ok {

@@ -63,7 +63,8 @@ impl fmt::Display for LoadError {
 
 impl std::error::Error for LoadError {}
 
-/// A failure while running a simulation (exit code 1).
+/// A failure while running a simulation (exit code 1), or, for
+/// [`SimError::Unsupported`] alone, a request the circuit cannot serve.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
     #[error("non-finite value {value} in unknown `{unknown}` of node `{node}` at t = {t_s:.6} s")]
@@ -78,6 +79,9 @@ pub enum SimError {
     /// The AC analysis failed at one frequency (no time is involved).
     #[error("AC analysis at {f_hz} Hz: {detail}")]
     AcFailed { f_hz: f64, detail: String },
+    /// Bad input found when the analysis is set up (exit code 2): an AC-only
+    /// node in a transient run, an AC port on ground, an output with no AC
+    /// form. The solver never reports a failure while running this way.
     #[error("{0}")]
     Unsupported(String),
 }

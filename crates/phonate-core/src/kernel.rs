@@ -8,8 +8,12 @@
 //! branches the same way, so a substitution is about log₂ m dependent steps
 //! instead of m. Where that order's diagonal pivots fail the check below,
 //! faer's own orders (COLAMD with partial pivoting) are used. In either order
-//! the factors of P·A·Q are recomputed here densely (the matrices of acoustic
-//! graphs have a few hundred unknowns, so this costs milliseconds once) and
+//! the factors of P·A·Q are recomputed here densely, O(m³) flops at every
+//! build (milliseconds for the few hundred unknowns of an acoustic graph; a
+//! rebuild reuses the buffers). The transient builds
+//! once per α for a linear graph, and for a nonlinear one at every new
+//! reference matrix A0 of its fast path: the first step, a new α, and every
+//! refresh after a failed Newton attempt (`transient/low_rank.rs`). The factors are
 //! stored by rows as flat arrays of their nonzeros, with both permutations
 //! folded into the row and column indices; rows fall into runs of equal length,
 //! each run one loop specialised to its length. A solve is then one pass over

@@ -1,0 +1,598 @@
+//! The low-rank fast path for nonlinear graphs: Newton in the k-dimensional
+//! space of the nonlinear ports, closed by delta-form steps by the Woodbury
+//! identity, so a step costs one sparse solve.
+//!
+//! A0 = G + αC + J_nl(x_ref) is factored at a reference point x_ref, and
+//! Z = A0⁻¹P_K precomputed: the responses to the k rows K of the nonlinear
+//! elements (the tract seen from the glottis as a source behind an
+//! impedance). Each step makes one sparse solve y = A0⁻¹(b − h), then runs
+//! Newton in the port space on the few unknowns C the nonlinear elements
+//! read (`newton_reduced_with`) to √rtol, or, while A0 is unchanged, starts
+//! from port coordinates extrapolated from the last two steps (`newton_fast`),
+//! and finishes with delta-form steps J⁻¹R by the Woodbury identity to rtol
+//! (`refine_ports_with`). Every iterate is x = y − Z'·u (Z' = A0⁻¹P_K',
+//! K' ⊇ K every row the nonlinear elements touch, their linear entries' rows
+//! as well), which satisfies every row outside K' up to rounding, so R is
+//! computed on K' alone, the iterate is built only on the unknowns those rows
+//! read, and a step changes u only. That step is the one the general path
+//! would accept (its convergence test is implied by a bound on u's change),
+//! and it restores the digits the port-space form loses when J_nl is large
+//! (a closing glottis). Linear terms of a nonlinear element (KCL ±U, the
+//! kinematics dx/dt = v) are declared as linear entries, so K holds only the
+//! truly nonlinear rows (3 for two masses).
+//!
+//! A0 is refactored, and the compiled kernel's factors recomputed densely
+//! (O(m³) flops), at the first step, at every new α (BDF2's second step), and
+//! at every refresh of the reference point: when a step's Newton fails (the
+//! k×k system is singular or does not converge), `solve_nonlinear` refreshes
+//! A0 at the last accepted point and retries once, then falls back to the
+//! general path. `Transient::low_rank_refreshes` counts the refreshes.
+
+use super::newton::Failure;
+use super::simd::y_minus_z_times;
+use super::Transient;
+use crate::circuit::Circuit;
+
+/// The precomputed part of the reduced (port-space) fast path.
+pub(super) struct LowRank {
+    /// Unknowns whose rows hold nonlinear entries (the set K).
+    rows: Vec<usize>,
+    /// Unknowns the nonlinear entries' columns name (the set C): the ports.
+    cols: Vec<usize>,
+    /// For each nonlinear value position: its row's index in `rows`, its column's in `cols`.
+    pos_row: Vec<usize>,
+    pos_ci: Vec<usize>,
+    /// Nonlinear Jacobian values at the reference point, per nonlinear position (J0).
+    j0: Vec<f64>,
+    /// The rows C of Z = A0⁻¹·P_K (the columns K of Z' below), row-major
+    /// |C| × k, for the port iterations.
+    zc: Vec<f64>,
+    /// The rows K' ⊇ K where the closing step computes the residual, each
+    /// row of K's index in them, Z' = A0⁻¹·P_K' (n × k'), its rows C
+    /// (|C| × k') and the residual on K'.
+    check_rows: Vec<usize>,
+    k_in_check: Vec<usize>,
+    z_check: Vec<f64>,
+    zc_check: Vec<f64>,
+    r_check: Vec<f64>,
+    /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k').
+    d_rows: Vec<usize>,
+    zd_check: Vec<f64>,
+    /// max_i |Z'_ij| / scale_i per column j of Z', for the convergence bound.
+    zmax: Vec<f64>,
+    /// The iterate's coordinates: x = y − Z'·u; those of the last two
+    /// accepted steps, and how many steps since A0 was factored.
+    u: Vec<f64>,
+    u_prev: Vec<f64>,
+    u_prev2: Vec<f64>,
+    u_history: usize,
+    /// y = A0⁻¹·(b − h), and v = A0⁻¹·R(x_p) on C (x_p, the predictor, is
+    /// `Transient::x` until the step ends).
+    y: Vec<f64>,
+    v_c: Vec<f64>,
+    /// g(x_p) and g̃(x_p) on K; G(x) on K; the port-space unknown σ.
+    gp: Vec<f64>,
+    gtp: Vec<f64>,
+    gt: Vec<f64>,
+    s: Vec<f64>,
+    /// Δ + v + Z·G on C (or any vector on C whose image E·a is wanted), and
+    /// Δ = x − x_p on C.
+    a_c: Vec<f64>,
+    d_c: Vec<f64>,
+    m: Vec<f64>,
+    w: Vec<f64>,
+    alpha: f64,
+    ready: bool,
+    /// Whether the nonlinear elements were checked to read only C and write
+    /// only K (then iterations touch C alone; else every unknown, every time).
+    checked: bool,
+    ports_only: bool,
+    snap: Vec<f64>,
+}
+
+impl LowRank {
+    /// Largest k for which the dense k×k solve beats a refactorization.
+    const MAX_RANK: usize = 64;
+
+    /// Whether A0 is factored for this α.
+    pub(super) fn is_ready_at(&self, alpha: f64) -> bool {
+        self.ready && self.alpha == alpha
+    }
+
+    /// Whether the last two steps ran on the current A0, so their port
+    /// coordinates can be extrapolated (`newton_fast`).
+    pub(super) fn can_warm_start(&self) -> bool {
+        self.u_history >= 2
+    }
+
+    /// Back to no reference point and no warm start (a reset run is
+    /// bit-identical to a fresh one).
+    pub(super) fn restart(&mut self) {
+        self.ready = false;
+        self.u_history = 0;
+    }
+
+    /// Builds M = I + E·Z and w = E·a (E = J_nl − J0 on the nonlinear
+    /// positions, a on C in `a_c`) and solves M·s = w into `w`; false when M
+    /// is singular.
+    fn solve_capacitance(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
+        // A constant k lets the compiler unroll the small loops (same arithmetic).
+        match self.rows.len() {
+            1 => self.solve_capacitance_k(positions, df, dq, alpha, 1),
+            2 => self.solve_capacitance_k(positions, df, dq, alpha, 2),
+            3 => self.solve_capacitance_k(positions, df, dq, alpha, 3),
+            4 => self.solve_capacitance_k(positions, df, dq, alpha, 4),
+            k => self.solve_capacitance_k(positions, df, dq, alpha, k),
+        }
+    }
+
+    #[inline(always)]
+    fn solve_capacitance_k(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
+        // Locals, so the stores below need not reload `self`'s pointers.
+        let (m, w, a_c, zc) = (&mut self.m[..k * k], &mut self.w[..k], &self.a_c[..], &self.zc[..]);
+        m.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..k {
+            m[i * k + i] = 1.0;
+        }
+        w.iter_mut().for_each(|v| *v = 0.0);
+        for (((&p, &j0), &i), &ci) in positions.iter().zip(&self.j0).zip(&self.pos_row).zip(&self.pos_ci) {
+            let p = p as usize;
+            let e = df[p] + alpha * dq[p] - j0;
+            if e == 0.0 {
+                continue;
+            }
+            w[i] += e * a_c[ci];
+            for (mij, z) in m[i * k..(i + 1) * k].iter_mut().zip(&zc[ci * k..(ci + 1) * k]) {
+                *mij += e * z;
+            }
+        }
+        dense_solve(m, w, k)
+    }
+
+    /// The fast path's buffers for circuit `c` (n unknowns), or None when it
+    /// has no nonlinear entries or too many rows K' for dense k×k solves.
+    pub(super) fn new(c: &Circuit, n: usize) -> Option<LowRank> {
+        if c.nonlinear_positions.is_empty() {
+            return None;
+        }
+        let rc = |p: &u32| c.value_rc[*p as usize];
+        let mut rows: Vec<usize> = c.nonlinear_positions.iter().map(|p| rc(p).0 as usize).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        let mut cols: Vec<usize> = c.nonlinear_positions.iter().map(|p| rc(p).1 as usize).collect();
+        cols.sort_unstable();
+        cols.dedup();
+        let mut check_rows: Vec<usize> = rows.iter().chain(&c.nonlinear_element_rows).copied().collect();
+        check_rows.sort_unstable();
+        check_rows.dedup();
+        let (k, nc, kr) = (rows.len(), cols.len(), check_rows.len());
+        if kr > Self::MAX_RANK {
+            return None;
+        }
+        let k_in_check = rows.iter().map(|r| check_rows.binary_search(r).unwrap()).collect();
+        let mut d_rows: Vec<usize> = c.value_rc.iter().filter(|(r, _)| check_rows.binary_search(&(*r as usize)).is_ok()).map(|&(_, col)| col as usize).chain(cols.iter().copied()).collect();
+        d_rows.sort_unstable();
+        d_rows.dedup();
+        let nd = d_rows.len();
+        let pos_row = c.nonlinear_positions.iter().map(|p| rows.binary_search(&(rc(p).0 as usize)).unwrap()).collect();
+        let pos_ci = c.nonlinear_positions.iter().map(|p| cols.binary_search(&(rc(p).1 as usize)).unwrap()).collect();
+        Some(LowRank {
+            rows,
+            cols,
+            pos_row,
+            pos_ci,
+            j0: vec![0.0; c.nonlinear_positions.len()],
+            zc: vec![0.0; nc * k],
+            check_rows,
+            k_in_check,
+            z_check: vec![0.0; n * kr],
+            zc_check: vec![0.0; nc * kr],
+            r_check: vec![0.0; kr],
+            d_rows,
+            zd_check: vec![0.0; nd * kr],
+            zmax: vec![0.0; kr],
+            u: vec![0.0; kr],
+            u_prev: vec![0.0; kr],
+            u_prev2: vec![0.0; kr],
+            u_history: 0,
+            y: vec![0.0; n],
+            v_c: vec![0.0; nc],
+            gp: vec![0.0; k],
+            gtp: vec![0.0; k],
+            gt: vec![0.0; k],
+            s: vec![0.0; k],
+            a_c: vec![0.0; nc],
+            d_c: vec![0.0; nc],
+            m: vec![0.0; k * k],
+            w: vec![0.0; k],
+            alpha: f64::NAN,
+            ready: false,
+            checked: false,
+            ports_only: false,
+            snap: vec![0.0; 3 * n + 2 * c.nonlinear_positions.len()],
+        })
+    }
+}
+
+impl Transient {
+    /// Factors A0 at the current iterate and precomputes Z' = A0⁻¹·P_K' (whose columns K are Z).
+    pub(super) fn prepare_low_rank(&mut self, alpha: f64) -> bool {
+        let Some(lr) = self.low_rank.as_mut() else { return false };
+        for k in 0..self.nnz {
+            self.jac[k] = self.jac_lin[k];
+        }
+        for (i, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            let p = p as usize;
+            lr.j0[i] = self.df_nl[p] + alpha * self.dq_nl[p];
+            self.jac[p] += lr.j0[i];
+        }
+        lr.alpha = alpha;
+        if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
+            return false;
+        }
+        // A rebuild reuses the first compile's buffers: O(m³) flops, no allocation.
+        self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
+        let mut lr = self.low_rank.take().expect("checked above");
+        let n = self.n;
+        let (k, kr) = (lr.rows.len(), lr.check_rows.len());
+        let mut finite = true;
+        for j in 0..kr {
+            let col = &mut lr.z_check[j * n..(j + 1) * n];
+            col.iter_mut().for_each(|v| *v = 0.0);
+            col[lr.check_rows[j]] = 1.0;
+            self.solver.solve_main(col);
+            finite &= col.iter().all(|v| v.is_finite());
+        }
+        self.low_rank = Some(lr);
+        if !finite {
+            return false;
+        }
+        let lr = self.low_rank.as_mut().expect("just put back");
+        let nc = lr.cols.len();
+        for ci in 0..nc {
+            for j in 0..k {
+                lr.zc[ci * k + j] = lr.z_check[lr.k_in_check[j] * n + lr.cols[ci]];
+            }
+            for j in 0..kr {
+                lr.zc_check[ci * kr + j] = lr.z_check[j * n + lr.cols[ci]];
+            }
+        }
+        for (di, &d) in lr.d_rows.iter().enumerate() {
+            for j in 0..kr {
+                lr.zd_check[di * kr + j] = lr.z_check[j * n + d];
+            }
+        }
+        for j in 0..kr {
+            let col = &lr.z_check[j * n..(j + 1) * n];
+            lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
+        }
+        lr.ready = true;
+        lr.u_history = 0;
+        if !lr.checked && !self.check_ports() {
+            return false;
+        }
+        true
+    }
+
+    /// Once per graph, at the reference point in `x_iter` (loaded): the
+    /// nonlinear elements must write F and Q only in the rows K (else the
+    /// reduced form does not hold, and the general path is used); whether they
+    /// read only the unknowns C decides if iterations may skip the others.
+    fn check_ports(&mut self) -> bool {
+        let n = self.n;
+        let mut lr = self.low_rank.take().expect("prepared");
+        let np = self.circuit.nonlinear_positions.len();
+        let in_k = |i: usize, lr: &LowRank| lr.rows.binary_search(&i).is_ok();
+        let writes_k_only = (1..n).all(|i| in_k(i, &lr) || (self.f_nl[i] == 0.0 && self.q_nl[i] == 0.0));
+        // The snapshot holds F, Q and x (n each), then dF and dQ per position.
+        lr.snap[..n].copy_from_slice(&self.f_nl);
+        lr.snap[n..2 * n].copy_from_slice(&self.q_nl);
+        lr.snap[2 * n..3 * n].copy_from_slice(&self.x_iter);
+        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            lr.snap[3 * n + idx] = self.df_nl[p as usize];
+            lr.snap[3 * n + np + idx] = self.dq_nl[p as usize];
+        }
+        for i in 1..n {
+            if lr.cols.binary_search(&i).is_err() {
+                self.x_iter[i] = 1.001 * self.x_iter[i] + 1e-3 * self.scale[i];
+            }
+        }
+        self.load_nonlinear(self.t_s());
+        let (f0, q0, x0, d0) = (&lr.snap[..n], &lr.snap[n..2 * n], &lr.snap[2 * n..3 * n], &lr.snap[3 * n..]);
+        let mut same = f0 == &self.f_nl[..] && q0 == &self.q_nl[..];
+        for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+            same &= d0[idx] == self.df_nl[p as usize] && d0[np + idx] == self.dq_nl[p as usize];
+        }
+        self.x_iter.copy_from_slice(x0);
+        self.load_nonlinear(self.t_s());
+        lr.ports_only = same && !self.full_iterates;
+        lr.checked = true;
+        self.low_rank = Some(lr);
+        writes_k_only
+    }
+
+    /// The fast path's step: y = A0⁻¹·(b − h) (the one sparse solve), then
+    /// either a warm start in port coordinates, u extrapolated from the last
+    /// two steps (valid while A0 is unchanged; the port iterations are then
+    /// not needed), or the port iterations from the predictor; then the
+    /// delta-form steps of `refine_ports_with`.
+    pub(super) fn newton_fast(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        self.solver.solve_main_into(&self.base_rhs, &mut lr.y);
+        if lr.u_history >= 2 {
+            for ((u, u1), u2) in lr.u.iter_mut().zip(&lr.u_prev).zip(&lr.u_prev2) {
+                *u = 2.0 * u1 - u2;
+            }
+            if !lr.ports_only {
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, self.n, &self.inv_scale);
+                self.x_iter[0] = 0.0;
+            }
+        } else {
+            self.newton_reduced_with(lr, t_s, alpha)?;
+        }
+        let r = self.refine_ports_with(lr, t_s, alpha);
+        if r.is_ok() {
+            std::mem::swap(&mut lr.u_prev2, &mut lr.u_prev);
+            lr.u_prev.copy_from_slice(&lr.u);
+            lr.u_history += 1;
+        }
+        r
+    }
+
+    /// Newton in the port space: the fast path. A0 = G + αC + J0 is factored
+    /// once (J0 the nonlinear Jacobian at a reference point) with Z = A0⁻¹·P_K.
+    /// With v = A0⁻¹·R(x_p) at the predictor x_p, every x = x_p + Δ with
+    /// A0·Δ = −R(x_p) − P_K·σ is Δ = −v − Z·σ, and R(x) = 0 becomes σ = G(x)
+    /// on the k rows K, G(x) = g(x) − g(x_p) − J0·Δ with g = F_nl + α·Q_nl.
+    /// The Newton step on σ from any x, by the Woodbury identity, is
+    ///   σ⁺ = G(x) − M⁻¹·E·(Δ + v + Z·G(x)),  M = I + E·Z,  E = J_nl(x) − J0,
+    /// and reads only the unknowns C of the nonlinear entries, so one sparse
+    /// solve (y = A0⁻¹·(b − h), which gives v on C) serves the whole step.
+    /// It stops at √rtol with u = P_K·(g̃(x_p) + σ) in `u` (x = y − Z'·u, built
+    /// whole only for elements that read beyond C): that form loses digits to
+    /// cancellation when J0 is large (near closure), and the delta-form steps
+    /// of `refine_ports_with` that follow restore them.
+    fn newton_reduced_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let rtol = self.circuit.settings.newton_rtol;
+        let max_it = self.circuit.settings.newton_max_iterations;
+        let (n, k, nc) = (self.n, lr.rows.len(), lr.cols.len());
+        // The port iterations only bring the ports close: the delta-form steps
+        // of `refine_ports_with` converge to rtol, and Newton's quadratic rate takes a
+        // port step of √rtol to about rtol in one of them.
+        let loose = 1.0 / rtol.sqrt();
+        self.x_iter.copy_from_slice(&self.x);
+        // v = A0⁻¹·R(x_p) = x_p − y + Z·g̃(x_p), y = A0⁻¹·(b − h) (in `lr.y`),
+        // g̃ = g − J0·x: v is needed on C only (the rounding this form adds is
+        // removed by the delta-form steps that follow).
+        self.load_nonlinear_on(t_s, &lr.check_rows);
+        for (g, &r) in lr.gp.iter_mut().zip(&lr.rows) {
+            *g = self.f_nl[r] + alpha * self.q_nl[r];
+        }
+        lr.gtp.copy_from_slice(&lr.gp);
+        for (idx, &j0) in lr.j0.iter().enumerate() {
+            lr.gtp[lr.pos_row[idx]] -= j0 * self.x[lr.cols[lr.pos_ci[idx]]];
+        }
+        for ci in 0..nc {
+            let c = lr.cols[ci];
+            let zrow = &lr.zc[ci * k..(ci + 1) * k];
+            lr.v_c[ci] = self.x[c] - lr.y[c] + zrow.iter().zip(&lr.gtp).map(|(z, g)| z * g).sum::<f64>();
+        }
+        lr.d_c.iter_mut().for_each(|d| *d = 0.0);
+        let mut worst = (0usize, 0.0f64);
+        for it in 0..max_it {
+            if it > 0 {
+                self.load_nonlinear_on(t_s, &lr.check_rows);
+            }
+            let positions = &self.circuit.nonlinear_positions;
+            for ((g, &r), gp) in lr.gt.iter_mut().zip(&lr.rows).zip(&lr.gp) {
+                *g = self.f_nl[r] + alpha * self.q_nl[r] - gp;
+            }
+            for (idx, &j0) in lr.j0.iter().enumerate() {
+                lr.gt[lr.pos_row[idx]] -= j0 * lr.d_c[lr.pos_ci[idx]];
+            }
+            for ci in 0..nc {
+                let zrow = &lr.zc[ci * k..(ci + 1) * k];
+                lr.a_c[ci] = lr.d_c[ci] + lr.v_c[ci] + zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
+            }
+            if !lr.solve_capacitance(positions, &self.df_nl, &self.dq_nl, alpha) {
+                return Err(Failure::Singular);
+            }
+            for ((s, g), w) in lr.s.iter_mut().zip(&lr.gt).zip(&lr.w) {
+                *s = g - w;
+            }
+            self.newton_iterations += 1;
+            // The next iterate on C, and whether C has converged.
+            let mut ok = true;
+            worst = (0, 0.0);
+            let mut finite = true;
+            for ci in 0..nc {
+                let c = lr.cols[ci];
+                let zrow = &lr.zc[ci * k..(ci + 1) * k];
+                let dn = -(lr.v_c[ci] + zrow.iter().zip(&lr.s).map(|(z, s)| z * s).sum::<f64>());
+                let xn = self.x[c] + dn;
+                let ratio = (dn - lr.d_c[ci]).abs() / (rtol * (xn.abs() + self.scale[c]));
+                ok &= ratio <= loose;
+                if !(ratio <= worst.1) {
+                    worst = (c, ratio);
+                }
+                finite &= (xn * self.inv_scale[c]).abs() <= 1e12;
+                lr.d_c[ci] = dn;
+                self.x_iter[c] = xn;
+            }
+            if !finite {
+                self.x.copy_from_slice(&self.x_iter);
+                return Err(Failure::NotFinite);
+            }
+            // x = x_p − v − Z·σ = y − Z·(g̃(x_p) + σ) = y − Z'·u, u = P_K·(g̃(x_p) + σ).
+            lr.u.iter_mut().for_each(|v| *v = 0.0);
+            for ((&jc, g), s) in lr.k_in_check.iter().zip(&lr.gtp).zip(&lr.s) {
+                lr.u[jc] = g + s;
+            }
+            if !lr.ports_only {
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale);
+                self.x_iter[0] = 0.0;
+            }
+            if ok {
+                return Ok(());
+            }
+        }
+        self.x.copy_from_slice(&self.x_iter);
+        Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
+    }
+
+    /// Newton in delta form, x ← x − J⁻¹·R(x), from the port-space result,
+    /// to the general path's tolerance. Every iterate is x = y − Z'·u with
+    /// Z' = A0⁻¹·P_K' (K' = K and every other row a nonlinear element declares
+    /// an entry in), so the rows outside K' hold up to rounding: A0·Z' = P_K'
+    /// and only the rows K carry nonlinear terms. R is then computed on K'
+    /// alone, and J⁻¹·r = Z'·(r_K' − P_K·M⁻¹·E·(Z'·r_K')_C) by Woodbury, so a
+    /// step changes u only. The rows K' are where the rounding of y − Z'·u
+    /// lands: its cancellation is largest in the unknowns the nonlinear rows
+    /// drive (the glottal flow, the fold states), and K' holds every row they
+    /// appear in. The iterate is built on the unknowns D that the rows K'
+    /// read, and whole only when accepted. The result is left in `self.x`.
+    fn refine_ports_with(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
+        let rtol = self.circuit.settings.newton_rtol;
+        let max_it = self.circuit.settings.newton_max_iterations;
+        let (n, kr) = (self.n, lr.check_rows.len());
+        let mut worst = (0usize, f64::INFINITY);
+        let mut whole = !lr.ports_only;
+        for it in 0..max_it {
+            if !whole {
+                for (di, &d) in lr.d_rows.iter().enumerate() {
+                    let zrow = &lr.zd_check[di * kr..(di + 1) * kr];
+                    self.x_iter[d] = lr.y[d] - zrow.iter().zip(&lr.u).map(|(z, u)| z * u).sum::<f64>();
+                }
+            }
+            self.load_nonlinear_on(t_s, &lr.check_rows);
+            for (j, &r) in lr.check_rows.iter().enumerate() {
+                let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
+                let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
+                for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
+                    acc += v * self.x_iter[c as usize];
+                }
+                lr.r_check[j] = acc;
+            }
+            for ci in 0..lr.cols.len() {
+                let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
+                lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
+            }
+            if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
+                return Err(Failure::Singular);
+            }
+            // t = r_K' − P_K·w: the step is Δ = Z'·t, and x − Δ = y − Z'·(u + t).
+            for (j, &jc) in lr.k_in_check.iter().enumerate() {
+                lr.r_check[jc] -= lr.w[j];
+            }
+            for (u, t) in lr.u.iter_mut().zip(&lr.r_check) {
+                *u += t;
+            }
+            self.newton_iterations += 1;
+            // |Δ_i| ≤ Σ_j |Z'_ij|·|t_j| ≤ scale_i·Σ_j zmax_j·|t_j|, so the general
+            // path's test |Δ_i| ≤ rtol·(|x_i| + scale_i) holds for every i when
+            // Σ_j zmax_j·|t_j| ≤ rtol. Otherwise another step is cheaper than
+            // checking row by row, which is done only on the last allowed step
+            // (so a loose bound cannot fail a converged iterate) and for elements
+            // that read the whole iterate.
+            let bound: f64 = lr.zmax.iter().zip(&lr.r_check).map(|(z, t)| z * t.abs()).sum();
+            // Accepted on the bound: x = y − Z'·u is built straight into x,
+            // with the divergence test in the same pass.
+            let accepted_whole = bound <= rtol;
+            let ok = if accepted_whole {
+                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale) {
+                    return Err(Failure::NotFinite);
+                }
+                self.x[0] = 0.0;
+                true
+            } else if it + 1 < max_it && lr.ports_only {
+                false
+            } else {
+                let mut ok = true;
+                worst = (0, 0.0);
+                for i in 1..n {
+                    let (mut xi, mut di) = (lr.y[i], 0.0);
+                    for j in 0..kr {
+                        let z = lr.z_check[j * n + i];
+                        xi -= z * lr.u[j];
+                        di += z * lr.r_check[j];
+                    }
+                    self.x_iter[i] = xi;
+                    let ratio = di.abs() / (rtol * (xi.abs() + self.scale[i]));
+                    ok &= ratio <= 1.0;
+                    if !(ratio <= worst.1) {
+                        worst = (i, ratio);
+                    }
+                }
+                whole = true;
+                ok
+            };
+            self.x_iter[0] = 0.0;
+            if ok {
+                if !accepted_whole {
+                    self.x.copy_from_slice(&self.x_iter);
+                    if !self.finite_and_bounded() {
+                        return Err(Failure::NotFinite);
+                    }
+                }
+                // Q_nl at the accepted point x − Δ to first order, from the
+                // last load at x: Q(x − Δ) = Q(x) − dQ/dx·Δ + O(Δ²), and
+                // |Δ| ≤ rtol·(|x| + scale), so the remainder is below rounding.
+                // Q_nl lives on K and reads C, where Δ = Z'_C·t.
+                for ci in 0..lr.cols.len() {
+                    let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
+                    lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, t)| z * t).sum::<f64>();
+                }
+                for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
+                    self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
+                }
+                self.q_at_accepted = true;
+                return Ok(());
+            }
+            // Not converged: the next iterate is built on D (or whole, above).
+        }
+        self.x.copy_from_slice(&self.x_iter);
+        Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
+    }
+}
+
+/// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
+/// elimination with partial pivoting; false when a pivot vanishes.
+#[inline(always)]
+fn dense_solve(m: &mut [f64], w: &mut [f64], k: usize) -> bool {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for col in 0..k {
+        let mut best = col;
+        for r in col + 1..k {
+            if m[r * k + col].abs() > m[best * k + col].abs() {
+                best = r;
+            }
+        }
+        if !(m[best * k + col].abs() > 1e-14 * scale) {
+            return false;
+        }
+        if best != col {
+            for j in 0..k {
+                m.swap(col * k + j, best * k + j);
+            }
+            w.swap(col, best);
+        }
+        let d = m[col * k + col];
+        for r in col + 1..k {
+            let f = m[r * k + col] / d;
+            if f != 0.0 {
+                for j in col..k {
+                    m[r * k + j] -= f * m[col * k + j];
+                }
+                w[r] -= f * w[col];
+            }
+        }
+    }
+    for col in (0..k).rev() {
+        let mut v = w[col];
+        for j in col + 1..k {
+            v -= m[col * k + j] * w[j];
+        }
+        w[col] = v / m[col * k + col];
+    }
+    true
+}
+

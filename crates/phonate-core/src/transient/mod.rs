@@ -1,0 +1,300 @@
+//! Transient analysis: the implicit time step.
+//!
+//! The system `F(x) + dQ(x)/dt = b(t)` is discretized by the integrator the
+//! graph selects (`integrator.rs`): every method writes the derivative at step
+//! n as `dQ/dt ≈ α·Q_n + h_n`, with `h_n` built from past values only. Each
+//! step then solves `R(x) = F(x) + α·Q(x) − (b − h) = 0`. The linear part
+//! `G + α·C` is constant, so a linear graph is factored once per α and each
+//! step is one sparse solve (`linear_solver.rs`: faer, or the compiled kernel
+//! once it reproduced faer's solve). Nonlinear graphs run Newton in delta
+//! form, `x ← x − J⁻¹R(x)`, so the converged point solves R = 0 exactly
+//! whatever the accuracy of J⁻¹: on the low-rank fast path (`low_rank.rs`),
+//! one sparse solve per step and Newton in the space of the nonlinear ports,
+//! or on the general path (`newton.rs`), which refactors J numerically at
+//! every iteration (the symbolic LU is computed once per graph) and is the
+//! fallback when the fast path fails after a refresh of its reference point.
+//! `simd.rs` holds the vector passes that run four lanes wide with AVX2.
+//!
+//! The step starts from a zero history: x = 0 at t = −dt, the zero initial state.
+
+mod integrator;
+pub(crate) mod linear_solver;
+mod low_rank;
+mod newton;
+mod simd;
+
+use crate::circuit::Circuit;
+use crate::element::{OutputKind, View};
+use crate::error::SimError;
+use linear_solver::LinearSolver;
+use low_rank::LowRank;
+
+/// The time-stepping engine of one circuit. Allocation-free after construction.
+pub struct Transient {
+    pub circuit: Circuit,
+    dt: f64,
+    step_index: u64,
+    n: usize,
+    nnz: usize,
+    x: Vec<f64>,
+    x_iter: Vec<f64>,
+    q_prev: Vec<f64>,
+    q_prev2: Vec<f64>,
+    /// h_n of `dQ/dt ≈ α·Q_n + h_n`. The trapezoidal rule carries it from
+    /// step to step (built at the end of the last one); the others build it
+    /// from Q at the start of each.
+    hist: Vec<f64>,
+    /// b − h: the sources' excitation minus the history.
+    base_rhs: Vec<f64>,
+    /// Whether `base_rhs` holds −h and no excitation yet: the trapezoidal
+    /// history pass leaves it so; a step that failed after its sources did not.
+    rhs_is_minus_h: bool,
+    jac: Vec<f64>,
+    f_nl: Vec<f64>,
+    q_nl: Vec<f64>,
+    df_nl: Vec<f64>,
+    dq_nl: Vec<f64>,
+    /// faer's LUs and the compiled kernel.
+    solver: LinearSolver,
+    /// The α at which a linear graph's matrix is factored in `solver`.
+    factored_alpha: f64,
+    /// G + α·C at `lin_alpha`, and the same by rows (unknowns 1..n): row
+    /// pointers, column unknowns, storage positions and values.
+    jac_lin: Vec<f64>,
+    csr_ptr: Vec<u32>,
+    csr_col: Vec<u32>,
+    csr_pos: Vec<u32>,
+    csr_val: Vec<f64>,
+    lin_alpha: f64,
+    residual: Vec<f64>,
+    /// The solution two steps back, for the predictor; during a step, the
+    /// previous one.
+    x_prev2: Vec<f64>,
+    low_rank: Option<LowRank>,
+    /// The linear storage C split into its diagonal (by unknown; most
+    /// storage sits on one unknown: a capacitance to ground, an inertance)
+    /// and its other nonzero entries (row, col, value), so Q = C·x is one
+    /// vectorized pass plus a short scatter.
+    c_diag: Vec<f64>,
+    c_off: Vec<(u32, u32, f64)>,
+    inv_scale: Vec<f64>,
+    /// Typical magnitude of each unknown (the absolute part of the Newton tolerance).
+    scale: Vec<f64>,
+    /// How often the low-rank reference point was refreshed.
+    pub low_rank_refreshes: u64,
+    probe_vals: Vec<f64>,
+    probe_base_prev: Vec<f64>,
+    /// Newton iterations summed over all steps.
+    pub newton_iterations: u64,
+    /// Make the fast path rebuild every unknown at every port-space iteration,
+    /// as it must for elements that read unknowns beyond their Jacobian's
+    /// columns (tests set it to exercise that mode on every graph).
+    pub full_iterates: bool,
+    /// Whether `q_nl` already holds Q_nl at the accepted point of this step.
+    q_at_accepted: bool,
+}
+impl Transient {
+    pub fn new(circuit: Circuit) -> Result<Transient, SimError> {
+        if let Some(i) = circuit.elements.iter().position(|e| !e.transient_capable()) {
+            return Err(SimError::Unsupported(format!(
+                "node `{}` is an AC-only reference load; it cannot run in the time domain (use `phonate ac`)",
+                circuit.element_names[i]
+            )));
+        }
+        let n = circuit.unknowns.len();
+        let nnz = circuit.nnz();
+        let m = n - 1;
+        let solver = LinearSolver::new(&circuit)?;
+        let dt = 1.0 / circuit.settings.sample_rate_hz;
+        let n_probes = circuit.probes.len();
+        // The CSC pattern (unknowns 1..n, stored 0-based) transposed to rows.
+        let mut csr_ptr = vec![0u32; m + 1];
+        for &r in &circuit.row_idx {
+            csr_ptr[r + 1] += 1;
+        }
+        for i in 0..m {
+            csr_ptr[i + 1] += csr_ptr[i];
+        }
+        let mut fill = csr_ptr.clone();
+        let (mut csr_col, mut csr_pos) = (vec![0u32; nnz], vec![0u32; nnz]);
+        for col in 0..m {
+            for k in circuit.col_ptr[col]..circuit.col_ptr[col + 1] {
+                let r = circuit.row_idx[k];
+                let at = fill[r] as usize;
+                csr_col[at] = (col + 1) as u32;
+                csr_pos[at] = k as u32;
+                fill[r] += 1;
+            }
+        }
+        let mut c_diag = vec![0.0; n];
+        let mut c_off = Vec::new();
+        for (k, &(r, c)) in circuit.value_rc.iter().enumerate().take(nnz) {
+            match circuit.c[k] {
+                0.0 => {}
+                v if r == c => c_diag[r as usize] = v,
+                v => c_off.push((r, c, v)),
+            }
+        }
+        Ok(Transient {
+            dt,
+            step_index: 0,
+            n,
+            nnz,
+            x: vec![0.0; n],
+            x_iter: vec![0.0; n],
+            q_prev: vec![0.0; n],
+            q_prev2: vec![0.0; n],
+            hist: vec![0.0; n],
+            base_rhs: vec![0.0; n],
+            rhs_is_minus_h: true,
+            jac: vec![0.0; nnz + 1],
+            f_nl: vec![0.0; n],
+            q_nl: vec![0.0; n],
+            df_nl: vec![0.0; nnz + 1],
+            dq_nl: vec![0.0; nnz + 1],
+            solver,
+            factored_alpha: f64::NAN,
+            jac_lin: vec![0.0; nnz + 1],
+            csr_ptr,
+            csr_col,
+            csr_pos,
+            csr_val: vec![0.0; nnz],
+            lin_alpha: f64::NAN,
+            residual: vec![0.0; n],
+            x_prev2: vec![0.0; n],
+            low_rank: LowRank::new(&circuit, n),
+            c_diag,
+            c_off,
+            inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
+            scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
+            low_rank_refreshes: 0,
+            probe_vals: vec![0.0; n_probes],
+            probe_base_prev: vec![0.0; n_probes],
+            newton_iterations: 0,
+            full_iterates: false,
+            q_at_accepted: false,
+            circuit,
+        })
+    }
+
+    /// Back to the zero initial state.
+    pub fn reset(&mut self) {
+        self.step_index = 0;
+        for v in [&mut self.x, &mut self.q_prev, &mut self.q_prev2, &mut self.x_prev2, &mut self.hist, &mut self.base_rhs] {
+            v.iter_mut().for_each(|z| *z = 0.0);
+        }
+        self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
+        self.rhs_is_minus_h = true;
+        for e in &mut self.circuit.elements {
+            e.reset();
+        }
+        // The fast path starts again from its first reference point, with no
+        // warm start: a reset run is bit-identical to a fresh one.
+        if let Some(lr) = self.low_rank.as_mut() {
+            lr.restart();
+        }
+        self.newton_iterations = 0;
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+    /// Time of the last completed step.
+    pub fn t_s(&self) -> f64 {
+        (self.step_index.saturating_sub(1)) as f64 * self.dt
+    }
+    pub fn steps_done(&self) -> u64 {
+        self.step_index
+    }
+    /// The solution of the last step (index 0 is ground).
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+    /// Probe values of the last step, in `circuit.probes` order.
+    pub fn probe_values(&self) -> &[f64] {
+        &self.probe_vals
+    }
+    /// Whether the compiled kernel (`kernel.rs`) holds the current
+    /// factorization, i.e. it reproduced faer's solve and is being used.
+    pub fn uses_compiled_kernel(&self) -> bool {
+        self.solver.uses_compiled_kernel()
+    }
+    /// Whether that kernel runs in the level order (`kernel::level_order`)
+    /// rather than faer's.
+    pub fn kernel_in_level_order(&self) -> bool {
+        self.solver.kernel_in_level_order()
+    }
+    /// Energy stored in all elements at the last step, erg.
+    pub fn stored_energy(&self) -> f64 {
+        let view = View { x: &self.x, t_s: self.t_s() };
+        self.circuit.elements.iter().map(|e| e.stored_energy(&view)).sum()
+    }
+
+    /// Advances one time step: α and b − h, the solve (linear, or Newton on
+    /// a nonlinear graph), then the history, the elements' accepted states
+    /// and the probes at the accepted point.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let t_s = self.step_index as f64 * self.dt;
+        let alpha = self.alpha_and_history();
+        self.excite(t_s);
+        if self.circuit.is_linear() {
+            self.solve_linear(t_s, alpha)?;
+        } else {
+            self.solve_nonlinear(t_s, alpha)?;
+        }
+        self.store_history(alpha);
+        self.accept(t_s);
+        self.step_index += 1;
+        Ok(())
+    }
+
+    /// A linear graph's step: one solve, with G + αC factored (and the kernel
+    /// compiled) again only when α changed.
+    fn solve_linear(&mut self, t_s: f64, alpha: f64) -> Result<(), SimError> {
+        if alpha != self.factored_alpha {
+            for k in 0..self.nnz {
+                self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
+            }
+            self.solver
+                .factor_main(&self.circuit, &self.jac[..self.nnz])
+                .map_err(|e| SimError::Singular { t_s, detail: format!("{e:?}") })?;
+            self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
+            self.factored_alpha = alpha;
+        }
+        self.solver.solve_main_into(&self.base_rhs, &mut self.x);
+        self.newton_iterations += 1;
+        self.check_finite(t_s)
+    }
+
+    /// G + α·C into `jac_lin` and its row copy, when α changed.
+    fn set_linear_jacobian(&mut self, alpha: f64) {
+        if alpha != self.lin_alpha {
+            for k in 0..self.nnz {
+                self.jac_lin[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
+            }
+            for (v, &p) in self.csr_val.iter_mut().zip(&self.csr_pos) {
+                *v = self.jac_lin[p as usize];
+            }
+            self.lin_alpha = alpha;
+        }
+    }
+
+    /// The elements' accepted states and the probes at the accepted point.
+    fn accept(&mut self, t_s: f64) {
+        let view = View { x: &self.x, t_s };
+        for e in &mut self.circuit.elements {
+            e.accept(&view);
+        }
+        for (k, p) in self.circuit.probes.iter().enumerate() {
+            self.probe_vals[k] = match p.info.kind {
+                OutputKind::Instant => self.circuit.elements[p.element].output(p.output, &view),
+                OutputKind::Derivative { of, scale } => {
+                    let v = self.circuit.elements[p.element].output(of, &view);
+                    let d = scale * (v - self.probe_base_prev[k]) / self.dt;
+                    self.probe_base_prev[k] = v;
+                    d
+                }
+            };
+        }
+    }
+}

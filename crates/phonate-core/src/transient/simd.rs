@@ -1,0 +1,121 @@
+//! The step's vector passes that run four lanes wide with AVX2 when the CPU
+//! has it: the same operations in the same order as the scalar bodies, so the
+//! results are identical to the bit on every machine.
+
+/// Whether every |x_i·inv_scale_i| ≤ 1e12 (NaN fails). AVX2 runs the same
+/// operations four lanes wide.
+pub(super) fn bounded(x: &[f64], inv_scale: &[f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { bounded_avx2(x, inv_scale) };
+    }
+    bounded_body(x, inv_scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn bounded_avx2(x: &[f64], inv_scale: &[f64]) -> bool {
+    bounded_body(x, inv_scale)
+}
+
+#[inline(always)]
+fn bounded_body(x: &[f64], inv_scale: &[f64]) -> bool {
+    let mut ok = true;
+    for (v, s) in x.iter().zip(inv_scale) {
+        ok &= (v * s).abs() <= 1e12;
+    }
+    ok
+}
+
+/// The trapezoidal history pass on the diagonal storage: h ← −(2α·(Q_nl +
+/// c·x) + h) and rhs = −h, per unknown (`q_nl` None for a linear graph).
+/// AVX2 runs the same operations four lanes wide: identical to the bit.
+pub(super) fn trapezoidal_history(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { trapezoidal_history_avx2(h, rhs, x, cd, q_nl, a2) };
+    }
+    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn trapezoidal_history_avx2(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+}
+
+#[inline(always)]
+fn trapezoidal_history_body(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+    match q_nl {
+        None => {
+            for (((h, r), x), c) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd) {
+                *h = -(a2 * (c * x) + *h);
+                *r = -*h;
+            }
+        }
+        Some(q_nl) => {
+            for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(q_nl) {
+                *h = -(a2 * (qn + c * x) + *h);
+                *r = -*h;
+            }
+        }
+    }
+}
+
+/// x = y − Z·s over all n unknowns (Z column-major n × k); with `CHECK`,
+/// also the divergence test of `finite_and_bounded` on the result (`inv_scale`
+/// unread otherwise), true when it passes. With AVX2 the same operations run
+/// four lanes wide: the result is identical to the bit.
+pub(super) fn y_minus_z_times<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { y_minus_z_times_avx2::<CHECK>(x, y, z, s, n, inv_scale) };
+    }
+    y_minus_z_times_body::<CHECK>(x, y, z, s, n, inv_scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn y_minus_z_times_avx2<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    y_minus_z_times_body::<CHECK>(x, y, z, s, n, inv_scale)
+}
+
+/// Blocks of eight unknowns, each kept in registers across all k columns.
+#[inline(always)]
+fn y_minus_z_times_body<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    let (x, y) = (&mut x[..n], &y[..n]);
+    let inv_scale = if CHECK { &inv_scale[..n] } else { inv_scale };
+    let blocks = n / 8;
+    let mut ok = true;
+    for b in 0..blocks {
+        let i = 8 * b;
+        let mut acc = [0.0f64; 8];
+        acc.copy_from_slice(&y[i..i + 8]);
+        for (j, &sj) in s.iter().enumerate() {
+            let zj = &z[j * n + i..j * n + i + 8];
+            for l in 0..8 {
+                acc[l] -= zj[l] * sj;
+            }
+        }
+        x[i..i + 8].copy_from_slice(&acc);
+        if CHECK {
+            for l in 0..8 {
+                ok &= (acc[l] * inv_scale[i + l]).abs() <= 1e12;
+            }
+        }
+    }
+    for i in 8 * blocks..n {
+        let mut v = y[i];
+        for (j, &sj) in s.iter().enumerate() {
+            v -= z[j * n + i] * sj;
+        }
+        x[i] = v;
+        if CHECK {
+            ok &= (v * inv_scale[i]).abs() <= 1e12;
+        }
+    }
+    ok
+}
