@@ -12,7 +12,7 @@ use phonate_core::circuit::Circuit;
 use phonate_core::transient::Transient;
 use phonate_core::{Graph, LoadOptions, PhysicalConstants};
 use phonate_nodes::radiation::flanagan::flanagan_values;
-use phonate_nodes::tract::{build_ladder, read_area_file, Losses, SectionTopology, WallSpec};
+use phonate_nodes::tract::{build_ladder, parse_area_file, Losses, SectionTopology, WallSpec};
 
 struct Ladder {
     dt: f64,
@@ -54,7 +54,8 @@ fn rl(r: f64, l: f64, dt: f64) -> (f64, f64) {
 impl Ladder {
     fn new(k: &PhysicalConstants, dt: f64) -> Ladder {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-        let (lengths, areas) = read_area_file(&root.join("data/story1996_letalker_44sections.csv"), Some("aa"), None).unwrap();
+        let path = root.join("data/story1996_letalker_44sections.csv");
+        let (lengths, areas) = parse_area_file(&path, &std::fs::read_to_string(&path).unwrap(), Some("aa"), None).unwrap();
         let losses = Losses { viscous: true, thermal: true, wall: Some(WallSpec { mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0, stiffness_dyn_cm3: 0.0 }), loss_frequency_hz: 1000.0, shape_factor: 1.0 };
         let spec = build_ladder(k, &losses, SectionTopology::Pi, &lengths, &areas);
         let n = spec.series.len();

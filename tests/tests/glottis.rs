@@ -17,7 +17,7 @@ fn graph_path(name: &str) -> PathBuf {
 
 fn load(name: &str, sets: &[(&str, &str)], duration_s: Option<f64>, sample_rate_hz: Option<f64>) -> phonate_core::Graph {
     phonate_nodes::link();
-    let opts = phonate_core::LoadOptions { sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(), sample_rate_hz, duration_s };
+    let opts = phonate_core::LoadOptions { sets: sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(), sample_rate_hz, duration_s, ..Default::default() };
     phonate_core::Graph::load(&graph_path(name), &opts).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 

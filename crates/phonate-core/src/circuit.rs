@@ -7,7 +7,6 @@ use crate::constants::PhysicalConstants;
 use crate::element::{Element, LinearStamp, OutputInfo, Quantity, Setup, Unknown, UnknownInfo};
 use crate::error::{Diagnostic, LoadError};
 use crate::graph::{Graph, PortRef, SolverSettings};
-use crate::spec::BuildCtx;
 
 /// A probe resolved to an element output.
 #[derive(Clone, Debug)]
@@ -58,7 +57,11 @@ pub struct Circuit {
 }
 
 impl Circuit {
-    /// Builds every element and freezes the pattern.
+    /// Sets up the elements and freezes the pattern. The first circuit of a
+    /// graph takes the elements its load built (each node is built once per
+    /// load); a later one builds its own from the specs, reading no file again.
+    /// The graph stays shared (`&`): callers read it after the build, and the
+    /// testkit builds several circuits from one graph.
     pub fn build(graph: &Graph) -> Result<Circuit, LoadError> {
         let diag = |node: &str, message: String| Diagnostic { file: graph.file.clone(), line: 0, col: 0, node: Some(node.to_string()), field: None, message };
         // Junction j is pressure unknown j+1 unless it holds ground.
@@ -87,8 +90,7 @@ impl Circuit {
         let mut element_ports = Vec::new();
         let mut errors = Vec::new();
         for (i, node) in graph.nodes.iter().enumerate() {
-            let ctx = BuildCtx { constants: &graph.constants, base_dir: &graph.base_dir, sample_rate_hz: graph.solver.sample_rate_hz, node_name: &node.name, adjacent_area_cm2: &node.adjacent_area_cm2 };
-            match node.spec.build(&ctx) {
+            match graph.take_element(i) {
                 Ok(el) => elements.push(el),
                 Err(p) => {
                     errors.extend(p.into_iter().map(|p| diag(&node.name, p.message)));

@@ -21,7 +21,7 @@ pub mod transient;
 pub use constants::PhysicalConstants;
 pub use element::{Element, Entry, Unknown};
 pub use error::{Diagnostic, LoadError, SimError};
-pub use graph::{Graph, LoadOptions};
+pub use graph::{FileCache, Graph, LoadOptions, LoadStats};
 pub use params::{NodeInfo, NodeKind, ParamInfo, PortInfo};
 pub use spec::{BuildCtx, NodeSpec};
 

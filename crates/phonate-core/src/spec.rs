@@ -2,12 +2,15 @@
 //! an [`Element`].
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use crate::constants::PhysicalConstants;
 use crate::element::Element;
+use crate::graph::FileCache;
 use crate::params::NodeInfo;
 
-/// What a spec may read while building.
+/// What a spec may read while building. Made only by [`BuildCtx::new`] (the
+/// private fields keep struct literals out), so a new field is one edit.
 pub struct BuildCtx<'a> {
     pub constants: &'a PhysicalConstants,
     /// Directory of the graph file; relative paths in specs resolve against it.
@@ -18,15 +21,40 @@ pub struct BuildCtx<'a> {
     /// other side of its junction, if any (radiation loads and glottis models
     /// read the lip and tract-inlet areas from here).
     pub adjacent_area_cm2: &'a [Option<f64>],
+    /// The load's cache, so each file is read once per load; None reads directly.
+    files: Option<&'a FileCache>,
+    /// Fields given on the command line (`--set`) and the directory their
+    /// relative paths resolve against.
+    command_line: Option<(&'a Path, &'a [String])>,
 }
 
-impl BuildCtx<'_> {
-    pub fn resolve(&self, path: &str) -> PathBuf {
-        let p = Path::new(path);
-        if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            self.base_dir.join(p)
+impl<'a> BuildCtx<'a> {
+    pub fn new(constants: &'a PhysicalConstants, base_dir: &'a Path, sample_rate_hz: f64, node_name: &'a str, adjacent_area_cm2: &'a [Option<f64>]) -> Self {
+        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None }
+    }
+    /// Reads files through `files` (one read per file per load).
+    pub fn with_files(self, files: &'a FileCache) -> Self {
+        BuildCtx { files: Some(files), ..self }
+    }
+    /// `fields` were given on the command line: their relative paths resolve against `dir`.
+    pub fn with_command_line_fields(self, dir: &'a Path, fields: &'a [String]) -> Self {
+        BuildCtx { command_line: Some((dir, fields)), ..self }
+    }
+    /// The path that `path`, written in top-level field `field` of this node,
+    /// names: relative paths resolve against the graph file's directory, or
+    /// against the working directory when the field came from `--set`.
+    pub fn resolve(&self, field: &str, path: &str) -> PathBuf {
+        let base = match self.command_line {
+            Some((dir, fields)) if fields.iter().any(|f| f == field) => dir,
+            _ => self.base_dir,
+        };
+        crate::graph::paths::resolve(base, path)
+    }
+    /// The text of a file (resolve it first), read once per load; the error names the path.
+    pub fn read_text(&self, path: &Path) -> Result<Arc<str>, String> {
+        match self.files {
+            Some(files) => files.read_text(path),
+            None => crate::graph::paths::read_file(path),
         }
     }
 }

@@ -203,8 +203,7 @@ pub fn flow_source_info() -> NodeInfo {
 }
 phonate_core::inventory::submit! { NodeKind { info: flow_source_info } }
 
-fn read_samples(path: &std::path::Path) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+fn parse_samples(path: &std::path::Path, text: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
     let (mut t, mut u) = (Vec::new(), Vec::new());
     let mut header_seen = false;
     for (ln, line) in text.lines().enumerate() {
@@ -268,10 +267,13 @@ impl NodeSpec for FlowSourceSpec {
                     c.push("waveform", "Sinusoid needs f_hz > 0 and finite amplitude_cm3_s and phase_rad");
                 }
             }
-            Waveform::Samples { file } => match read_samples(&ctx.resolve(file)) {
-                Ok(s) => samples = Some(s),
-                Err(m) => c.push("waveform", m),
-            },
+            Waveform::Samples { file } => {
+                let path = ctx.resolve("waveform", file);
+                match ctx.read_text(&path).and_then(|text| parse_samples(&path, &text)) {
+                    Ok(s) => samples = Some(s),
+                    Err(m) => c.push("waveform", m),
+                }
+            }
         }
         c.into_result()?;
         Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s: 1.0 / ctx.sample_rate_hz }))

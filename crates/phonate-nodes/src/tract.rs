@@ -341,9 +341,9 @@ phonate_core::inventory::submit! { NodeKind { info: area_function_info } }
 /// Table section length of LeTalker: c/(2·fs) = 35000/(2·44100) cm.
 pub const LETALKER_SECTION_LENGTH_CM: f64 = 35000.0 / (2.0 * 44100.0);
 
-/// Reads a geometry file: `length_cm,area_cm2` rows, or `TABLE.csv#column`.
-pub fn read_area_file(path: &Path, column: Option<&str>, section_length_cm: Option<f64>) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+/// Parses a geometry file's `text` (read from `path`, which messages name):
+/// `length_cm,area_cm2` rows, or the table column `column` (`TABLE.csv#column`).
+pub fn parse_area_file(path: &Path, text: &str, column: Option<&str>, section_length_cm: Option<f64>) -> Result<(Vec<f64>, Vec<f64>), String> {
     let mut rows = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((_, header)) = rows.next() else { return Err(format!("{}: empty file", path.display())) };
     let head: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
@@ -430,8 +430,9 @@ impl AreaFunctionSpec {
                     Some((p, col)) => (p, Some(col)),
                     None => (f.as_str(), None),
                 };
-                let path = ctx.resolve(file);
-                let (l, a) = read_area_file(&path, column, self.section_length_cm).map_err(|m| vec![FieldProblem::field("areas_file", m)])?;
+                let path = ctx.resolve("areas_file", file);
+                let text = ctx.read_text(&path).map_err(|m| vec![FieldProblem::field("areas_file", m)])?;
+                let (l, a) = parse_area_file(&path, &text, column, self.section_length_cm).map_err(|m| vec![FieldProblem::field("areas_file", m)])?;
                 Ok((l, a, f.clone()))
             }
         }

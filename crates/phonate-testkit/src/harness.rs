@@ -86,7 +86,7 @@ pub fn build_example(info: &NodeInfo, cfg: &Config) -> Result<(Box<dyn Element>,
     let spec = parse_example(info)?;
     let constants = PhysicalConstants::default();
     let ctx = |areas: &[Option<f64>]| -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        spec.build(&BuildCtx { constants: &constants, base_dir: &cfg.base_dir, sample_rate_hz: cfg.sample_rate_hz, node_name: "dut", adjacent_area_cm2: areas })
+        spec.build(&BuildCtx::new(&constants, &cfg.base_dir, cfg.sample_rate_hz, "dut", areas))
     };
     let none = vec![None; info.ports.len()];
     let tubes = vec![Some(TUBE_AREA_CM2); info.ports.len()];

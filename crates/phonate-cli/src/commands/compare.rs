@@ -16,7 +16,7 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::ac::{analyse, resolve_ports, AcOptions, AcOutputData};
-use super::{create_dir, parse_sets};
+use super::{create_dir, load_options, parse_sets};
 use crate::CliError;
 use phonate_core::ac::{self as core_ac, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -177,7 +177,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut constants = None;
     for v in &vars {
         let duration = (a.transient_s > 0.0).then_some(a.transient_s);
-        let opts = LoadOptions { sets: sets.clone(), duration_s: duration, ..Default::default() };
+        let opts = load_options(sets.clone(), None, duration);
         let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
         let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
         let c = Circuit::build(&g)?;

@@ -30,7 +30,9 @@ pub struct Cli {
 pub struct GraphArgs {
     /// The graph file (.ron).
     pub graph: PathBuf,
-    /// Edit a node field: NODE.FIELD=RON_VALUE (repeatable).
+    /// Edit a node field: NODE.FIELD=RON_VALUE (repeatable). A relative path in
+    /// the value resolves against the working directory (inside the graph file,
+    /// against the file's directory).
     #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
     pub sets: Vec<String>,
     /// Override the graph's duration, s.
@@ -80,42 +82,29 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
     }
 }
 
-/// Turns `--set` strings into (path, RON value) pairs. A quoted path that exists
-/// relative to the working directory is made absolute, since graph-relative
-/// resolution would otherwise apply.
+/// Turns `--set` strings into (path, RON value) pairs. The value passes
+/// through as written: the core applies it to the node's RON text, and the
+/// node kind reads what it means (a path, a `TABLE.csv#column`).
 pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, CliError> {
     sets.iter()
         .map(|s| {
             let (k, v) = s.split_once('=').ok_or_else(|| CliError::BadInput(format!("--set `{s}`: expected NODE.FIELD=RON_VALUE")))?;
-            let v = v.trim();
-            let value = if v.len() >= 2 && v.starts_with('"') && v.ends_with('"') {
-                let inner = &v[1..v.len() - 1];
-                let (file, frag) = match inner.rsplit_once('#') {
-                    Some((f, c)) => (f, Some(c)),
-                    None => (inner, None),
-                };
-                let p = std::path::Path::new(file);
-                if p.is_relative() && p.exists() {
-                    let abs = std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf());
-                    let abs = abs.display().to_string().replace('\\', "\\\\").replace('"', "\\\"");
-                    match frag {
-                        Some(c) => format!("\"{abs}#{c}\""),
-                        None => format!("\"{abs}\""),
-                    }
-                } else {
-                    v.to_string()
-                }
-            } else {
-                v.to_string()
-            };
-            Ok((k.trim().to_string(), value))
+            Ok((k.trim().to_string(), v.trim().to_string()))
         })
         .collect()
 }
 
+/// Load options for `sets`: relative paths in them resolve against the
+/// working directory, where the user typed them.
+pub fn load_options(sets: Vec<(String, String)>, sample_rate_hz: Option<f64>, duration_s: Option<f64>) -> phonate_core::LoadOptions {
+    // Without a working directory (it was removed), the graph's directory is the only base left.
+    let set_base_dir = std::env::current_dir().ok();
+    phonate_core::LoadOptions { sets, sample_rate_hz, duration_s, set_base_dir }
+}
+
 /// Loads a graph with the shared options.
 pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
-    let opts = phonate_core::LoadOptions { sets: parse_sets(&a.sets)?, sample_rate_hz: a.sample_rate_hz, duration_s: a.duration_s };
+    let opts = load_options(parse_sets(&a.sets)?, a.sample_rate_hz, a.duration_s);
     Ok(phonate_core::Graph::load(&a.graph, &opts)?)
 }
 

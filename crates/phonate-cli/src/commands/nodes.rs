@@ -36,7 +36,7 @@ pub fn example_facts(info: &NodeInfo) -> Option<ExampleFacts> {
     let spec: Box<dyn NodeSpec> = opts.from_str(info.example).ok()?;
     let constants = PhysicalConstants::default();
     let build = |areas: &[Option<f64>]| -> Option<Box<dyn Element>> {
-        spec.build(&BuildCtx { constants: &constants, base_dir: std::path::Path::new("."), sample_rate_hz: 44100.0, node_name: info.kind, adjacent_area_cm2: areas }).ok()
+        spec.build(&BuildCtx::new(&constants, std::path::Path::new("."), 44100.0, info.kind, areas)).ok()
     };
     let el = build(&vec![None; info.ports.len()]).or_else(|| build(&vec![Some(3.0); info.ports.len()]))?;
     Some(ExampleFacts { outputs: el.outputs(), nonlinear: el.is_nonlinear(), transient_capable: el.transient_capable() })

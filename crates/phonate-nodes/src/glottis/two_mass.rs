@@ -853,7 +853,7 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn ctx_with_tract<'a>(k: &'a phonate_core::PhysicalConstants, areas: &'a [Option<f64>]) -> BuildCtx<'a> {
-        BuildCtx { constants: k, base_dir: std::path::Path::new("."), sample_rate_hz: 44100.0, node_name: "glottis", adjacent_area_cm2: areas }
+        BuildCtx::new(k, std::path::Path::new("."), 44100.0, "glottis", areas)
     }
 
     pub(crate) fn element(spec: &TwoMassSpec) -> MassGlottis {

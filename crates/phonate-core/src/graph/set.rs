@@ -1,0 +1,103 @@
+//! Phase 2, set: `--set NODE.FIELD=RON_VALUE` assignments edit the node's RON
+//! text, and each node remembers which of its fields came from the command
+//! line (their relative paths resolve against the working directory, see
+//! `paths.rs`). Values pass through as RON: what a value means (a path with a
+//! `#column`, a number) is the node kind's business, as in the file.
+
+use std::collections::HashMap;
+
+use super::diagnostics::{ron_options, set_diag};
+use super::parse::{kind_tag, sorted_names, RawGraph, RawNode};
+use super::ron_text::{body_open, struct_fields};
+use crate::error::Diagnostic;
+use crate::params;
+
+/// A node's RON text after the assignments, and the fields they set.
+pub(crate) struct NodeText {
+    pub text: String,
+    pub set_fields: Vec<String>,
+}
+
+/// Applies every assignment in order; a bad one is reported under its own
+/// `--set` label and leaves the text as it was.
+pub(crate) fn apply_sets(nodes: &[RawNode], names: &HashMap<String, usize>, sets: &[(String, String)], diags: &mut Vec<Diagnostic>) -> Vec<NodeText> {
+    let mut texts: Vec<NodeText> = nodes.iter().map(|n| NodeText { text: n.kind.get_ron().to_string(), set_fields: Vec::new() }).collect();
+    for (path, value) in sets {
+        let Some((node, field)) = path.split_once('.') else {
+            diags.push(set_diag(path, value, None, None, format!("`{path}` is not NODE.FIELD")));
+            continue;
+        };
+        let diag = |message: String| set_diag(path, value, Some(node), Some(field), message);
+        let Some(&idx) = names.get(node) else {
+            diags.push(diag(format!("no node `{node}`; nodes: {}", sorted_names(names))));
+            continue;
+        };
+        let Some(info) = kind_tag(&texts[idx].text).and_then(|t| params::lookup(&t)) else {
+            diags.push(diag("the node's kind did not load".into()));
+            continue;
+        };
+        if !info.params.iter().any(|p| p.name == field) {
+            diags.push(diag(format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", "))));
+            continue;
+        }
+        let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
+        match set_field(&texts[idx].text, field, value, replaces) {
+            Ok(t) => {
+                let n = &mut texts[idx];
+                n.text = t;
+                if !n.set_fields.iter().any(|f| f == field) {
+                    n.set_fields.push(field.to_string());
+                }
+            }
+            Err(m) => diags.push(diag(m)),
+        }
+    }
+    texts
+}
+
+/// Applies `field = value` to a node's RON text; removes the fields it replaces.
+pub fn set_field(kind_text: &str, field: &str, value: &str, replaces: &[&str]) -> Result<String, String> {
+    let open = body_open(kind_text).ok_or_else(|| "node spec has no field list `( … )`".to_string())?;
+    let (fields, close) = struct_fields(kind_text, open).ok_or_else(|| "unbalanced node spec".to_string())?;
+    let mut kept: Vec<String> = Vec::new();
+    let mut found = false;
+    for (name, start, colon, end) in &fields {
+        if name == field {
+            kept.push(format!("{field}: {value}"));
+            found = true;
+        } else if !replaces.contains(&name.as_str()) {
+            let _ = colon;
+            let item: Vec<&str> = kind_text[*start..*end].lines().filter(|l| !l.trim_start().starts_with("//")).map(str::trim).collect();
+            kept.push(item.join(" ").trim().to_string());
+        }
+    }
+    if !found {
+        kept.push(format!("{field}: {value}"));
+    }
+    Ok(format!("{}{}{}", &kind_text[..=open], kept.join(", "), &kind_text[close..]))
+}
+
+/// Replaces the kind tag of node `node` in a graph's text by `new_kind`, keeping
+/// its fields (`--swap` in `phonate compare`: the radiation loads share field
+/// names, so a text-level swap of the tag is enough). The edited text still goes
+/// through [`super::Graph::from_str`], so fields the new kind does not accept are
+/// reported there. Errors name the unknown node or kind and list the valid ones.
+pub fn swap_node_kind(text: &str, node: &str, new_kind: &str) -> Result<String, String> {
+    let raw: RawGraph = ron_options().from_str(text).map_err(|e| format!("the graph does not parse: {}", e.code))?;
+    let Some(n) = raw.nodes.iter().find(|n| n.name == node) else {
+        let known: Vec<&str> = raw.nodes.iter().map(|n| n.name.as_str()).collect();
+        return Err(format!("no node `{node}`; nodes: {}", known.join(", ")));
+    };
+    if params::lookup(new_kind).is_none() {
+        let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
+        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}", known.join(", ")));
+    }
+    let kind = n.kind.get_ron();
+    let base = text.as_ptr() as usize;
+    let start = (kind.as_ptr() as usize).checked_sub(base).filter(|o| *o + kind.len() <= text.len()).ok_or("internal: node text outside the graph")?;
+    // The tag is the first string literal of `{"tag": (…)}`.
+    let open = kind.find('"').ok_or_else(|| format!("node `{node}`: a node kind is written `{{\"kind_name\": (…)}}`"))?;
+    let close = kind[open + 1..].find('"').map(|c| open + 1 + c).ok_or_else(|| format!("node `{node}`: unterminated kind tag"))?;
+    Ok(format!("{}{}{}", &text[..start + open + 1], new_kind, &text[start + close..]))
+}
+
