@@ -3,9 +3,9 @@
 //! the probe check and for [`crate::circuit::Circuit::build`], so a load
 //! builds each node once and reads each file once.
 
+use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use std::path::Path;
 
 use super::diagnostics::Src;
 use super::parse::RawNode;

@@ -227,7 +227,7 @@ impl Graph {
 
     /// Node `i`'s element: the one the load built, the first time it is asked
     /// for; afterwards (a second circuit from the same graph) a new build.
-    pub fn take_element(&self, i: usize) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+    pub(crate) fn take_element(&self, i: usize) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         match self.built.take(i) {
             Some(el) => Ok(el),
             None => self.built.build(i, self.nodes[i].spec.as_ref(), &self.build_ctx(i)),

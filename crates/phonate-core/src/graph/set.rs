@@ -1,7 +1,8 @@
 //! Phase 2, set: `--set NODE.FIELD=RON_VALUE` assignments edit the node's RON
 //! text, and each node remembers which of its fields came from the command
 //! line (their relative paths resolve against the working directory, see
-//! `paths.rs`). Values pass through as RON: what a value means (a path with a
+//! `paths.rs`). [`target`] is the one reading of a `NODE.FIELD` path.
+//! Values pass through as RON: what a value means (a path with a
 //! `#column`, a number) is the node kind's business, as in the file.
 
 use std::collections::HashMap;
@@ -23,23 +24,13 @@ pub(crate) struct NodeText {
 pub(crate) fn apply_sets(nodes: &[RawNode], names: &HashMap<String, usize>, sets: &[(String, String)], diags: &mut Vec<Diagnostic>) -> Vec<NodeText> {
     let mut texts: Vec<NodeText> = nodes.iter().map(|n| NodeText { text: n.kind.get_ron().to_string(), set_fields: Vec::new() }).collect();
     for (path, value) in sets {
-        let Some((node, field)) = path.split_once('.') else {
-            diags.push(set_diag(path, value, None, None, format!("`{path}` is not NODE.FIELD")));
-            continue;
+        let (idx, info, field) = match target(path, names, &texts) {
+            Ok(t) => t,
+            Err((node, field, message)) => {
+                diags.push(set_diag(path, value, node, field, message));
+                continue;
+            }
         };
-        let diag = |message: String| set_diag(path, value, Some(node), Some(field), message);
-        let Some(&idx) = names.get(node) else {
-            diags.push(diag(format!("no node `{node}`; nodes: {}", sorted_names(names))));
-            continue;
-        };
-        let Some(info) = kind_tag(&texts[idx].text).and_then(|t| params::lookup(&t)) else {
-            diags.push(diag("the node's kind did not load".into()));
-            continue;
-        };
-        if !info.params.iter().any(|p| p.name == field) {
-            diags.push(diag(format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", "))));
-            continue;
-        }
         let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
         match set_field(&texts[idx].text, field, value, replaces) {
             Ok(t) => {
@@ -49,10 +40,32 @@ pub(crate) fn apply_sets(nodes: &[RawNode], names: &HashMap<String, usize>, sets
                     n.set_fields.push(field.to_string());
                 }
             }
-            Err(m) => diags.push(diag(m)),
+            Err(m) => diags.push(set_diag(path, value, Some(&nodes[idx].name), Some(field), m)),
         }
     }
     texts
+}
+
+/// A failed `NODE.FIELD` lookup: the node and field it names, if any, and why.
+type TargetError<'p> = (Option<&'p str>, Option<&'p str>, String);
+
+/// The node (index, kind table) and field that `NODE.FIELD` names, or why
+/// there is none (no dot, no such node, no such field: the valid ones listed).
+pub(crate) fn target<'p>(path: &'p str, names: &HashMap<String, usize>, texts: &[NodeText]) -> Result<(usize, params::NodeInfo, &'p str), TargetError<'p>> {
+    let Some((node, field)) = path.split_once('.') else {
+        return Err((None, None, format!("`{path}` is not NODE.FIELD")));
+    };
+    let fail = |message: String| Err((Some(node), Some(field), message));
+    let Some(&idx) = names.get(node) else {
+        return fail(format!("no node `{node}`; nodes: {}", sorted_names(names)));
+    };
+    let Some(info) = kind_tag(&texts[idx].text).and_then(|t| params::lookup(&t)) else {
+        return fail("the node's kind did not load".into());
+    };
+    if !info.params.iter().any(|p| p.name == field) {
+        return fail(format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")));
+    }
+    Ok((idx, info, field))
 }
 
 /// Applies `field = value` to a node's RON text; removes the fields it replaces.

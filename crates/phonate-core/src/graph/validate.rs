@@ -3,6 +3,8 @@
 //! text is matched to a registered kind and parsed into its spec. Range checks
 //! of node fields belong to the kind and run when it is built (`build.rs`).
 
+use ron::value::RawValue;
+
 use super::diagnostics::{field_of_ron_error, offset_in, ron_options, Src};
 use super::parse::{kind_tag, RawNode};
 use super::ron_text::{field_at, field_offset};
@@ -12,7 +14,6 @@ use crate::constants::PhysicalConstants;
 use crate::error::{fmt_value, Diagnostic};
 use crate::params::{self, NodeInfo};
 use crate::spec::NodeSpec;
-use ron::value::RawValue;
 
 /// The solver settings with the command line's overrides, every problem reported.
 pub(crate) fn solver(src: &Src, raw: Option<&RawValue>, opts: &LoadOptions, diags: &mut Vec<Diagnostic>) -> SolverSettings {
