@@ -23,7 +23,10 @@ pub use element::{Element, Entry, Unknown};
 pub use error::{Diagnostic, LoadError, SimError};
 pub use graph::{Graph, LoadOptions};
 pub use params::{NodeInfo, NodeKind, ParamInfo, PortInfo};
-pub use spec::{BuildCtx, NodeSpec};
+pub use spec::{BuildCtx, BuildElement, Checks, FieldProblem, NodeSpec};
+
+/// Declares a node kind once: fields, defaults, table, checks, registration and tag.
+pub use phonate_derive::node;
 
 /// Re-exported so node crates can register node kinds without naming `inventory`.
 pub use inventory;

@@ -78,6 +78,14 @@ impl Checks {
             self.problems.push(FieldProblem::field(field, format!("must be between {lo} and {hi}, got {v}")));
         }
     }
+    /// Every element of `values` > 0 (areas per section).
+    pub fn each_positive(&mut self, field: &str, values: &[f64]) {
+        for (i, &v) in values.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0) {
+                self.problems.push(FieldProblem::field(field, format!("element {i}: must be > 0, got {v}")));
+            }
+        }
+    }
     pub fn push(&mut self, field: &str, message: impl Into<String>) {
         self.problems.push(FieldProblem::field(field, message));
     }
@@ -93,8 +101,10 @@ impl Checks {
 /// A node kind as written in a `.ron` graph.
 ///
 /// Implementations use `#[typetag::serde(name = "stable_tag")]`,
-/// `#[serde(deny_unknown_fields)]` and a unit in every field name. The trait has
-/// no generics or associated items so a compiled node set stays possible.
+/// `#[serde(deny_unknown_fields)]` and a unit in every field name; the
+/// `#[phonate_core::node]` attribute writes all of that from one declaration
+/// and leaves [`BuildElement`] to the node. The trait has no generics or
+/// associated items so a compiled node set stays possible.
 #[typetag::serde]
 pub trait NodeSpec: Send + Sync + std::fmt::Debug {
     /// The static parameter table (same as the registered [`crate::NodeKind`]).
@@ -103,6 +113,19 @@ pub trait NodeSpec: Send + Sync + std::fmt::Debug {
     fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>>;
     /// The cross-sectional area this node offers at `port`, cm² (tubes only).
     fn port_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
+        None
+    }
+}
+
+/// The hand-written half of a kind declared with `#[phonate_core::node]`: the
+/// generated [`NodeSpec`] impl calls it.
+pub trait BuildElement {
+    /// Builds the runtime element. `checks` already holds the problems of the
+    /// declared ranges; add the hand-written checks, then `checks.into_result()?`
+    /// before using any value, so every problem is reported at once.
+    fn build_element(&self, ctx: &BuildCtx, checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>>;
+    /// The cross-sectional area this node offers at `port`, cm² (tubes only).
+    fn offered_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
         None
     }
 }

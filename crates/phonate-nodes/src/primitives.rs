@@ -3,9 +3,8 @@
 //! voltage, volume velocity ↔ current).
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Pair, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PortInfo;
 
 const TWO_PORTS: &[PortInfo] = &[
     PortInfo { name: "a", doc: "first terminal; positive flow runs a → b", grounded: false },
@@ -13,42 +12,22 @@ const TWO_PORTS: &[PortInfo] = &[
 ];
 
 /// Acoustic resistance R between `a` and `b`: U = (p_a − p_b)/R.
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `resistance_dyn_s_cm5` | dyn·s/cm⁵ | > 0 | required |
-///
-/// ```ron
-/// {"resistance": (resistance_dyn_s_cm5: 10.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "resistance",
+    summary = "Acoustic resistance between two ports",
+    citation = "Flanagan (1972) Speech Analysis, Synthesis and Perception, §3.2 (acoustic-electric analogy)",
+    ports = TWO_PORTS,
+    example = r#"{"resistance": (resistance_dyn_s_cm5: 10.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ResistanceSpec {
+    /// resistance R
+    #[param(unit = "dyn s/cm^5", range = positive)]
     pub resistance_dyn_s_cm5: f64,
 }
 
-pub fn resistance_info() -> NodeInfo {
-    NodeInfo {
-        kind: "resistance",
-        summary: "Acoustic resistance between two ports",
-        citation: "Flanagan (1972) Speech Analysis, Synthesis and Perception, §3.2 (acoustic-electric analogy)",
-        ports: TWO_PORTS,
-        ports_conduct: true,
-        params: &[ParamInfo { name: "resistance_dyn_s_cm5", unit: "dyn s/cm^5", range: "> 0", default: "required", doc: "resistance R" }],
-        example: r#"{"resistance": (resistance_dyn_s_cm5: 10.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: resistance_info } }
-
-#[typetag::serde(name = "resistance")]
-impl NodeSpec for ResistanceSpec {
-    fn info(&self) -> NodeInfo {
-        resistance_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("resistance_dyn_s_cm5", self.resistance_dyn_s_cm5);
+impl BuildElement for ResistanceSpec {
+    fn build_element(&self, _ctx: &BuildCtx, c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         c.into_result()?;
         Ok(Box::new(Resistance { r: self.resistance_dyn_s_cm5, a: Unknown::GROUND, b: Unknown::GROUND, pair: None }))
     }
@@ -89,42 +68,22 @@ impl Element for Resistance {
 }
 
 /// Acoustic inertance L between `a` and `b`: p_a − p_b = L dU/dt (U is an unknown).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `inertance_g_cm4` | g/cm⁴ | > 0 | required |
-///
-/// ```ron
-/// {"inertance": (inertance_g_cm4: 0.001)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "inertance",
+    summary = "Acoustic inertance (air mass) between two ports",
+    citation = "Flanagan (1972) §3.2; L = ρl/A for a short duct",
+    ports = TWO_PORTS,
+    example = r#"{"inertance": (inertance_g_cm4: 0.001)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct InertanceSpec {
+    /// inertance L
+    #[param(unit = "g/cm^4", range = positive)]
     pub inertance_g_cm4: f64,
 }
 
-pub fn inertance_info() -> NodeInfo {
-    NodeInfo {
-        kind: "inertance",
-        summary: "Acoustic inertance (air mass) between two ports",
-        citation: "Flanagan (1972) §3.2; L = ρl/A for a short duct",
-        ports: TWO_PORTS,
-        ports_conduct: true,
-        params: &[ParamInfo { name: "inertance_g_cm4", unit: "g/cm^4", range: "> 0", default: "required", doc: "inertance L" }],
-        example: r#"{"inertance": (inertance_g_cm4: 0.001)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: inertance_info } }
-
-#[typetag::serde(name = "inertance")]
-impl NodeSpec for InertanceSpec {
-    fn info(&self) -> NodeInfo {
-        inertance_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("inertance_g_cm4", self.inertance_g_cm4);
+impl BuildElement for InertanceSpec {
+    fn build_element(&self, _ctx: &BuildCtx, c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         c.into_result()?;
         Ok(Box::new(Inertance { l: self.inertance_g_cm4, a: Unknown::GROUND, b: Unknown::GROUND, u: Unknown::GROUND, e: [None; 5] }))
     }
@@ -175,42 +134,22 @@ impl Element for Inertance {
 }
 
 /// Acoustic compliance C between `a` and `b`: U = C d(p_a − p_b)/dt.
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `compliance_cm5_dyn` | cm⁵/dyn | > 0 | required |
-///
-/// ```ron
-/// {"compliance": (compliance_cm5_dyn: 1e-6)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "compliance",
+    summary = "Acoustic compliance (air volume) between two ports",
+    citation = "Flanagan (1972) §3.2; C = V/(ρc²) for a small volume",
+    ports = TWO_PORTS,
+    example = r#"{"compliance": (compliance_cm5_dyn: 1e-6)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ComplianceSpec {
+    /// compliance C
+    #[param(unit = "cm^5/dyn", range = positive)]
     pub compliance_cm5_dyn: f64,
 }
 
-pub fn compliance_info() -> NodeInfo {
-    NodeInfo {
-        kind: "compliance",
-        summary: "Acoustic compliance (air volume) between two ports",
-        citation: "Flanagan (1972) §3.2; C = V/(ρc²) for a small volume",
-        ports: TWO_PORTS,
-        ports_conduct: true,
-        params: &[ParamInfo { name: "compliance_cm5_dyn", unit: "cm^5/dyn", range: "> 0", default: "required", doc: "compliance C" }],
-        example: r#"{"compliance": (compliance_cm5_dyn: 1e-6)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: compliance_info } }
-
-#[typetag::serde(name = "compliance")]
-impl NodeSpec for ComplianceSpec {
-    fn info(&self) -> NodeInfo {
-        compliance_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("compliance_cm5_dyn", self.compliance_cm5_dyn);
+impl BuildElement for ComplianceSpec {
+    fn build_element(&self, _ctx: &BuildCtx, c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         c.into_result()?;
         Ok(Box::new(Compliance { c: self.compliance_cm5_dyn, a: Unknown::GROUND, b: Unknown::GROUND, pair: None }))
     }
