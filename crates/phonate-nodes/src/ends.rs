@@ -3,41 +3,24 @@
 //! (U = 0, a rigid wall).
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, PortInfo};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PortInfo;
 
 /// Ideal open end: the pressure at `in` is held at the atmosphere's.
 ///
-/// No fields. Output `flow`: the volume velocity leaving the tube.
-///
-/// ```ron
-/// {"open_end": ()}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// Output `flow`: the volume velocity leaving the tube.
+#[phonate_core::node(
+    kind = "open_end",
+    summary = "Ideal open end: p = 0 (zero radiation impedance)",
+    citation = "Kinsler & Frey, Fundamentals of Acoustics §9 (ideal open pipe); Fant (1960) §1.2",
+    ports = &[PortInfo { name: "in", doc: "tube end held at atmospheric pressure", grounded: true }],
+    example = r#"{"open_end": ()}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct OpenEndSpec {}
 
-pub fn open_end_info() -> NodeInfo {
-    NodeInfo {
-        kind: "open_end",
-        summary: "Ideal open end: p = 0 (zero radiation impedance)",
-        citation: "Kinsler & Frey, Fundamentals of Acoustics §9 (ideal open pipe); Fant (1960) §1.2",
-        ports: &[PortInfo { name: "in", doc: "tube end held at atmospheric pressure", grounded: true }],
-        ports_conduct: true,
-        params: &[],
-        example: r#"{"open_end": ()}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: open_end_info } }
-
-#[typetag::serde(name = "open_end")]
-impl NodeSpec for OpenEndSpec {
-    fn info(&self) -> NodeInfo {
-        open_end_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+impl BuildElement for OpenEndSpec {
+    fn build_element(&self, _ctx: &BuildCtx, _checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         Ok(Box::new(OpenEnd { p: Unknown::GROUND, u: Unknown::GROUND, e: [None; 2] }))
     }
 }
@@ -77,34 +60,19 @@ impl Element for OpenEnd {
 }
 
 /// Ideal closed end: no flow leaves `in`.
-///
-/// ```ron
-/// {"closed_end": ()}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "closed_end",
+    summary = "Ideal closed end: U = 0 (rigid termination)",
+    citation = "Kinsler & Frey, Fundamentals of Acoustics §9 (closed pipe)",
+    ports = &[PortInfo { name: "in", doc: "rigidly closed tube end", grounded: false }],
+    ports_conduct = false,
+    example = r#"{"closed_end": ()}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ClosedEndSpec {}
 
-pub fn closed_end_info() -> NodeInfo {
-    NodeInfo {
-        kind: "closed_end",
-        summary: "Ideal closed end: U = 0 (rigid termination)",
-        citation: "Kinsler & Frey, Fundamentals of Acoustics §9 (closed pipe)",
-        ports: &[PortInfo { name: "in", doc: "rigidly closed tube end", grounded: false }],
-        ports_conduct: false,
-        params: &[],
-        example: r#"{"closed_end": ()}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: closed_end_info } }
-
-#[typetag::serde(name = "closed_end")]
-impl NodeSpec for ClosedEndSpec {
-    fn info(&self) -> NodeInfo {
-        closed_end_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+impl BuildElement for ClosedEndSpec {
+    fn build_element(&self, _ctx: &BuildCtx, _checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         Ok(Box::new(ClosedEnd { p: Unknown::GROUND }))
     }
 }

@@ -10,66 +10,36 @@ use std::f64::consts::PI;
 
 use phonate_core::constants::DYN_CM2_PER_CMH2O;
 use phonate_core::element::{AcOutput, Complex, Element, Entry, Excite, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PortInfo;
 use serde::{Deserialize, Serialize};
-
-fn default_onset() -> f64 {
-    0.01
-}
 
 /// Lung pressure: an ideal pressure source from the atmosphere to `out`.
 ///
 /// P(t) = P_L · r(t), r = ½(1 − cos(π (t − delay)/onset)) during the onset, 1 after.
 /// The flow out of the source is an unknown of the system (the subglottal flow).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `pressure_cmh2o` | cm H2O | ≥ 0 | required |
-/// | `onset_s` | s | ≥ 0 | 0.01 |
-/// | `delay_s` | s | ≥ 0 | 0 |
-///
-/// ```ron
-/// {"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "pressure_source",
+    summary = "Lung pressure: ideal pressure source with a raised-cosine onset ramp",
+    citation = "Ishizaka & Flanagan (1972) p.1242 (constant subglottal pressure)",
+    ports = &[PortInfo { name: "out", doc: "pressure P(t) above the atmosphere", grounded: true }],
+    example = r#"{"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PressureSourceSpec {
+    /// steady lung pressure
+    #[param(unit = "cm H2O", range = non_negative)]
     pub pressure_cmh2o: f64,
-    #[serde(default = "default_onset")]
+    /// raised-cosine rise time (0 = step)
+    #[param(unit = "s", range = non_negative, default = 0.01)]
     pub onset_s: f64,
-    #[serde(default)]
+    /// time before the rise starts
+    #[param(unit = "s", range = non_negative, default = 0.0)]
     pub delay_s: f64,
 }
 
-pub fn pressure_source_info() -> NodeInfo {
-    NodeInfo {
-        kind: "pressure_source",
-        summary: "Lung pressure: ideal pressure source with a raised-cosine onset ramp",
-        citation: "Ishizaka & Flanagan (1972) p.1242 (constant subglottal pressure)",
-        ports: &[PortInfo { name: "out", doc: "pressure P(t) above the atmosphere", grounded: true }],
-        ports_conduct: true,
-        params: &[
-            ParamInfo { name: "pressure_cmh2o", unit: "cm H2O", range: ">= 0", default: "required", doc: "steady lung pressure" },
-            ParamInfo { name: "onset_s", unit: "s", range: ">= 0", default: "0.01", doc: "raised-cosine rise time (0 = step)" },
-            ParamInfo { name: "delay_s", unit: "s", range: ">= 0", default: "0", doc: "time before the rise starts" },
-        ],
-        example: r#"{"pressure_source": (pressure_cmh2o: 8.0, onset_s: 0.01)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: pressure_source_info } }
-
-#[typetag::serde(name = "pressure_source")]
-impl NodeSpec for PressureSourceSpec {
-    fn info(&self) -> NodeInfo {
-        pressure_source_info()
-    }
-    fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.non_negative("pressure_cmh2o", self.pressure_cmh2o);
-        c.non_negative("onset_s", self.onset_s);
-        c.non_negative("delay_s", self.delay_s);
+impl BuildElement for PressureSourceSpec {
+    fn build_element(&self, _ctx: &BuildCtx, c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         c.into_result()?;
         Ok(Box::new(PressureSource {
             p_dyn_cm2: self.pressure_cmh2o * DYN_CM2_PER_CMH2O,
@@ -169,39 +139,23 @@ pub enum Waveform {
 }
 
 /// Volume-velocity source into `out` (the glottal end of a tract).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `waveform` | – | Impulse, PulseTrain, Sinusoid, Samples | required |
-/// | `onset_s` | s | ≥ 0 | 0 (raised-cosine fade-in) |
-///
-/// ```ron
-/// {"flow_source": (waveform: PulseTrain(f0_hz: 120.0, amplitude_cm3_s: 500.0, open_quotient: 0.6, speed_quotient: 2.0))}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "flow_source",
+    summary = "Volume-velocity source: impulse, Rosenberg pulse train, sinusoid or CSV samples",
+    citation = "Rosenberg (1971) JASA 49:583 (pulse shape); Childers A10.5 (glottal flow drives the tract)",
+    ports = &[PortInfo { name: "out", doc: "volume velocity U(t) injected here", grounded: false }],
+    ports_conduct = false,
+    example = r#"{"flow_source": (waveform: PulseTrain(f0_hz: 120.0, amplitude_cm3_s: 500.0, open_quotient: 0.6, speed_quotient: 2.0))}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FlowSourceSpec {
+    /// source waveform
+    #[param(unit = "-", range = "Impulse(volume_cm3) | PulseTrain(f0_hz, amplitude_cm3_s, open_quotient, speed_quotient) | Sinusoid(f_hz, amplitude_cm3_s, phase_rad) | Samples(file)")]
     pub waveform: Waveform,
-    #[serde(default)]
+    /// raised-cosine fade-in
+    #[param(unit = "s", range = non_negative, default = 0.0)]
     pub onset_s: f64,
 }
-
-pub fn flow_source_info() -> NodeInfo {
-    NodeInfo {
-        kind: "flow_source",
-        summary: "Volume-velocity source: impulse, Rosenberg pulse train, sinusoid or CSV samples",
-        citation: "Rosenberg (1971) JASA 49:583 (pulse shape); Childers A10.5 (glottal flow drives the tract)",
-        ports: &[PortInfo { name: "out", doc: "volume velocity U(t) injected here", grounded: false }],
-        ports_conduct: false,
-        params: &[
-            ParamInfo { name: "waveform", unit: "-", range: "Impulse(volume_cm3) | PulseTrain(f0_hz, amplitude_cm3_s, open_quotient, speed_quotient) | Sinusoid(f_hz, amplitude_cm3_s, phase_rad) | Samples(file)", default: "required", doc: "source waveform" },
-            ParamInfo { name: "onset_s", unit: "s", range: ">= 0", default: "0", doc: "raised-cosine fade-in" },
-        ],
-        example: r#"{"flow_source": (waveform: PulseTrain(f0_hz: 120.0, amplitude_cm3_s: 500.0, open_quotient: 0.6, speed_quotient: 2.0))}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: flow_source_info } }
 
 fn read_samples(path: &std::path::Path) -> Result<(Vec<f64>, Vec<f64>), String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -236,14 +190,8 @@ fn read_samples(path: &std::path::Path) -> Result<(Vec<f64>, Vec<f64>), String> 
     Ok((t, u))
 }
 
-#[typetag::serde(name = "flow_source")]
-impl NodeSpec for FlowSourceSpec {
-    fn info(&self) -> NodeInfo {
-        flow_source_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.non_negative("onset_s", self.onset_s);
+impl BuildElement for FlowSourceSpec {
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let mut samples = None;
         match &self.waveform {
             Waveform::Impulse { volume_cm3 } => {

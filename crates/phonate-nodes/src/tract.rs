@@ -22,8 +22,8 @@
 use std::path::Path;
 
 use phonate_core::element::{AcOutput, Element, OutputInfo, Setup, LinearStamp, SpiceWriter, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::{PhysicalConstants, PortInfo};
 use serde::{Deserialize, Serialize};
 
 use crate::ladder::{Ladder, LadderSpec, SeriesBranch, Shunt, WallBranch};
@@ -53,16 +53,6 @@ pub struct WallSpec {
     pub stiffness_dyn_cm3: f64,
 }
 
-fn yes() -> bool {
-    true
-}
-fn default_loss_hz() -> f64 {
-    1000.0
-}
-fn one() -> f64 {
-    1.0
-}
-
 /// Loss switches shared by tube sections and tracts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Losses {
@@ -74,9 +64,8 @@ pub struct Losses {
 }
 
 impl Losses {
+    /// The wall's values (the other loss fields have declared ranges).
     fn check(&self, c: &mut Checks) {
-        c.positive("loss_frequency_hz", self.loss_frequency_hz);
-        c.positive("shape_factor", self.shape_factor);
         if let Some(w) = &self.wall {
             c.positive("wall", w.mass_g_cm2);
             c.non_negative("wall", w.resistance_dyn_s_cm3);
@@ -180,71 +169,44 @@ const TUBE_PORTS: &[PortInfo] = &[
     PortInfo { name: "out", doc: "lip side", grounded: true },
 ];
 
-const LOSS_PARAMS: [ParamInfo; 6] = [
-    ParamInfo { name: "topology", unit: "-", range: "Pi | T", default: "Pi", doc: "symmetric section form" },
-    ParamInfo { name: "viscous_loss", unit: "bool", range: "true | false", default: "true", doc: "series R (viscous drag)" },
-    ParamInfo { name: "thermal_loss", unit: "bool", range: "true | false", default: "true", doc: "shunt G (heat conduction)" },
-    ParamInfo { name: "wall", unit: "-", range: "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)", default: "None", doc: "yielding wall per unit area (None = hard walls)" },
-    ParamInfo { name: "loss_frequency_hz", unit: "Hz", range: "> 0", default: "1000", doc: "frequency at which R and G are evaluated" },
-    ParamInfo { name: "shape_factor", unit: "-", range: "> 0", default: "1", doc: "perimeter factor S_A (1 circular, 2 elliptic)" },
-];
-
 /// One tube section (Childers Fig. A10.26) between `in` and `out`.
 ///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `length_cm` | cm | > 0 | required |
-/// | `area_cm2` | cm² | > 0 | required |
-/// | `topology` | – | Pi, T | Pi |
-/// | `viscous_loss`, `thermal_loss` | bool | | true |
-/// | `wall` | – | None or (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3) | None |
-/// | `loss_frequency_hz` | Hz | > 0 | 1000 |
-/// | `shape_factor` | – | > 0 | 1 |
-///
-/// ```ron
-/// {"tube_section": (length_cm: 0.5, area_cm2: 5.0, wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// The loss fields (`topology` to `shape_factor`) are the same in
+/// [`AreaFunctionSpec`]; each struct declares them, as the table is per kind.
+#[phonate_core::node(
+    kind = "tube_section",
+    summary = "One lossy tube section: series R-L, shunt C-G and a yielding-wall branch",
+    citation = "Childers A10.5.2, Figs. A10.26-A10.27; Flanagan (1972) §3.8; wall per unit area: Ishizaka, French & Flanagan (1975)",
+    ports = TUBE_PORTS,
+    example = r#"{"tube_section": (length_cm: 0.5, area_cm2: 5.0, wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TubeSectionSpec {
+    /// section length
+    #[param(unit = "cm", range = positive)]
     pub length_cm: f64,
+    /// cross-sectional area
+    #[param(unit = "cm^2", range = positive)]
     pub area_cm2: f64,
-    #[serde(default)]
+    /// symmetric section form
+    #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
     pub topology: SectionTopology,
-    #[serde(default = "yes")]
+    /// series R (viscous drag)
+    #[param(unit = "bool", range = "true | false", default = true)]
     pub viscous_loss: bool,
-    #[serde(default = "yes")]
+    /// shunt G (heat conduction)
+    #[param(unit = "bool", range = "true | false", default = true)]
     pub thermal_loss: bool,
-    #[serde(default)]
+    /// yielding wall per unit area (None = hard walls)
+    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)")]
     pub wall: Option<WallSpec>,
-    #[serde(default = "default_loss_hz")]
+    /// frequency at which R and G are evaluated
+    #[param(unit = "Hz", range = positive, default = 1000.0)]
     pub loss_frequency_hz: f64,
-    #[serde(default = "one")]
+    /// perimeter factor S_A (1 circular, 2 elliptic)
+    #[param(unit = "-", range = positive, default = 1.0)]
     pub shape_factor: f64,
 }
-
-pub fn tube_section_info() -> NodeInfo {
-    static PARAMS: std::sync::OnceLock<Vec<ParamInfo>> = std::sync::OnceLock::new();
-    let params = PARAMS.get_or_init(|| {
-        let mut v = vec![
-            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "required", doc: "section length" },
-            ParamInfo { name: "area_cm2", unit: "cm^2", range: "> 0", default: "required", doc: "cross-sectional area" },
-        ];
-        v.extend(LOSS_PARAMS.iter().cloned());
-        v
-    });
-    NodeInfo {
-        kind: "tube_section",
-        summary: "One lossy tube section: series R-L, shunt C-G and a yielding-wall branch",
-        citation: "Childers A10.5.2, Figs. A10.26-A10.27; Flanagan (1972) §3.8; wall per unit area: Ishizaka, French & Flanagan (1975)",
-        ports: TUBE_PORTS,
-        ports_conduct: true,
-        params: params.as_slice(),
-        example: r#"{"tube_section": (length_cm: 0.5, area_cm2: 5.0, wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: tube_section_info } }
 
 impl TubeSectionSpec {
     fn losses(&self) -> Losses {
@@ -252,18 +214,11 @@ impl TubeSectionSpec {
     }
 }
 
-#[typetag::serde(name = "tube_section")]
-impl NodeSpec for TubeSectionSpec {
-    fn info(&self) -> NodeInfo {
-        tube_section_info()
-    }
-    fn port_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
+impl BuildElement for TubeSectionSpec {
+    fn offered_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
         Some(self.area_cm2)
     }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("length_cm", self.length_cm);
-        c.positive("area_cm2", self.area_cm2);
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let losses = self.losses();
         losses.check(&mut c);
         c.into_result()?;
@@ -279,64 +234,47 @@ impl NodeSpec for TubeSectionSpec {
 /// of a LeTalker-style table selected by name after `#`
 /// (`data/story1996_letalker_44sections.csv#aa`, section length from
 /// `section_length_cm`, default 0.396825 cm = c/(2·44.1 kHz) as in LeTalker).
-/// `--set tract.areas_file=…` replaces whatever geometry the tract had.
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `areas_cm2` | cm² | each > 0 | None |
-/// | `section_length_cm` | cm | > 0 | required with `areas_cm2`; 0.396825 for tables |
-/// | `areas_file` | path | CSV | None |
-/// | loss fields | | as `tube_section` | |
-///
-/// ```ron
-/// {"area_function": (areas_file: "../data/story1996_letalker_44sections.csv#aa", wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// `--set tract.areas_file=…` replaces whatever geometry the tract had. A
+/// graph file reads it as, for example,
+/// `{"area_function": (areas_file: "../data/story1996_letalker_44sections.csv#aa", wall: Some((mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1600.0)))}`.
+#[phonate_core::node(
+    kind = "area_function",
+    summary = "Vocal tract from an area function: N lossy sections glottis → lips",
+    citation = "Childers A10.5.2 (Figs. A10.26-A10.27); Story, Titze & Hoffman (1996) JASA 100:537 (area functions via LeTalker)",
+    ports = TUBE_PORTS,
+    example = r#"{"area_function": (areas_cm2: [2.0, 4.0, 6.0], section_length_cm: 1.0)}"#,
+    set_replaces = &[("areas_file", &["areas_cm2"]), ("areas_cm2", &["areas_file"])]
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct AreaFunctionSpec {
-    #[serde(default)]
+    /// areas glottis → lips (with section_length_cm)
+    #[param(unit = "cm^2", range = "each > 0")]
     pub areas_cm2: Option<Vec<f64>>,
-    #[serde(default)]
+    /// length of every section
+    #[param(unit = "cm", range = "> 0", default_text = "None (0.396825 for tables)")]
     pub section_length_cm: Option<f64>,
-    #[serde(default)]
+    /// geometry file (replaces areas_cm2 when set)
+    #[param(unit = "path", range = "CSV `length_cm,area_cm2`, or TABLE.csv#column")]
     pub areas_file: Option<String>,
-    #[serde(default)]
+    /// symmetric section form
+    #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
     pub topology: SectionTopology,
-    #[serde(default = "yes")]
+    /// series R (viscous drag)
+    #[param(unit = "bool", range = "true | false", default = true)]
     pub viscous_loss: bool,
-    #[serde(default = "yes")]
+    /// shunt G (heat conduction)
+    #[param(unit = "bool", range = "true | false", default = true)]
     pub thermal_loss: bool,
-    #[serde(default)]
+    /// yielding wall per unit area (None = hard walls)
+    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)")]
     pub wall: Option<WallSpec>,
-    #[serde(default = "default_loss_hz")]
+    /// frequency at which R and G are evaluated
+    #[param(unit = "Hz", range = positive, default = 1000.0)]
     pub loss_frequency_hz: f64,
-    #[serde(default = "one")]
+    /// perimeter factor S_A (1 circular, 2 elliptic)
+    #[param(unit = "-", range = positive, default = 1.0)]
     pub shape_factor: f64,
 }
-
-pub fn area_function_info() -> NodeInfo {
-    static PARAMS: std::sync::OnceLock<Vec<ParamInfo>> = std::sync::OnceLock::new();
-    let params = PARAMS.get_or_init(|| {
-        let mut v = vec![
-            ParamInfo { name: "areas_cm2", unit: "cm^2", range: "each > 0", default: "None", doc: "areas glottis → lips (with section_length_cm)" },
-            ParamInfo { name: "section_length_cm", unit: "cm", range: "> 0", default: "None (0.396825 for tables)", doc: "length of every section" },
-            ParamInfo { name: "areas_file", unit: "path", range: "CSV `length_cm,area_cm2`, or TABLE.csv#column", default: "None", doc: "geometry file (replaces areas_cm2 when set)" },
-        ];
-        v.extend(LOSS_PARAMS.iter().cloned());
-        v
-    });
-    NodeInfo {
-        kind: "area_function",
-        summary: "Vocal tract from an area function: N lossy sections glottis → lips",
-        citation: "Childers A10.5.2 (Figs. A10.26-A10.27); Story, Titze & Hoffman (1996) JASA 100:537 (area functions via LeTalker)",
-        ports: TUBE_PORTS,
-        ports_conduct: true,
-        params: params.as_slice(),
-        example: r#"{"area_function": (areas_cm2: [2.0, 4.0, 6.0], section_length_cm: 1.0)}"#,
-        set_replaces: &[("areas_file", &["areas_cm2"]), ("areas_cm2", &["areas_file"])],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: area_function_info } }
 
 /// Table section length of LeTalker: c/(2·fs) = 35000/(2·44100) cm.
 pub const LETALKER_SECTION_LENGTH_CM: f64 = 35000.0 / (2.0 * 44100.0);
@@ -438,12 +376,8 @@ impl AreaFunctionSpec {
     }
 }
 
-#[typetag::serde(name = "area_function")]
-impl NodeSpec for AreaFunctionSpec {
-    fn info(&self) -> NodeInfo {
-        area_function_info()
-    }
-    fn port_area_cm2(&self, ctx: &BuildCtx, port: usize) -> Option<f64> {
+impl BuildElement for AreaFunctionSpec {
+    fn offered_area_cm2(&self, ctx: &BuildCtx, port: usize) -> Option<f64> {
         // The end areas even when other fields are invalid (reported by build),
         // so neighbours do not report a second, derived problem.
         let a = match (&self.areas_cm2, &self.areas_file) {
@@ -454,8 +388,7 @@ impl NodeSpec for AreaFunctionSpec {
         let v = if port == 0 { *a.first()? } else { *a.last()? };
         (v.is_finite() && v > 0.0).then_some(v)
     }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let losses = self.losses();
         losses.check(&mut c);
         let geometry = self.geometry(ctx);

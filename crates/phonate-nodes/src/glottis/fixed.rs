@@ -5,90 +5,48 @@
 //! nonlinear solver.
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, Load, OutputInfo, Quantity, Setup, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PortInfo;
 
 use super::orifice::{orifice_terms, OrificeGeometry};
 
-fn default_length() -> f64 {
-    1.4
-}
-fn default_d1() -> f64 {
-    0.25
-}
-fn default_d2() -> f64 {
-    0.05
-}
-
 /// A rigid two-part orifice between `in` (upstream) and `out`:
 /// p_in − p_out = dp(U; A1, A2) + (L_g1 + L_g2)·dU/dt (IF72 eqs. 5–10).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `area1_cm2` | cm² | > 0 | required (entry area A1) |
-/// | `area2_cm2` | cm² | > 0 | = area1_cm2 (exit area A2) |
-/// | `length_cm` | cm | > 0 | 1.4 (IF72 l_g) |
-/// | `d1_cm`, `d2_cm` | cm | > 0 | 0.25, 0.05 (IF72 thicknesses) |
-/// | `tract_area_cm2` | cm² | > 0 | area of the tube at `out` (pressure recovery) |
-///
-/// ```ron
-/// {"orifice": (area1_cm2: 0.05)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+/// Defaults of length and thicknesses: IF72's l_g, d1, d2.
+#[phonate_core::node(
+    kind = "orifice",
+    summary = "Rigid glottal orifice with the Ishizaka-Flanagan flow law (kinetic + viscous + inertance)",
+    citation = "Ishizaka & Flanagan (1972) eqs. (5)-(10), Childers Fig. A10.24",
+    ports = &[
+        PortInfo { name: "in", doc: "upstream (subglottal) side; positive flow runs in → out", grounded: false },
+        PortInfo { name: "out", doc: "downstream (tract) side", grounded: false },
+    ],
+    example = r#"{"orifice": (area1_cm2: 0.05, tract_area_cm2: 5.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FixedOrificeSpec {
+    /// entry area A1
+    #[param(unit = "cm^2", range = positive)]
     pub area1_cm2: f64,
-    #[serde(default)]
+    /// exit area A2
+    #[param(unit = "cm^2", range = positive, default_text = "area1_cm2")]
     pub area2_cm2: Option<f64>,
-    #[serde(default = "default_length")]
+    /// glottal length l_g
+    #[param(unit = "cm", range = positive, default = 1.4)]
     pub length_cm: f64,
-    #[serde(default = "default_d1")]
+    /// entry thickness
+    #[param(unit = "cm", range = positive, default = 0.25)]
     pub d1_cm: f64,
-    #[serde(default = "default_d2")]
+    /// exit thickness
+    #[param(unit = "cm", range = positive, default = 0.05)]
     pub d2_cm: f64,
-    #[serde(default)]
+    /// area for the pressure recovery
+    #[param(unit = "cm^2", range = "> 0", default_text = "tube at `out`")]
     pub tract_area_cm2: Option<f64>,
 }
 
-pub fn fixed_orifice_info() -> NodeInfo {
-    NodeInfo {
-        kind: "orifice",
-        summary: "Rigid glottal orifice with the Ishizaka-Flanagan flow law (kinetic + viscous + inertance)",
-        citation: "Ishizaka & Flanagan (1972) eqs. (5)-(10), Childers Fig. A10.24",
-        ports: &[
-            PortInfo { name: "in", doc: "upstream (subglottal) side; positive flow runs in → out", grounded: false },
-            PortInfo { name: "out", doc: "downstream (tract) side", grounded: false },
-        ],
-        ports_conduct: true,
-        params: &[
-            ParamInfo { name: "area1_cm2", unit: "cm^2", range: "> 0", default: "required", doc: "entry area A1" },
-            ParamInfo { name: "area2_cm2", unit: "cm^2", range: "> 0", default: "area1_cm2", doc: "exit area A2" },
-            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "1.4", doc: "glottal length l_g" },
-            ParamInfo { name: "d1_cm", unit: "cm", range: "> 0", default: "0.25", doc: "entry thickness" },
-            ParamInfo { name: "d2_cm", unit: "cm", range: "> 0", default: "0.05", doc: "exit thickness" },
-            ParamInfo { name: "tract_area_cm2", unit: "cm^2", range: "> 0", default: "tube at `out`", doc: "area for the pressure recovery" },
-        ],
-        example: r#"{"orifice": (area1_cm2: 0.05, tract_area_cm2: 5.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: fixed_orifice_info } }
-
-#[typetag::serde(name = "orifice")]
-impl NodeSpec for FixedOrificeSpec {
-    fn info(&self) -> NodeInfo {
-        fixed_orifice_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("area1_cm2", self.area1_cm2);
-        if let Some(a) = self.area2_cm2 {
-            c.positive("area2_cm2", a);
-        }
-        c.positive("length_cm", self.length_cm);
-        c.positive("d1_cm", self.d1_cm);
-        c.positive("d2_cm", self.d2_cm);
+impl BuildElement for FixedOrificeSpec {
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let at = self.tract_area_cm2.or(ctx.adjacent_area_cm2.get(1).copied().flatten());
         match at {
             Some(a) => c.positive("tract_area_cm2", a),

@@ -8,58 +8,32 @@
 use std::f64::consts::PI;
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
-use serde::{Deserialize, Serialize};
-
-
-fn default_mic() -> f64 {
-    25.0
-}
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::{PhysicalConstants, PortInfo};
 
 /// Flanagan's parallel R-L radiation load from `in` to the atmosphere.
 ///
 /// Outputs: `flow` (the lip volume velocity U = p/R_r + U_L, cm³/s) and
 /// `radiated_pressure` (p = ρ/(4πr)·dU/dt at `mic_distance_cm`, the simple-source
 /// far field, Stevens 1998; IF72 p.1247), written as audio.
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `area_cm2` | cm² | > 0 | the area of the connected tube end |
-/// | `mic_distance_cm` | cm | > 0 | 25 |
-///
-/// ```ron
-/// {"flanagan_radiation": (mic_distance_cm: 25.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "flanagan_radiation",
+    summary = "Flanagan radiation load: R_r = 128ρc/(9π²A) parallel L_r = 8ρ/(3π√(πA))",
+    citation = "Flanagan (1972) §3.4; Ishizaka & Flanagan (1972) p.1243",
+    ports = RADIATION_PORTS,
+    example = r#"{"flanagan_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct FlanaganRadiationSpec {
-    #[serde(default)]
+    /// mouth area A
+    #[param(unit = "cm^2", range = "> 0", default_text = "area of the connected tube end")]
     pub area_cm2: Option<f64>,
-    #[serde(default = "default_mic")]
+    /// microphone distance r for the radiated pressure
+    #[param(unit = "cm", range = positive, default = 25.0)]
     pub mic_distance_cm: f64,
 }
 
-pub const RADIATION_PARAMS: &[ParamInfo] = &[
-    ParamInfo { name: "area_cm2", unit: "cm^2", range: "> 0", default: "area of the connected tube end", doc: "mouth area A" },
-    ParamInfo { name: "mic_distance_cm", unit: "cm", range: "> 0", default: "25", doc: "microphone distance r for the radiated pressure" },
-];
-
 pub const RADIATION_PORTS: &[PortInfo] = &[PortInfo { name: "in", doc: "lip end of the tract; flow into the load is the lip volume velocity", grounded: true }];
-
-pub fn flanagan_info() -> NodeInfo {
-    NodeInfo {
-        kind: "flanagan_radiation",
-        summary: "Flanagan radiation load: R_r = 128ρc/(9π²A) parallel L_r = 8ρ/(3π√(πA))",
-        citation: "Flanagan (1972) §3.4; Ishizaka & Flanagan (1972) p.1243",
-        ports: RADIATION_PORTS,
-        ports_conduct: true,
-        params: RADIATION_PARAMS,
-        example: r#"{"flanagan_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: flanagan_info } }
 
 /// R_r and L_r of Flanagan's load for mouth area `a` (cm²).
 pub fn flanagan_values(k: &PhysicalConstants, a: f64) -> (f64, f64) {
@@ -68,13 +42,8 @@ pub fn flanagan_values(k: &PhysicalConstants, a: f64) -> (f64, f64) {
     (r, l)
 }
 
-#[typetag::serde(name = "flanagan_radiation")]
-impl NodeSpec for FlanaganRadiationSpec {
-    fn info(&self) -> NodeInfo {
-        flanagan_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
+impl BuildElement for FlanaganRadiationSpec {
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");

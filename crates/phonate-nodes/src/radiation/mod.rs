@@ -26,10 +26,10 @@ pub fn mouth_area(own: Option<f64>, ctx: &BuildCtx) -> Result<f64, FieldProblem>
 }
 
 /// The mouth area and the radiated-pressure scale ρ/(4πr) of a load (the
-/// simple-source far field, Stevens 1998), checking both fields into `c`;
-/// None when either is invalid (the problems are in `c`).
+/// simple-source far field, Stevens 1998), checking the area into `c` (the
+/// declared range of `mic_distance_cm` checks the distance); None when either
+/// is invalid.
 pub fn mouth_and_pressure_scale(area_cm2: Option<f64>, mic_distance_cm: f64, ctx: &BuildCtx, c: &mut Checks) -> Option<(f64, f64)> {
-    c.positive("mic_distance_cm", mic_distance_cm);
     let a = match mouth_area(area_cm2, ctx) {
         Ok(a) => Some(a),
         Err(p) => {

@@ -10,12 +10,11 @@
 use std::f64::consts::PI;
 
 use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, OutputInfo, Setup, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, PhysicalConstants};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PhysicalConstants;
 
 use super::bessel::{piston_reactance_function, piston_resistance_function};
-use super::flanagan::{RADIATION_PARAMS, RADIATION_PORTS};
+use super::flanagan::RADIATION_PORTS;
 use super::Cx;
 
 /// Piston radius a = √(A/π), cm.
@@ -42,10 +41,6 @@ pub fn low_frequency_piston_impedance(k: &PhysicalConstants, area_cm2: f64, f_hz
     Complex { re: z0 * 0.5 * ka * ka, im: z0 * 8.0 * ka / (3.0 * PI) }
 }
 
-fn default_mic() -> f64 {
-    25.0
-}
-
 /// The exact baffled-piston radiation load from `in` to the atmosphere, for AC
 /// analysis only (its impedance has no finite lumped network, so the transient
 /// solver refuses it with a clear error; use `flanagan_radiation` or
@@ -58,45 +53,25 @@ fn default_mic() -> f64 {
 /// Outputs, with the same names as the other radiation loads: `flow` (U = Y·p,
 /// cm³/s, into the load), `radiated_pressure` (jωρU/(4πr) at `mic_distance_cm`,
 /// the simple-source far field) and `pressure` (p at the lips).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `area_cm2` | cm² | > 0 | the area of the connected tube end |
-/// | `mic_distance_cm` | cm | > 0 | 25 |
-///
-/// ```ron
-/// {"piston_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "piston_radiation",
+    summary = "Exact baffled piston Z = (ρc/A)[1 − 2J1(2ka)/(2ka) + j2H1(2ka)/(2ka)] (AC analysis only)",
+    citation = "Rayleigh (1896) §302; Beranek (1954) eq. 5.20; Flanagan (1972) §3.4",
+    ports = RADIATION_PORTS,
+    example = r#"{"piston_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PistonRadiationSpec {
-    #[serde(default)]
+    /// mouth area A
+    #[param(unit = "cm^2", range = "> 0", default_text = "area of the connected tube end")]
     pub area_cm2: Option<f64>,
-    #[serde(default = "default_mic")]
+    /// microphone distance r for the radiated pressure
+    #[param(unit = "cm", range = positive, default = 25.0)]
     pub mic_distance_cm: f64,
 }
 
-pub fn piston_info() -> NodeInfo {
-    NodeInfo {
-        kind: "piston_radiation",
-        summary: "Exact baffled piston Z = (ρc/A)[1 − 2J1(2ka)/(2ka) + j2H1(2ka)/(2ka)] (AC analysis only)",
-        citation: "Rayleigh (1896) §302; Beranek (1954) eq. 5.20; Flanagan (1972) §3.4",
-        ports: RADIATION_PORTS,
-        ports_conduct: true,
-        params: RADIATION_PARAMS,
-        example: r#"{"piston_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: piston_info } }
-
-#[typetag::serde(name = "piston_radiation")]
-impl NodeSpec for PistonRadiationSpec {
-    fn info(&self) -> NodeInfo {
-        piston_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
+impl BuildElement for PistonRadiationSpec {
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");

@@ -30,19 +30,11 @@
 use std::f64::consts::PI;
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PhysicalConstants;
 
 use super::flanagan::RADIATION_PORTS;
 use super::{parallel, Cx};
-
-fn default_mic() -> f64 {
-    25.0
-}
-fn default_c1() -> f64 {
-    BERANEK_C1_COEFFICIENT
-}
 
 /// Beranek's compliance coefficient: C1 = 5.94·a³/(ρc²).
 pub const BERANEK_C1_COEFFICIENT: f64 = 5.94;
@@ -65,46 +57,25 @@ pub const FITTED_C1_COEFFICIENT: f64 = 3.27;
 /// Outputs: `flow` (U = U_M + (p − p1)/R2, cm³/s, into the load),
 /// `radiated_pressure` (ρ/(4πr)·dU/dt at `mic_distance_cm`, the simple-source far
 /// field, Stevens 1998; audio) and `pressure` (p).
-///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `area_cm2` | cm² | > 0 | the area of the connected tube end |
-/// | `mic_distance_cm` | cm | > 0 | 25 |
-/// | `c1_coefficient` | – | > 0 | 5.94 (Beranek); 3.27 is the fit over ka ≤ 1.8 |
-///
-/// ```ron
-/// {"stevens_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "stevens_radiation",
+    summary = "Four-element radiation network M1 ∥ [R2 + (R1 ∥ C1)] (Stevens-Kasowski-Fant 1953 as Beranek's piston analogue)",
+    citation = "Stevens, Kasowski & Fant (1953), attribution unverified; values Beranek (1954) §5",
+    ports = RADIATION_PORTS,
+    example = r#"{"stevens_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StevensRadiationSpec {
-    #[serde(default)]
+    /// mouth area A
+    #[param(unit = "cm^2", range = "> 0", default_text = "area of the connected tube end")]
     pub area_cm2: Option<f64>,
-    #[serde(default = "default_mic")]
+    /// microphone distance r for the radiated pressure
+    #[param(unit = "cm", range = positive, default = 25.0)]
     pub mic_distance_cm: f64,
-    #[serde(default = "default_c1")]
+    /// C1 = c1_coefficient·a³/(ρc²); 5.94 Beranek (1954), 3.27 fitted over ka <= 1.8
+    #[param(unit = "-", range = positive, default = BERANEK_C1_COEFFICIENT, default_text = "5.94")]
     pub c1_coefficient: f64,
 }
-
-pub const STEVENS_PARAMS: &[ParamInfo] = &[
-    ParamInfo { name: "area_cm2", unit: "cm^2", range: "> 0", default: "area of the connected tube end", doc: "mouth area A" },
-    ParamInfo { name: "mic_distance_cm", unit: "cm", range: "> 0", default: "25", doc: "microphone distance r for the radiated pressure" },
-    ParamInfo { name: "c1_coefficient", unit: "-", range: "> 0", default: "5.94", doc: "C1 = c1_coefficient·a³/(ρc²); 5.94 Beranek (1954), 3.27 fitted over ka <= 1.8" },
-];
-
-pub fn stevens_info() -> NodeInfo {
-    NodeInfo {
-        kind: "stevens_radiation",
-        summary: "Four-element radiation network M1 ∥ [R2 + (R1 ∥ C1)] (Stevens-Kasowski-Fant 1953 as Beranek's piston analogue)",
-        citation: "Stevens, Kasowski & Fant (1953), attribution unverified; values Beranek (1954) §5",
-        ports: RADIATION_PORTS,
-        ports_conduct: true,
-        params: STEVENS_PARAMS,
-        example: r#"{"stevens_radiation": (area_cm2: 5.0, mic_distance_cm: 25.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: stevens_info } }
 
 /// The four element values of the network for mouth area `area_cm2`.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -139,14 +110,8 @@ pub fn stevens_impedance(v: &StevensValues, s: Complex) -> Complex {
     parallel(zm, Cx(v.r2_dyn_s_cm5, 0.0) + za).to()
 }
 
-#[typetag::serde(name = "stevens_radiation")]
-impl NodeSpec for StevensRadiationSpec {
-    fn info(&self) -> NodeInfo {
-        stevens_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("c1_coefficient", self.c1_coefficient);
+impl BuildElement for StevensRadiationSpec {
+    fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");
