@@ -16,57 +16,38 @@
 use std::f64::consts::PI;
 
 use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PhysicalConstants, PortInfo};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::{PhysicalConstants, PortInfo};
 
 /// A Helmholtz resonator from `in` to the atmosphere.
 ///
-/// | field | unit | range | default |
-/// |---|---|---|---|
-/// | `neck_area_cm2` | cm² | > 0 | required |
-/// | `neck_length_cm` | cm | > 0 | required |
-/// | `cavity_volume_cm3` | cm³ | > 0 | required |
-/// | `end_correction_cm` | cm | ≥ 0 | 1.7·sqrt(A/π) |
-/// | `neck_resistance_dyn_s_cm5` | dyn·s/cm⁵ | ≥ 0 | 0 |
-///
 /// Ports: `in`, the junction it hangs from; positive flow runs into the neck.
 /// Outputs: `flow` (neck volume velocity, cm³/s), `cavity_pressure` (dyn/cm²).
-///
-/// ```ron
-/// {"helmholtz_resonator": (neck_area_cm2: 0.5, neck_length_cm: 1.0, cavity_volume_cm3: 20.0, neck_resistance_dyn_s_cm5: 2.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "helmholtz_resonator",
+    summary = "Helmholtz side-branch resonator: neck R-L in series with a cavity compliance, junction to atmosphere",
+    citation = "Kinsler, Frey, Coppens & Sanders, Fundamentals of Acoustics (4th ed.) §10.8: f = (c/2π)·sqrt(A/(V·l_eff))",
+    ports = &[PortInfo { name: "in", doc: "the junction the resonator hangs from; positive flow runs into the neck", grounded: true }],
+    example = r#"{"helmholtz_resonator": (neck_area_cm2: 0.5, neck_length_cm: 1.0, cavity_volume_cm3: 20.0, neck_resistance_dyn_s_cm5: 2.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct HelmholtzResonatorSpec {
+    /// neck cross-section A
+    #[param(unit = "cm^2", range = positive)]
     pub neck_area_cm2: f64,
+    /// physical neck length l
+    #[param(unit = "cm", range = positive)]
     pub neck_length_cm: f64,
+    /// cavity volume V
+    #[param(unit = "cm^3", range = positive)]
     pub cavity_volume_cm3: f64,
-    #[serde(default)]
+    /// added to l for l_eff (both ends flanged)
+    #[param(unit = "cm", range = non_negative, default_text = "1.7·sqrt(A/π)")]
     pub end_correction_cm: Option<f64>,
-    #[serde(default)]
+    /// series loss of the neck
+    #[param(unit = "dyn s/cm^5", range = non_negative, default = 0.0)]
     pub neck_resistance_dyn_s_cm5: f64,
 }
-
-pub fn helmholtz_info() -> NodeInfo {
-    NodeInfo {
-        kind: "helmholtz_resonator",
-        summary: "Helmholtz side-branch resonator: neck R-L in series with a cavity compliance, junction to atmosphere",
-        citation: "Kinsler, Frey, Coppens & Sanders, Fundamentals of Acoustics (4th ed.) §10.8: f = (c/2π)·sqrt(A/(V·l_eff))",
-        ports: &[PortInfo { name: "in", doc: "the junction the resonator hangs from; positive flow runs into the neck", grounded: true }],
-        ports_conduct: true,
-        params: &[
-            ParamInfo { name: "neck_area_cm2", unit: "cm^2", range: "> 0", default: "required", doc: "neck cross-section A" },
-            ParamInfo { name: "neck_length_cm", unit: "cm", range: "> 0", default: "required", doc: "physical neck length l" },
-            ParamInfo { name: "cavity_volume_cm3", unit: "cm^3", range: "> 0", default: "required", doc: "cavity volume V" },
-            ParamInfo { name: "end_correction_cm", unit: "cm", range: ">= 0", default: "1.7·sqrt(A/π)", doc: "added to l for l_eff (both ends flanged)" },
-            ParamInfo { name: "neck_resistance_dyn_s_cm5", unit: "dyn s/cm^5", range: ">= 0", default: "0", doc: "series loss of the neck" },
-        ],
-        example: r#"{"helmholtz_resonator": (neck_area_cm2: 0.5, neck_length_cm: 1.0, cavity_volume_cm3: 20.0, neck_resistance_dyn_s_cm5: 2.0)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: helmholtz_info } }
 
 impl HelmholtzResonatorSpec {
     /// The effective neck length l + end correction, cm.
@@ -79,20 +60,9 @@ impl HelmholtzResonatorSpec {
     }
 }
 
-#[typetag::serde(name = "helmholtz_resonator")]
-impl NodeSpec for HelmholtzResonatorSpec {
-    fn info(&self) -> NodeInfo {
-        helmholtz_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("neck_area_cm2", self.neck_area_cm2);
-        c.positive("neck_length_cm", self.neck_length_cm);
-        c.positive("cavity_volume_cm3", self.cavity_volume_cm3);
-        if let Some(e) = self.end_correction_cm {
-            c.non_negative("end_correction_cm", e);
-        }
-        c.non_negative("neck_resistance_dyn_s_cm5", self.neck_resistance_dyn_s_cm5);
+// The ranges are checked already (`c`); the build only derives L and C.
+impl BuildElement for HelmholtzResonatorSpec {
+    fn build_element(&self, ctx: &BuildCtx, c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         c.into_result()?;
         let (l, cav) = self.elements(ctx.constants);
         Ok(Box::new(HelmholtzResonator { r: self.neck_resistance_dyn_s_cm5, l, c: cav, p_in: Unknown::GROUND, u: Unknown::GROUND, p_c: Unknown::GROUND, e: None }))

@@ -2,6 +2,7 @@
 //! self-oscillating and kinematic glottis nodes built on it.
 
 pub mod fixed;
+pub mod mass_model;
 pub mod orifice;
 pub mod ribbon;
 pub mod one_mass;

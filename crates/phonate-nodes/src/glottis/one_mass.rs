@@ -44,146 +44,68 @@
 //!
 //! # Parameters
 //!
-//! | field | unit | range | default |
-//! |---|---|---|---|
-//! | `mass_g` | g | > 0 | 0.15 |
-//! | `thickness_cm` | cm | > 0 | 0.3 |
-//! | `length_cm` | cm | > 0 | 1.4 |
-//! | `k_dyn_cm` | dyn/cm | > 0 | 88000 |
-//! | `eta_k_per_cm2` | 1/cm² | ≥ 0 | 100 |
-//! | `contact_stiffness_ratio` | – | ≥ 0 | 3 |
-//! | `eta_h_per_cm2` | 1/cm² | ≥ 0 | 500 |
-//! | `zeta_open`, `zeta_closed` | – | ≥ 0 | 0.16, 1.15 |
-//! | `rest_area_cm2` | cm² | −1 to 1 | 0.05 |
-//! | `tension_q` | – | 0.1 to 10 | 1 |
-//! | `tract_inlet_area_cm2` | cm² | > 0 | None (adjacent tube) |
-//!
-//! ```ron
-//! {"one_mass": (tension_q: 1.0, rest_area_cm2: 0.05)}
-//! ```
+//! The table with units, ranges and defaults is on [`OneMassSpec`] and in
+//! `phonate nodes`.
 
 use phonate_core::element::Element;
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo};
-use serde::{Deserialize, Serialize};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
+use super::mass_model::{tract_inlet_area, FoldParams, MassGlottis, GLOTTIS_PORTS};
 use super::orifice::OrificeGeometry;
-use super::two_mass::{check_common, d_eta_h, d_eta_k, d_h_ratio, d_q, d_rest_area, FoldParams, MassGlottis, GLOTTIS_PORTS};
-
-fn d_mass() -> f64 {
-    0.15
-}
-fn d_thickness() -> f64 {
-    0.3
-}
-fn d_length() -> f64 {
-    1.4
-}
-fn d_k() -> f64 {
-    88_000.0
-}
-fn d_zeta_open() -> f64 {
-    0.16
-}
-fn d_zeta_closed() -> f64 {
-    1.15
-}
 
 /// The one-mass glottis (kc → ∞ limit of IF72); see the module docs.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "one_mass",
+    summary = "Self-oscillating one-mass vocal folds (Flanagan-Landgraf 1968 form; constants = kc -> infinity limit of IF72)",
+    citation = "Flanagan & Landgraf (1968) IEEE AU-16:57-64; constants from Ishizaka & Flanagan (1972) p.1250, 1258",
+    ports = GLOTTIS_PORTS,
+    example = r#"{"one_mass": (tension_q: 1.0, rest_area_cm2: 0.05)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct OneMassSpec {
-    #[serde(default = "d_mass")]
+    /// fold mass (m1 + m2 of IF72)
+    #[param(unit = "g", range = positive, default = 0.15)]
     pub mass_g: f64,
-    #[serde(default = "d_thickness")]
+    /// fold thickness (d1 + d2)
+    #[param(unit = "cm", range = positive, default = 0.3)]
     pub thickness_cm: f64,
-    #[serde(default = "d_length")]
+    /// effective glottal length l_g
+    #[param(unit = "cm", range = positive, default = 1.4)]
     pub length_cm: f64,
-    #[serde(default = "d_k")]
+    /// linear stiffness (k1 + k2)
+    #[param(unit = "dyn/cm", range = positive, default = 88_000.0)]
     pub k_dyn_cm: f64,
-    #[serde(default = "d_eta_k")]
+    /// cubic hardening of the spring
+    #[param(unit = "1/cm^2", range = non_negative, default = 100.0)]
     pub eta_k_per_cm2: f64,
-    #[serde(default = "d_h_ratio")]
+    /// h / k of the contact spring
+    #[param(unit = "-", range = non_negative, default = 3.0)]
     pub contact_stiffness_ratio: f64,
-    #[serde(default = "d_eta_h")]
+    /// cubic hardening of the contact spring
+    #[param(unit = "1/cm^2", range = non_negative, default = 500.0)]
     pub eta_h_per_cm2: f64,
-    #[serde(default = "d_zeta_open")]
+    /// damping ratio, open (IF72 zeta_equi)
+    #[param(unit = "-", range = non_negative, default = 0.16)]
     pub zeta_open: f64,
-    #[serde(default = "d_zeta_closed")]
+    /// damping ratio in contact
+    #[param(unit = "-", range = non_negative, default = 1.15)]
     pub zeta_closed: f64,
-    #[serde(default = "d_rest_area")]
+    /// rest (phonation-neutral) area
+    #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05)]
     pub rest_area_cm2: f64,
-    #[serde(default = "d_q")]
+    /// tension Q: m, d divided by Q; k, h multiplied by Q
+    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0)]
     pub tension_q: f64,
-    #[serde(default)]
+    /// A_1 for the pressure recovery (default: tube at `out`)
+    #[param(unit = "cm^2", range = "> 0")]
     pub tract_inlet_area_cm2: Option<f64>,
 }
 
-impl Default for OneMassSpec {
-    fn default() -> Self {
-        OneMassSpec {
-            mass_g: d_mass(),
-            thickness_cm: d_thickness(),
-            length_cm: d_length(),
-            k_dyn_cm: d_k(),
-            eta_k_per_cm2: d_eta_k(),
-            contact_stiffness_ratio: d_h_ratio(),
-            eta_h_per_cm2: d_eta_h(),
-            zeta_open: d_zeta_open(),
-            zeta_closed: d_zeta_closed(),
-            rest_area_cm2: d_rest_area(),
-            tension_q: d_q(),
-            tract_inlet_area_cm2: None,
-        }
-    }
-}
-
-pub fn one_mass_info() -> NodeInfo {
-    NodeInfo {
-        kind: "one_mass",
-        summary: "Self-oscillating one-mass vocal folds (Flanagan-Landgraf 1968 form; constants = kc -> infinity limit of IF72)",
-        citation: "Flanagan & Landgraf (1968) IEEE AU-16:57-64; constants from Ishizaka & Flanagan (1972) p.1250, 1258",
-        ports: GLOTTIS_PORTS,
-        ports_conduct: true,
-        params: &[
-            ParamInfo { name: "mass_g", unit: "g", range: "> 0", default: "0.15", doc: "fold mass (m1 + m2 of IF72)" },
-            ParamInfo { name: "thickness_cm", unit: "cm", range: "> 0", default: "0.3", doc: "fold thickness (d1 + d2)" },
-            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "1.4", doc: "effective glottal length l_g" },
-            ParamInfo { name: "k_dyn_cm", unit: "dyn/cm", range: "> 0", default: "88000", doc: "linear stiffness (k1 + k2)" },
-            ParamInfo { name: "eta_k_per_cm2", unit: "1/cm^2", range: ">= 0", default: "100", doc: "cubic hardening of the spring" },
-            ParamInfo { name: "contact_stiffness_ratio", unit: "-", range: ">= 0", default: "3", doc: "h / k of the contact spring" },
-            ParamInfo { name: "eta_h_per_cm2", unit: "1/cm^2", range: ">= 0", default: "500", doc: "cubic hardening of the contact spring" },
-            ParamInfo { name: "zeta_open", unit: "-", range: ">= 0", default: "0.16", doc: "damping ratio, open (IF72 zeta_equi)" },
-            ParamInfo { name: "zeta_closed", unit: "-", range: ">= 0", default: "1.15", doc: "damping ratio in contact" },
-            ParamInfo { name: "rest_area_cm2", unit: "cm^2", range: "-1 to 1", default: "0.05", doc: "rest (phonation-neutral) area" },
-            ParamInfo { name: "tension_q", unit: "-", range: "0.1 to 10", default: "1", doc: "tension Q: m, d divided by Q; k, h multiplied by Q" },
-            ParamInfo { name: "tract_inlet_area_cm2", unit: "cm^2", range: "> 0", default: "None", doc: "A_1 for the pressure recovery (default: tube at `out`)" },
-        ],
-        example: r#"{"one_mass": (tension_q: 1.0, rest_area_cm2: 0.05)}"#,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: one_mass_info } }
-
 impl OneMassSpec {
-    /// Validates every field and builds the concrete element (Q scaling applied).
-    pub fn build_glottis(&self, ctx: &BuildCtx) -> Result<MassGlottis, Vec<FieldProblem>> {
-        let mut c = Checks::default();
-        c.positive("mass_g", self.mass_g);
-        c.positive("thickness_cm", self.thickness_cm);
-        c.positive("length_cm", self.length_cm);
-        c.positive("k_dyn_cm", self.k_dyn_cm);
-        for (n, v) in [
-            ("eta_k_per_cm2", self.eta_k_per_cm2),
-            ("contact_stiffness_ratio", self.contact_stiffness_ratio),
-            ("eta_h_per_cm2", self.eta_h_per_cm2),
-            ("zeta_open", self.zeta_open),
-            ("zeta_closed", self.zeta_closed),
-        ] {
-            c.non_negative(n, v);
-        }
-        c.range("rest_area_cm2", self.rest_area_cm2, -1.0, 1.0);
-        let at = check_common(&mut c, ctx, self.tension_q, self.tract_inlet_area_cm2);
+    /// Builds the concrete element (Q scaling applied); `c` holds the problems
+    /// of the declared ranges ([`OneMassSpec::param_checks`]).
+    pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
+        let at = tract_inlet_area(&mut c, ctx, self.tract_inlet_area_cm2);
         c.into_result()?;
         let q = self.tension_q;
         let (m, d, k) = (self.mass_g / q, self.thickness_cm / q, self.k_dyn_cm * q);
@@ -215,25 +137,22 @@ impl OneMassSpec {
     }
 }
 
-#[typetag::serde(name = "one_mass")]
-impl NodeSpec for OneMassSpec {
-    fn info(&self) -> NodeInfo {
-        one_mass_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        Ok(Box::new(self.build_glottis(ctx)?))
+impl BuildElement for OneMassSpec {
+    fn build_element(&self, ctx: &BuildCtx, checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        Ok(Box::new(self.build_glottis(ctx, checks)?))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::glottis::two_mass::tests::{check_jacobian, ctx_with_tract};
+    use crate::glottis::mass_model::tests::{check_jacobian, ctx_with_tract};
 
     #[test]
     fn when_differentiating_one_mass_residual_expect_central_differences() {
         let k = phonate_core::PhysicalConstants::default();
-        let mut g = OneMassSpec::default().build_glottis(&ctx_with_tract(&k, &[None, Some(5.0)])).unwrap();
+        let spec = OneMassSpec::default();
+        let mut g = spec.build_glottis(&ctx_with_tract(&k, &[None, Some(5.0)]), spec.param_checks()).unwrap();
         for (lag, contact) in [(false, false), (false, true), (true, false), (true, true)] {
             g.lag_areas = lag;
             g.area_prev_cm2 = [0.04; 2];
@@ -249,8 +168,8 @@ mod tests {
         // IF72 footnote p.1250: ζ_equi ≈ 0.16; r1 + r2 over 2 sqrt(m k) of the sums.
         let r = 2.0 * 0.1 * (0.125f64 * 80_000.0).sqrt() + 2.0 * 0.6 * (0.025f64 * 8_000.0).sqrt();
         let zeta = r / (2.0 * (0.15f64 * 88_000.0).sqrt());
-        assert!((zeta - d_zeta_open()).abs() < 0.005, "{zeta}");
+        assert!((zeta - OneMassSpec::default().zeta_open).abs() < 0.005, "{zeta}");
         let rc = 2.0 * 1.1 * (0.125f64 * 80_000.0).sqrt() + 2.0 * 1.6 * (0.025f64 * 8_000.0).sqrt();
-        assert!((rc / (2.0 * (0.15f64 * 88_000.0).sqrt()) - d_zeta_closed()).abs() < 0.005);
+        assert!((rc / (2.0 * (0.15f64 * 88_000.0).sqrt()) - OneMassSpec::default().zeta_closed).abs() < 0.005);
     }
 }

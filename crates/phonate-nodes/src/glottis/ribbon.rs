@@ -11,8 +11,8 @@ use std::cell::Cell;
 use std::f64::consts::PI;
 
 use phonate_core::element::{Element, Entry, Load, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
-use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
+use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
+use phonate_core::PortInfo;
 use phonate_glottogram::glottogram::GridEvaluator;
 use phonate_glottogram::{areas_at, AreasAt, ContactCorrection, EggParams, FoldDisplacement, FoldKinematics, Grid, RibbonParams, TitzeParams};
 use serde::{Deserialize, Serialize};
@@ -33,22 +33,6 @@ pub enum RibbonVariant {
     /// Titze (1984, 1989), Fig. A10.20: bulging quotient `qb` and phase quotient
     /// `qp` (vertical phase 2π·qp); no horizontal or adjustment phase.
     Titze1984 { qb: f64, qp: f64 },
-}
-
-fn default_n_length() -> usize {
-    40
-}
-fn default_n_depth() -> usize {
-    20
-}
-fn yes() -> bool {
-    true
-}
-fn default_boundary() -> f64 {
-    phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM
-}
-fn one() -> f64 {
-    1.0
 }
 
 /// Kinematic glottis between `in` (trachea side) and `out` (tract inlet).
@@ -82,99 +66,72 @@ fn one() -> f64 {
 /// Outputs: `flow` (cm³/s), `projected_area`, `min_area`, `contact_area` (cm²,
 /// A10.7.1.3, A10.7.1.4, A10.7.2.1 with the A10.7.2.2 correction when
 /// `incompressible_contact`), `egg` (k1/(c + k2), dimensionless, A10.7.3.1).
-///
-/// | field | unit | range | default | doc |
-/// |---|---|---|---|---|
-/// | `f0_hz` | Hz | > 0 | required | vibration frequency f |
-/// | `xi_m_cm` | cm | > 0 | required | maximum excursion ξm |
-/// | `qa` | – | finite | required | abduction quotient ξ02/ξm |
-/// | `qs` | – | finite | required | shape quotient (ξ01 − ξ02)/ξm |
-/// | `phi_v_rad` | rad | finite | required (ChildersWu) | vertical phase delay φv |
-/// | `phi_h_rad` | rad | finite | required (ChildersWu) | horizontal phase delay φh |
-/// | `phi_m_rad` | rad | finite | π/4 (ChildersWu) | adjustment phasing φm |
-/// | `length_cm` | cm | > 0 | required | glottal length L |
-/// | `thickness_cm` | cm | > 0 | required | fold thickness T |
-/// | `variant` | – | ChildersWu, Titze1984(qb, qp) | ChildersWu | displacement function |
-/// | `n_length` | – | ≥ 1 | 40 | M ducts along the length |
-/// | `n_depth` | – | ≥ 2 | 20 | N levels through the depth |
-/// | `incompressible_contact` | – | bool | true | A10.7.2.2 thickness correction |
-/// | `tissue_boundary_cm` | cm | > 0 | 0.1 | lateral tissue boundary x0 of A10.7.2.2 |
-/// | `egg_k1_cm2` | cm² | > 0 | 1 | EGG scale k1 |
-/// | `egg_k2_cm2` | cm² | > 0 | 1 | EGG shunt k2 |
-/// | `tract_area_cm2` | cm² | > 0 | area of the tube at `out` | inlet area for the pressure recovery |
-///
-/// ```ron
-/// {"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}
-/// ```
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[phonate_core::node(
+    kind = "ribbon_glottis",
+    summary = "Kinematic (ribbon) glottis: prescribed fold motion, minimum area drives the IF72 orifice flow; area, contact and EGG outputs",
+    citation = "Childers App. A10.6-A10.7 (Fig. A10.30, eqs. A10.7.1.3-A10.7.3.1); Titze (1984); Ishizaka & Flanagan (1972) orifice",
+    ports = &[
+        PortInfo { name: "in", doc: "subglottal (trachea) side; flow U leaves here", grounded: false },
+        PortInfo { name: "out", doc: "supraglottal side (tract inlet); flow U enters here", grounded: false },
+    ],
+    example = r#"{"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}"#
+)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RibbonGlottisSpec {
+    // Every range is checked by `glottograph` (the glottogram crate's own
+    // checks, which `phonate fit` runs without a circuit), so all are text here.
+    /// vibration frequency f
+    #[param(unit = "Hz", range = "> 0")]
     pub f0_hz: f64,
+    /// maximum excursion amplitude ξm
+    #[param(unit = "cm", range = "> 0")]
     pub xi_m_cm: f64,
+    /// abduction quotient ξ02/ξm
+    #[param(unit = "-", range = "finite (typ. -0.5 to 2)")]
     pub qa: f64,
+    /// shape quotient (ξ01 - ξ02)/ξm
+    #[param(unit = "-", range = "finite (typ. -1 to 3)")]
     pub qs: f64,
-    #[serde(default)]
+    /// vertical phase delay φv
+    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu")]
     pub phi_v_rad: Option<f64>,
-    #[serde(default)]
+    /// horizontal (posterior-to-anterior) phase delay φh
+    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu")]
     pub phi_h_rad: Option<f64>,
-    #[serde(default)]
+    /// adjustment phasing φm (A10.6.3)
+    #[param(unit = "rad", range = "finite", default_text = "π/4 for ChildersWu")]
     pub phi_m_rad: Option<f64>,
+    /// glottal length L (also the orifice l_g)
+    #[param(unit = "cm", range = "> 0")]
     pub length_cm: f64,
+    /// fold thickness T (orifice d1 = d2 = T/2)
+    #[param(unit = "cm", range = "> 0")]
     pub thickness_cm: f64,
-    #[serde(default)]
+    /// displacement function (Fig. A10.30 or A10.20)
+    #[param(unit = "-", range = "ChildersWu | Titze1984(qb, qp)", default, default_text = "ChildersWu")]
     pub variant: RibbonVariant,
-    #[serde(default = "default_n_length")]
+    /// M ducts along the length
+    #[param(unit = "-", range = ">= 1", default = 40)]
     pub n_length: usize,
-    #[serde(default = "default_n_depth")]
+    /// N levels through the depth
+    #[param(unit = "-", range = ">= 2", default = 20)]
     pub n_depth: usize,
-    #[serde(default = "yes")]
+    /// A10.7.2.2 contact thickness correction
+    #[param(unit = "-", range = "bool", default = true)]
     pub incompressible_contact: bool,
-    #[serde(default = "default_boundary")]
+    /// lateral tissue boundary x0 from the midline (A10.7.2.2)
+    #[param(unit = "cm", range = "> 0", default = phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM, default_text = "0.1")]
     pub tissue_boundary_cm: f64,
-    #[serde(default = "one")]
+    /// EGG scale k1 (A10.7.3.1)
+    #[param(unit = "cm^2", range = "> 0", default = 1.0)]
     pub egg_k1_cm2: f64,
-    #[serde(default = "one")]
+    /// EGG shunt k2 (A10.7.3.1)
+    #[param(unit = "cm^2", range = "> 0", default = 1.0)]
     pub egg_k2_cm2: f64,
-    #[serde(default)]
+    /// tract inlet area A_t (pressure recovery)
+    #[param(unit = "cm^2", range = "> 0", default_text = "area of the tube at out")]
     pub tract_area_cm2: Option<f64>,
 }
-
-const EXAMPLE: &str = r#"{"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}"#;
-
-pub fn ribbon_glottis_info() -> NodeInfo {
-    NodeInfo {
-        kind: "ribbon_glottis",
-        summary: "Kinematic (ribbon) glottis: prescribed fold motion, minimum area drives the IF72 orifice flow; area, contact and EGG outputs",
-        citation: "Childers App. A10.6-A10.7 (Fig. A10.30, eqs. A10.7.1.3-A10.7.3.1); Titze (1984); Ishizaka & Flanagan (1972) orifice",
-        ports: &[
-            PortInfo { name: "in", doc: "subglottal (trachea) side; flow U leaves here", grounded: false },
-            PortInfo { name: "out", doc: "supraglottal side (tract inlet); flow U enters here", grounded: false },
-        ],
-        ports_conduct: true,
-        params: &[
-            ParamInfo { name: "f0_hz", unit: "Hz", range: "> 0", default: "required", doc: "vibration frequency f" },
-            ParamInfo { name: "xi_m_cm", unit: "cm", range: "> 0", default: "required", doc: "maximum excursion amplitude ξm" },
-            ParamInfo { name: "qa", unit: "-", range: "finite (typ. -0.5 to 2)", default: "required", doc: "abduction quotient ξ02/ξm" },
-            ParamInfo { name: "qs", unit: "-", range: "finite (typ. -1 to 3)", default: "required", doc: "shape quotient (ξ01 - ξ02)/ξm" },
-            ParamInfo { name: "phi_v_rad", unit: "rad", range: "finite", default: "required for ChildersWu", doc: "vertical phase delay φv" },
-            ParamInfo { name: "phi_h_rad", unit: "rad", range: "finite", default: "required for ChildersWu", doc: "horizontal (posterior-to-anterior) phase delay φh" },
-            ParamInfo { name: "phi_m_rad", unit: "rad", range: "finite", default: "π/4 for ChildersWu", doc: "adjustment phasing φm (A10.6.3)" },
-            ParamInfo { name: "length_cm", unit: "cm", range: "> 0", default: "required", doc: "glottal length L (also the orifice l_g)" },
-            ParamInfo { name: "thickness_cm", unit: "cm", range: "> 0", default: "required", doc: "fold thickness T (orifice d1 = d2 = T/2)" },
-            ParamInfo { name: "variant", unit: "-", range: "ChildersWu | Titze1984(qb, qp)", default: "ChildersWu", doc: "displacement function (Fig. A10.30 or A10.20)" },
-            ParamInfo { name: "n_length", unit: "-", range: ">= 1", default: "40", doc: "M ducts along the length" },
-            ParamInfo { name: "n_depth", unit: "-", range: ">= 2", default: "20", doc: "N levels through the depth" },
-            ParamInfo { name: "incompressible_contact", unit: "-", range: "bool", default: "true", doc: "A10.7.2.2 contact thickness correction" },
-            ParamInfo { name: "tissue_boundary_cm", unit: "cm", range: "> 0", default: "0.1", doc: "lateral tissue boundary x0 from the midline (A10.7.2.2)" },
-            ParamInfo { name: "egg_k1_cm2", unit: "cm^2", range: "> 0", default: "1", doc: "EGG scale k1 (A10.7.3.1)" },
-            ParamInfo { name: "egg_k2_cm2", unit: "cm^2", range: "> 0", default: "1", doc: "EGG shunt k2 (A10.7.3.1)" },
-            ParamInfo { name: "tract_area_cm2", unit: "cm^2", range: "> 0", default: "area of the tube at out", doc: "tract inlet area A_t (pressure recovery)" },
-        ],
-        example: EXAMPLE,
-        set_replaces: &[],
-    }
-}
-phonate_core::inventory::submit! { NodeKind { info: ribbon_glottis_info } }
 
 impl RibbonGlottisSpec {
     /// The kinematics, grid, contact model and EGG constants, or every problem.
@@ -232,16 +189,12 @@ impl RibbonGlottisSpec {
     }
 }
 
-#[typetag::serde(name = "ribbon_glottis")]
-impl NodeSpec for RibbonGlottisSpec {
-    fn info(&self) -> NodeInfo {
-        ribbon_glottis_info()
-    }
-    fn build(&self, ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
-        let mut problems = match self.glottograph() {
-            Ok(_) => Vec::new(),
-            Err(p) => p,
-        };
+impl BuildElement for RibbonGlottisSpec {
+    fn build_element(&self, ctx: &BuildCtx, checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut problems = checks.problems;
+        if let Err(p) = self.glottograph() {
+            problems.extend(p);
+        }
         let tract_area = match (self.tract_area_cm2, ctx.adjacent_area_cm2.get(1).copied().flatten()) {
             (Some(a), _) => {
                 if !(a.is_finite() && a > 0.0) {
