@@ -1,4 +1,5 @@
-//! The Helmholtz resonator: conformance (phonate-testkit), its antiresonance in
+//! The Helmholtz resonator: conformance (phonate-testkit), its parameter table
+//! against its struct, its antiresonance in
 //! a tract against the Kinsler & Frey formula, its example graph through the
 //! custom phonate binary's entry point, and bad input.
 
@@ -35,6 +36,13 @@ fn when_checking_helmholtz_kind_expect_every_conformance_check_passes() {
     let report = phonate_testkit::check_all(&info, &phonate_testkit::Config::default(), Some(&phonate_testkit::counting::allocations_on_this_thread));
     println!("{report}");
     assert!(report.passed(), "{report}");
+}
+
+#[test]
+fn when_helmholtz_serialized_expect_its_fields_equal_to_its_table() {
+    phonate_custom_node::link();
+    let info = phonate_core::params::lookup("helmholtz_resonator").expect("registered through inventory");
+    assert_eq!(phonate_core::params::table_mismatches(&info), Ok(Vec::new()));
 }
 
 #[test]
