@@ -15,19 +15,11 @@ fn when_scanning_sources_expect_this_crate_and_the_graphs_found() {
     assert!(xtask::tidy::graph_files(&root).iter().any(|p| p.ends_with("graphs/vowel_a_tract.ron")));
 }
 
-/// Flipped to `true` by the lead once the splits of transient.rs, graph.rs and
-/// two_mass.rs are merged: until then those files break the limits, and
-/// `cargo xtask tidy` already reports them.
-const SIZE_LIMITS_ENFORCED: bool = false;
-
 #[test]
 fn when_checking_size_limits_expect_no_violation() {
+    // No file in crates/*/src over 700 lines, no function over 120 unless it says why.
     let violations = xtask::tidy::size_limits(&xtask::repo_root());
     let listing: Vec<String> = violations.iter().map(|v| v.to_string()).collect();
-    if !SIZE_LIMITS_ENFORCED {
-        eprintln!("size limits not enforced yet; {} violation(s):\n{}", violations.len(), listing.join("\n"));
-        return;
-    }
     assert!(violations.is_empty(), "run `cargo xtask tidy`:\n{}", listing.join("\n"));
 }
 

@@ -63,51 +63,9 @@ impl Circuit {
     /// The graph stays shared (`&`): callers read it after the build, and the
     /// testkit builds several circuits from one graph.
     pub fn build(graph: &Graph) -> Result<Circuit, LoadError> {
-        let diag = |node: &str, message: String| Diagnostic { file: graph.file.clone(), line: 0, col: 0, node: Some(node.to_string()), field: None, message };
-        // Junction j is pressure unknown j+1 unless it holds ground.
-        let mut unknowns = vec![UnknownInfo { name: "ground".into(), element: None, quantity: Quantity::Pressure }];
-        let mut node_names = vec!["0".to_string()];
-        let mut junction_unknown = Vec::new();
-        for junction in &graph.junctions {
-            if junction.contains(&PortRef::Ground) {
-                junction_unknown.push(Unknown::GROUND);
-                continue;
-            }
-            let name = junction
-                .iter()
-                .find_map(|p| match p {
-                    PortRef::Port { node, port } => Some(format!("{}_{}", graph.nodes[*node].name, graph.nodes[*node].info.ports[*port].name)),
-                    _ => None,
-                })
-                .unwrap_or_default();
-            let spice: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-            junction_unknown.push(Unknown(unknowns.len() as u32));
-            unknowns.push(UnknownInfo { name: format!("p({name})"), element: None, quantity: Quantity::Pressure });
-            node_names.push(spice);
-        }
+        let Junctions { mut unknowns, node_names, junction_unknown } = Junctions::of(graph);
         let n_junctions = unknowns.len() - 1;
-        let mut elements: Vec<Box<dyn Element>> = Vec::new();
-        let mut element_ports = Vec::new();
-        let mut errors = Vec::new();
-        for (i, node) in graph.nodes.iter().enumerate() {
-            match graph.take_element(i) {
-                Ok(el) => elements.push(el),
-                Err(p) => {
-                    errors.extend(p.into_iter().map(|p| diag(&node.name, p.message)));
-                    continue;
-                }
-            }
-            let ports: Vec<Unknown> = (0..node.info.ports.len())
-                .map(|p| {
-                    let j = graph.junctions.iter().position(|j| j.contains(&PortRef::Port { node: i, port: p })).expect("validated: every port is connected");
-                    junction_unknown[j]
-                })
-                .collect();
-            element_ports.push(ports);
-        }
-        if !errors.is_empty() {
-            return Err(LoadError { diagnostics: errors });
-        }
+        let (mut elements, element_ports) = take_elements(graph, &junction_unknown)?;
         let mut entries: Vec<(Unknown, Unknown)> = Vec::new();
         let mut nonlinear_entries = Vec::new();
         let mut nonlinear_elements = Vec::new();
@@ -134,33 +92,8 @@ impl Circuit {
         }
         nonlinear_element_rows.sort_unstable();
         nonlinear_element_rows.dedup();
-        let n = unknowns.len();
-        // Every unknown's diagonal is in the pattern, so the symbolic LU always sees a full structure.
-        let mut rc: Vec<(u32, u32)> = entries.iter().filter(|(r, c)| !r.is_ground() && !c.is_ground()).map(|(r, c)| (r.0, c.0)).collect();
-        rc.extend((1..n as u32).map(|i| (i, i)));
-        rc.sort_by_key(|&(r, c)| (c, r));
-        rc.dedup();
-        let nnz = rc.len();
-        let mut col_ptr = vec![0usize; n];
-        for &(_, c) in &rc {
-            col_ptr[c as usize] += 1; // column c (1-based) counts into col_ptr[c], shifted below
-        }
-        // Matrix index = unknown - 1.
-        let mut cp = vec![0usize; n];
-        for j in 1..n {
-            cp[j] = cp[j - 1] + col_ptr[j];
-        }
-        let row_idx: Vec<usize> = rc.iter().map(|&(r, _)| r as usize - 1).collect();
-        let pos: Vec<u32> = entries
-            .iter()
-            .map(|(r, c)| {
-                if r.is_ground() || c.is_ground() {
-                    nnz as u32
-                } else {
-                    rc.binary_search_by_key(&(c.0, r.0), |&(rr, cc)| (cc, rr)).expect("entry in pattern") as u32
-                }
-            })
-            .collect();
+        let Pattern { value_rc, col_ptr, row_idx, pos } = Pattern::freeze(&entries, unknowns.len());
+        let nnz = row_idx.len();
         let mut nonlinear_positions: Vec<u32> = nonlinear_entries.iter().map(|&e| pos[e as usize]).filter(|&p| p as usize != nnz).collect();
         nonlinear_positions.sort_unstable();
         nonlinear_positions.dedup();
@@ -187,9 +120,9 @@ impl Circuit {
             node_names,
             n_junctions,
             pos,
-            col_ptr: cp,
+            col_ptr,
             row_idx,
-            value_rc: rc,
+            value_rc,
             g,
             c,
             nonlinear_positions,
@@ -238,5 +171,108 @@ impl Circuit {
     }
     pub(crate) fn scale(&self, u: usize) -> f64 {
         self.unknowns[u].quantity.scale()
+    }
+}
+
+/// The pressure unknowns of the junctions: junction j is unknown j+1 unless it
+/// holds ground; `node_names` are their SPICE names.
+struct Junctions {
+    unknowns: Vec<UnknownInfo>,
+    node_names: Vec<String>,
+    junction_unknown: Vec<Unknown>,
+}
+
+impl Junctions {
+    fn of(graph: &Graph) -> Junctions {
+        let mut unknowns = vec![UnknownInfo { name: "ground".into(), element: None, quantity: Quantity::Pressure }];
+        let mut node_names = vec!["0".to_string()];
+        let mut junction_unknown = Vec::new();
+        for junction in &graph.junctions {
+            if junction.contains(&PortRef::Ground) {
+                junction_unknown.push(Unknown::GROUND);
+                continue;
+            }
+            let name = junction
+                .iter()
+                .find_map(|p| match p {
+                    PortRef::Port { node, port } => Some(format!("{}_{}", graph.nodes[*node].name, graph.nodes[*node].info.ports[*port].name)),
+                    _ => None,
+                })
+                .unwrap_or_default();
+            let spice: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+            junction_unknown.push(Unknown(unknowns.len() as u32));
+            unknowns.push(UnknownInfo { name: format!("p({name})"), element: None, quantity: Quantity::Pressure });
+            node_names.push(spice);
+        }
+        Junctions { unknowns, node_names, junction_unknown }
+    }
+}
+
+/// The graph's elements (taken from its load, or built anew) and the unknown
+/// of each element's ports; every problem of every node at once.
+fn take_elements(graph: &Graph, junction_unknown: &[Unknown]) -> Result<(Vec<Box<dyn Element>>, Vec<Vec<Unknown>>), LoadError> {
+    let diag = |node: &str, message: String| Diagnostic { file: graph.file.clone(), line: 0, col: 0, node: Some(node.to_string()), field: None, message };
+    let mut elements: Vec<Box<dyn Element>> = Vec::new();
+    let mut element_ports = Vec::new();
+    let mut errors = Vec::new();
+    for (i, node) in graph.nodes.iter().enumerate() {
+        match graph.take_element(i) {
+            Ok(el) => elements.push(el),
+            Err(p) => {
+                errors.extend(p.into_iter().map(|p| diag(&node.name, p.message)));
+                continue;
+            }
+        }
+        let ports: Vec<Unknown> = (0..node.info.ports.len())
+            .map(|p| {
+                let j = graph.junctions.iter().position(|j| j.contains(&PortRef::Port { node: i, port: p })).expect("validated: every port is connected");
+                junction_unknown[j]
+            })
+            .collect();
+        element_ports.push(ports);
+    }
+    if !errors.is_empty() {
+        return Err(LoadError { diagnostics: errors });
+    }
+    Ok((elements, element_ports))
+}
+
+/// The frozen CSC pattern (matrix index = unknown − 1) and each declared
+/// entry's position in it (`nnz` for the trash slot of a ground entry).
+struct Pattern {
+    value_rc: Vec<(u32, u32)>,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    pos: Vec<u32>,
+}
+
+impl Pattern {
+    fn freeze(entries: &[(Unknown, Unknown)], n: usize) -> Pattern {
+        // Every unknown's diagonal is in the pattern, so the symbolic LU always sees a full structure.
+        let mut rc: Vec<(u32, u32)> = entries.iter().filter(|(r, c)| !r.is_ground() && !c.is_ground()).map(|(r, c)| (r.0, c.0)).collect();
+        rc.extend((1..n as u32).map(|i| (i, i)));
+        rc.sort_by_key(|&(r, c)| (c, r));
+        rc.dedup();
+        let nnz = rc.len();
+        let mut counts = vec![0usize; n];
+        for &(_, c) in &rc {
+            counts[c as usize] += 1; // column c (1-based) counts into counts[c], shifted below
+        }
+        let mut col_ptr = vec![0usize; n];
+        for j in 1..n {
+            col_ptr[j] = col_ptr[j - 1] + counts[j];
+        }
+        let row_idx: Vec<usize> = rc.iter().map(|&(r, _)| r as usize - 1).collect();
+        let pos: Vec<u32> = entries
+            .iter()
+            .map(|(r, c)| {
+                if r.is_ground() || c.is_ground() {
+                    nnz as u32
+                } else {
+                    rc.binary_search_by_key(&(c.0, r.0), |&(rr, cc)| (cc, rr)).expect("entry in pattern") as u32
+                }
+            })
+            .collect();
+        Pattern { value_rc: rc, col_ptr, row_idx, pos }
     }
 }
