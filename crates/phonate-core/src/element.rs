@@ -377,8 +377,11 @@ impl SpiceWriter<'_> {
 
 /// A runtime node: built from a [`crate::NodeSpec`], never serialized.
 ///
-/// Every method takes one context argument, so new solver features extend the
-/// contexts instead of breaking node crates.
+/// The stamping methods (`setup`, `stamp_linear`, `excite`, `load`,
+/// `stamp_ac`, `netlist`) take one context argument, so new solver features
+/// extend the contexts instead of breaking node crates; the outputs take an
+/// index and a [`View`] (or an [`AcOutput`] context), and the lifecycle hooks
+/// (`reset`, `is_nonlinear`, `transient_capable`) take none.
 pub trait Element: Send {
     /// Declares unknowns and matrix entries; keeps the handles.
     fn setup(&mut self, s: &mut Setup);
