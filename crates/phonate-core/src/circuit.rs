@@ -51,6 +51,8 @@ pub struct Circuit {
     /// included (sorted): where the fast path checks its residual.
     pub(crate) nonlinear_element_rows: Vec<usize>,
     pub probes: Vec<Probe>,
+    /// Fields that follow contours (the transient's parameter phase applies them).
+    pub controls: Vec<crate::controls::Control>,
     pub constants: PhysicalConstants,
     pub settings: SolverSettings,
     pub graph_file: String,
@@ -129,6 +131,7 @@ impl Circuit {
             nonlinear_elements,
             nonlinear_element_rows,
             probes,
+            controls: graph.controls.clone(),
             constants: graph.constants.clone(),
             settings: graph.solver.clone(),
             graph_file: graph.file.clone(),

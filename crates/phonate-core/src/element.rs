@@ -375,6 +375,38 @@ impl SpiceWriter<'_> {
     }
 }
 
+/// A new value of a field that follows a contour, applied in the parameter
+/// phase at the start of a step (before the sources): one number for a scalar
+/// field, one per element for an array field.
+pub struct ParamUpdate<'a> {
+    pub(crate) field: &'a str,
+    pub(crate) value: &'a [f64],
+}
+
+impl<'a> ParamUpdate<'a> {
+    pub fn new(field: &'a str, value: &'a [f64]) -> Self {
+        ParamUpdate { field, value }
+    }
+    pub fn field(&self) -> &str {
+        self.field
+    }
+    pub fn value(&self) -> &[f64] {
+        self.value
+    }
+    /// The value of a scalar field.
+    pub fn scalar(&self) -> f64 {
+        self.value[0]
+    }
+}
+
+/// What a parameter change touched.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum ParamEffect {
+    /// Only what the element computes at each step (its sources, its
+    /// nonlinear load, its derived constants): the matrix is unchanged.
+    Local,
+}
+
 /// A runtime node: built from a [`crate::NodeSpec`], never serialized.
 ///
 /// The stamping methods (`setup`, `stamp_linear`, `excite`, `load`,
@@ -392,6 +424,12 @@ pub trait Element: Send {
     /// Whether [`Element::load`] must run at every Newton iteration.
     fn is_nonlinear(&self) -> bool {
         false
+    }
+    /// Applies a new value of a field its kind declares `varies` (the
+    /// parameter phase): the element recomputes what it derives from the
+    /// field. The value was checked against the field's range at load.
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        Err(format!("`{}` cannot follow a contour", u.field))
     }
     /// Nonlinear terms and their Jacobians at the current iterate. F and Q go
     /// only to rows that hold an entry declared with [`Setup::entry`]; terms

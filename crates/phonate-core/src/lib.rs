@@ -8,6 +8,7 @@
 pub mod ac;
 pub mod circuit;
 pub mod constants;
+pub mod controls;
 pub mod element;
 pub mod error;
 pub mod graph;
@@ -19,7 +20,7 @@ pub mod spec;
 pub mod transient;
 
 pub use constants::PhysicalConstants;
-pub use element::{Element, Entry, Unknown};
+pub use element::{Element, Entry, ParamEffect, ParamUpdate, Unknown};
 pub use error::{Diagnostic, LoadError, SimError};
 pub use graph::{FileCache, Graph, LoadOptions, LoadStats};
 pub use params::{NodeInfo, NodeKind, ParamInfo, PortInfo};

@@ -13,6 +13,8 @@ pub struct ParamInfo {
     /// Default as RON text, or `required`.
     pub default: &'static str,
     pub doc: &'static str,
+    /// Whether the field may follow a time contour (`controls:` in a graph).
+    pub varies: bool,
 }
 
 /// One port of a node kind.

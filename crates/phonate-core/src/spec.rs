@@ -143,6 +143,11 @@ pub trait NodeSpec: Send + Sync + std::fmt::Debug {
     fn port_area_cm2(&self, _ctx: &BuildCtx, _port: usize) -> Option<f64> {
         None
     }
+    /// The problems of the declared field ranges alone, without building
+    /// (a contour's points are checked this way, one spec per point).
+    fn declared_problems(&self) -> Vec<FieldProblem> {
+        Vec::new()
+    }
 }
 
 /// The hand-written half of a kind declared with `#[phonate_core::node]`: the

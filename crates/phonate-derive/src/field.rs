@@ -48,6 +48,9 @@ pub struct Param {
     pub default: Default_,
     pub default_text: String,
     pub doc: String,
+    /// `varies`: the field may follow a time contour (`controls:`); the
+    /// element's `set_param` applies it.
+    pub varies: bool,
     /// The other attributes of the field, kept as written.
     pub attrs: Vec<Attribute>,
     pub vis: syn::Visibility,
@@ -141,6 +144,7 @@ impl Param {
     pub fn parse(f: &Field) -> syn::Result<Param> {
         let ident = f.ident.clone().ok_or_else(|| syn::Error::new_spanned(f, "node kinds have named fields"))?;
         let (mut unit, mut range, mut default, mut default_text) = (None, None, None, None);
+        let mut varies = false;
         let mut found = false;
         let mut attrs = Vec::new();
         for a in &f.attrs {
@@ -159,8 +163,10 @@ impl Param {
                     default = Some(if m.input.peek(syn::Token![=]) { Default_::Value(m.value()?.parse::<Expr>()?) } else { Default_::Type });
                 } else if m.path.is_ident("default_text") {
                     default_text = Some(m.value()?.parse::<LitStr>()?.value());
+                } else if m.path.is_ident("varies") {
+                    varies = true;
                 } else {
-                    return Err(m.error("unknown key; #[param] takes unit, range, default, default_text"));
+                    return Err(m.error("unknown key; #[param] takes unit, range, default, default_text, varies"));
                 }
                 Ok(())
             })?;
@@ -187,7 +193,7 @@ impl Param {
         if doc.is_empty() {
             return Err(syn::Error::new_spanned(&ident, "document the field with a `///` line (it is the table's description)"));
         }
-        Ok(Param { ident, ty: f.ty.clone(), unit, range, default, default_text, doc, attrs, vis: f.vis.clone() })
+        Ok(Param { ident, ty: f.ty.clone(), unit, range, default, default_text, doc, varies, attrs, vis: f.vis.clone() })
     }
 
     pub fn name(&self) -> String {
@@ -236,7 +242,8 @@ impl Param {
 
     pub fn info(&self) -> TokenStream {
         let (name, unit, range, default, doc) = (self.name(), &self.unit, self.range.text(), &self.default_text, &self.doc);
-        quote! { ::phonate_core::ParamInfo { name: #name, unit: #unit, range: #range, default: #default, doc: #doc } }
+        let varies = self.varies;
+        quote! { ::phonate_core::ParamInfo { name: #name, unit: #unit, range: #range, default: #default, doc: #doc, varies: #varies } }
     }
 
     /// One row of the rustdoc table.

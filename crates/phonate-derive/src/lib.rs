@@ -156,6 +156,9 @@ fn expand(args: NodeArgs, item: ItemStruct) -> syn::Result<Tokens> {
             fn port_area_cm2(&self, ctx: &::phonate_core::BuildCtx, port: usize) -> ::core::option::Option<f64> {
                 ::phonate_core::spec::BuildElement::offered_area_cm2(self, ctx, port)
             }
+            fn declared_problems(&self) -> ::std::vec::Vec<::phonate_core::spec::FieldProblem> {
+                self.param_checks().problems
+            }
         }
     })
 }

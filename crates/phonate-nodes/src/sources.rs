@@ -9,7 +9,7 @@
 use std::f64::consts::PI;
 
 use phonate_core::constants::DYN_CM2_PER_CMH2O;
-use phonate_core::element::{AcOutput, Complex, Element, Entry, Excite, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::element::{ParamEffect, ParamUpdate, AcOutput, Complex, Element, Entry, Excite, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::PortInfo;
 use serde::{Deserialize, Serialize};
@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq)]
 pub struct PressureSourceSpec {
     /// steady lung pressure
-    #[param(unit = "cm H2O", range = non_negative)]
+    #[param(unit = "cm H2O", range = non_negative, varies)]
     pub pressure_cmh2o: f64,
     /// raised-cosine rise time (0 = step)
     #[param(unit = "s", range = non_negative, default = 0.01)]
@@ -77,6 +77,15 @@ impl PressureSource {
 }
 
 impl Element for PressureSource {
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        match u.field() {
+            // The onset ramp still multiplies: a contour replaces the steady value.
+            "pressure_cmh2o" => self.p_dyn_cm2 = u.scalar() * DYN_CM2_PER_CMH2O,
+            f => return Err(format!("`{f}` cannot follow a contour")),
+        }
+        Ok(ParamEffect::Local)
+    }
+
     fn setup(&mut self, s: &mut Setup) {
         self.out = s.port(0);
         self.i = s.unknown("u_source", Quantity::Flow);

@@ -16,7 +16,7 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::ac::{analyse, resolve_ports, AcOptions, AcOutputData};
-use super::{create_dir, load_options, parse_sets};
+use super::{create_dir, load_options, parse_controls, parse_sets};
 use crate::CliError;
 use phonate_core::ac::{self as core_ac, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -39,6 +39,9 @@ pub struct CompareArgs {
     /// Edit a node field in every graph: NODE.FIELD=RON_VALUE (repeatable).
     #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
     pub sets: Vec<String>,
+    /// Let a node field follow a contour from a CSV file of `t_s,value` lines (repeatable).
+    #[arg(long = "control", value_name = "NODE.FIELD=FILE.csv")]
+    pub controls: Vec<String>,
     #[command(flatten)]
     pub ac: AcOptions,
     /// Also run a transient of this many seconds and overlay the spectra of the
@@ -171,13 +174,14 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         return Err(CliError::BadInput(format!("--transient-s must be >= 0, got {}", a.transient_s)));
     }
     let sets = parse_sets(&a.sets)?;
+    let controls = parse_controls(&a.controls)?;
     let vars = variants(a)?;
     create_dir(&a.out)?;
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
     for v in &vars {
         let duration = (a.transient_s > 0.0).then_some(a.transient_s);
-        let opts = load_options(sets.clone(), None, duration);
+        let opts = phonate_core::LoadOptions { controls: controls.clone(), ..load_options(sets.clone(), None, duration) };
         let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
         let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
         let c = Circuit::build(&g)?;

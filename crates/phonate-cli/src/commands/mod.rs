@@ -35,6 +35,11 @@ pub struct GraphArgs {
     /// against the file's directory).
     #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
     pub sets: Vec<String>,
+    /// Let a node field follow a contour read from a CSV file of `t_s,value`
+    /// lines (optional header; linear between the points, held outside them);
+    /// repeatable. The field must be one its kind lets vary (`phonate nodes`).
+    #[arg(long = "control", value_name = "NODE.FIELD=FILE.csv")]
+    pub controls: Vec<String>,
     /// Override the graph's duration, s.
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -99,12 +104,29 @@ pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, CliError> {
 pub fn load_options(sets: Vec<(String, String)>, sample_rate_hz: Option<f64>, duration_s: Option<f64>) -> phonate_core::LoadOptions {
     // Without a working directory (it was removed), the graph's directory is the only base left.
     let set_base_dir = std::env::current_dir().ok();
-    phonate_core::LoadOptions { sets, sample_rate_hz, duration_s, set_base_dir }
+    phonate_core::LoadOptions { sets, sample_rate_hz, duration_s, set_base_dir, controls: Vec::new() }
+}
+
+/// Reads each `--control NODE.FIELD=FILE.csv` into a contour (linear between
+/// its points); the graph's load checks the path, the times and the values.
+pub fn parse_controls(controls: &[String]) -> Result<Vec<phonate_core::graph::ControlInput>, CliError> {
+    controls
+        .iter()
+        .map(|s| {
+            let (path, file) = s.split_once('=').ok_or_else(|| CliError::BadInput(format!("--control `{s}`: expected NODE.FIELD=FILE.csv")))?;
+            let (path, file) = (path.trim(), file.trim());
+            let label = format!("--control {path}={file}");
+            let text = std::fs::read_to_string(file).map_err(|e| CliError::BadInput(format!("{label}: cannot read {}: {e}", std::path::Path::new(file).display())))?;
+            let (times_s, values) = phonate_core::controls::parse_contour_csv(&text).map_err(|m| CliError::BadInput(format!("{label}: {file}: {m}")))?;
+            Ok(phonate_core::graph::ControlInput { path: path.to_string(), times_s, values, interpolation: phonate_core::controls::Interpolation::Linear, label })
+        })
+        .collect()
 }
 
 /// Loads a graph with the shared options.
 pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
-    let opts = load_options(parse_sets(&a.sets)?, a.sample_rate_hz, a.duration_s);
+    let mut opts = load_options(parse_sets(&a.sets)?, a.sample_rate_hz, a.duration_s);
+    opts.controls = parse_controls(&a.controls)?;
     Ok(phonate_core::Graph::load(&a.graph, &opts)?)
 }
 

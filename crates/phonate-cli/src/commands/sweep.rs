@@ -15,7 +15,7 @@ use clap::Args;
 use rayon::prelude::*;
 use serde_json::Value;
 
-use super::{create_dir, load_options, parse_sets, run};
+use super::{create_dir, load_options, parse_controls, parse_sets, run};
 use crate::CliError;
 
 #[derive(Args, Debug)]
@@ -25,6 +25,9 @@ pub struct SweepArgs {
     /// NODE.FIELD=START:STOP:STEP (swept, STOP included) or NODE.FIELD=RON_VALUE (fixed); repeatable.
     #[arg(long = "set", value_name = "NODE.FIELD=START:STOP:STEP")]
     pub sets: Vec<String>,
+    /// Let a node field follow a contour from a CSV file of `t_s,value` lines (repeatable).
+    #[arg(long = "control", value_name = "NODE.FIELD=FILE.csv")]
+    pub controls: Vec<String>,
     /// Output directory (sweep.csv).
     #[arg(long)]
     pub out: PathBuf,
@@ -115,7 +118,8 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
         return Err(CliError::BadInput("sweep: give at least one --set NODE.FIELD=START:STOP:STEP".into()));
     }
     // Validate the graph and every swept path once, before any run (bad input is exit 2).
-    let opts = |sets: Vec<(String, String)>| load_options(sets, a.sample_rate_hz, a.duration_s);
+    let controls = parse_controls(&a.controls)?;
+    let opts = |sets: Vec<(String, String)>| phonate_core::LoadOptions { controls: controls.clone(), ..load_options(sets, a.sample_rate_hz, a.duration_s) };
     let first: Vec<(String, String)> = fixed.iter().cloned().chain(axes.iter().map(|ax| (ax.path.clone(), format!("{:?}", ax.values[0])))).collect();
     phonate_core::Graph::load(&a.graph, &opts(first))?;
     create_dir(&a.out)?;

@@ -7,12 +7,13 @@
 //! paths resolve; the per-load file cache), `adjacency` (the tube area each
 //! port sees), `build` (each node once, which checks its fields), `topology`
 //! (dangling ports; short circuits and paths to ground with petgraph, on an
-//! otherwise sound graph) and `probes`. Every problem is reported at once,
+//! otherwise sound graph), `probes` and `controls` (the contours). Every problem is reported at once,
 //! each with file, line:column, node and field (`diagnostics`), before the
 //! solver ever sees a matrix.
 
 mod adjacency;
 mod build;
+mod controls;
 mod diagnostics;
 mod parse;
 pub(crate) mod paths;
@@ -34,6 +35,7 @@ use crate::spec::{BuildCtx, FieldProblem, NodeSpec};
 use build::{Built, LoadEnv};
 use diagnostics::Src;
 
+pub use controls::ControlInput;
 pub use paths::{FileCache, FileUse};
 pub use ron_text::field_offset;
 pub use set::{set_field, swap_node_kind};
@@ -71,6 +73,8 @@ pub struct SolverSettings {
     /// Solve constant matrices with the compiled triangular kernel
     /// (`kernel.rs`) instead of faer's general sparse solve.
     pub compiled_kernel: bool,
+    /// How often contours are evaluated, Hz (None: at every step).
+    pub control_rate_hz: Option<f64>,
 }
 
 impl Default for SolverSettings {
@@ -83,6 +87,7 @@ impl Default for SolverSettings {
             newton_max_iterations: 50,
             fast_path: true,
             compiled_kernel: true,
+            control_rate_hz: None,
         }
     }
 }
@@ -133,6 +138,8 @@ pub struct Graph {
     /// Junctions: each a set of ports that share one pressure.
     pub junctions: Vec<Vec<PortRef>>,
     pub probes: Vec<ProbeSpec>,
+    /// Fields that follow contours (`controls:` and the load's inputs).
+    pub controls: Vec<crate::controls::Control>,
     /// The files the load read; a node built again reads from here.
     files: FileCache,
     built: Built,
@@ -157,6 +164,9 @@ pub struct LoadOptions {
     /// the working directory. None: the graph's directory, as if the value
     /// were written in the file.
     pub set_base_dir: Option<PathBuf>,
+    /// Contours given with the load (`--control`, the library's arrays),
+    /// beside those of the file.
+    pub controls: Vec<ControlInput>,
 }
 
 
@@ -195,6 +205,7 @@ impl Graph {
             topology::check_paths_to_ground(&src, &raw.nodes, &raw.connections, &infos, &junctions, &mut diags);
         }
         let probes = probes::check_probes(&src, &raw.probes, &names, &built, &mut diags);
+        let controls = controls::controls(&src, &raw.controls, &opts.controls, &raw.nodes, &names, &texts, &mut diags);
         if !diags.is_empty() {
             diags.sort_by_key(|d| (d.file != file, d.line, d.col));
             return Err(LoadError { diagnostics: diags });
@@ -211,7 +222,7 @@ impl Graph {
             })
             .collect();
         let junctions = junctions.junctions;
-        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, files, built })
+        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, controls, files, built })
     }
 
     pub fn node_index(&self, name: &str) -> Option<usize> {

@@ -23,6 +23,8 @@ pub(crate) struct RawGraph<'a> {
     pub connections: Vec<Vec<&'a RawValue>>,
     #[serde(borrow, default)]
     pub probes: Vec<&'a RawValue>,
+    #[serde(borrow, default)]
+    pub controls: Vec<&'a RawValue>,
 }
 
 #[derive(Deserialize)]

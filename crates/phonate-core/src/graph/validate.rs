@@ -57,6 +57,11 @@ pub(crate) fn solver(src: &Src, raw: Option<&RawValue>, opts: &LoadOptions, diag
     if solver.newton_max_iterations == 0 {
         push("newton_max_iterations", "must be at least 1".into());
     }
+    if let Some(r) = solver.control_rate_hz {
+        if !(r.is_finite() && r > 0.0 && (!rate_ok || r <= solver.sample_rate_hz)) {
+            push("control_rate_hz", format!("must be > 0 and at most the sample rate, got {}", fmt_value(r)));
+        }
+    }
     solver
 }
 

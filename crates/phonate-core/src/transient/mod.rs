@@ -21,6 +21,7 @@ mod integrator;
 pub(crate) mod linear_solver;
 mod low_rank;
 mod newton;
+mod params;
 mod simd;
 
 use crate::circuit::Circuit;
@@ -28,6 +29,7 @@ use crate::element::{OutputKind, View};
 use crate::error::SimError;
 use linear_solver::LinearSolver;
 use low_rank::LowRank;
+use params::ParamPhase;
 
 /// The time-stepping engine of one circuit. Allocation-free after construction.
 pub struct Transient {
@@ -71,6 +73,8 @@ pub struct Transient {
     /// previous one.
     x_prev2: Vec<f64>,
     low_rank: Option<LowRank>,
+    /// The contours and what each element last received.
+    params: ParamPhase,
     /// The linear storage C split into its diagonal (by unknown; most
     /// storage sits on one unknown: a capacitance to ground, an inertance)
     /// and its other nonzero entries (row, col, value), so Q = C·x is one
@@ -94,7 +98,7 @@ pub struct Transient {
     q_at_accepted: bool,
 }
 impl Transient {
-    pub fn new(circuit: Circuit) -> Result<Transient, SimError> {
+    pub fn new(mut circuit: Circuit) -> Result<Transient, SimError> {
         if let Some(i) = circuit.elements.iter().position(|e| !e.transient_capable()) {
             return Err(SimError::Unsupported(format!(
                 "node `{}` is an AC-only reference load; it cannot run in the time domain (use `phonate ac`)",
@@ -105,6 +109,11 @@ impl Transient {
         let nnz = circuit.nnz();
         let m = n - 1;
         let solver = LinearSolver::new(&circuit)?;
+        // Every element must take its contours' values: a field it cannot
+        // vary is bad input, found here rather than at the first step.
+        let mut params = ParamPhase::new(circuit.controls.clone(), circuit.settings.sample_rate_hz, circuit.settings.control_rate_hz);
+        params.apply(0, 0.0, &mut circuit.elements, &circuit.element_names)?;
+        params.reset();
         let dt = 1.0 / circuit.settings.sample_rate_hz;
         let n_probes = circuit.probes.len();
         // The CSC pattern (unknowns 1..n, stored 0-based) transposed to rows.
@@ -163,6 +172,7 @@ impl Transient {
             residual: vec![0.0; n],
             x_prev2: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
+            params,
             c_diag,
             c_off,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
@@ -185,6 +195,7 @@ impl Transient {
         }
         self.probe_base_prev.iter_mut().for_each(|z| *z = 0.0);
         self.rhs_is_minus_h = true;
+        self.params.reset();
         for e in &mut self.circuit.elements {
             e.reset();
         }
@@ -235,6 +246,9 @@ impl Transient {
     /// and the probes at the accepted point.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t_s = self.step_index as f64 * self.dt;
+        if !self.params.is_empty() {
+            self.params.apply(self.step_index, t_s, &mut self.circuit.elements, &self.circuit.element_names)?;
+        }
         let alpha = self.alpha_and_history();
         self.excite(t_s);
         if self.circuit.is_linear() {

@@ -6,7 +6,7 @@
 //! [`super::two_mass`]; the specs and their Q scaling live there and in
 //! [`super::one_mass`].
 
-use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::element::{ParamEffect, ParamUpdate, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, Checks};
 use phonate_core::PortInfo;
 
@@ -160,13 +160,46 @@ pub struct MassGlottis {
     /// The entries of the constant terms, with their dF and dQ.
     linear_entries: Vec<(Entry, f64, f64)>,
     kind: &'static str,
+    /// The spec's fields, from which a contour's new value re-derives
+    /// `params` and `geometry` (None: built without one; nothing varies).
+    source: Option<Box<dyn FoldSource>>,
+}
+
+/// The spec side of a mass model: its fields, and the Q-scaled fold
+/// parameters and orifice geometry they give. A contour sets one field and
+/// the element derives everything again, as at build.
+pub trait FoldSource: Send {
+    /// Sets a field that may follow a contour; false for any other field.
+    fn set(&mut self, field: &str, value: f64) -> bool;
+    /// The parameters after the Q scaling, and the orifice geometry (the
+    /// tract area and the air constants are kept from `geometry`).
+    fn fold(&self, geometry: &OrificeGeometry) -> (FoldParams, OrificeGeometry);
 }
 
 impl MassGlottis {
     pub fn new(kind: &'static str, params: FoldParams, geometry: OrificeGeometry) -> Self {
-        let mut g =
-            MassGlottis { params, geometry, contact: [false; 2], area_prev_cm2: [0.0; 2], lag_areas: true, lagged: OrificeAreas::default(), unknowns: [Unknown::GROUND; N_LOCAL], entries: Vec::new(), linear_entries: Vec::new(), kind };
+        let mut g = MassGlottis {
+            params,
+            geometry,
+            contact: [false; 2],
+            area_prev_cm2: [0.0; 2],
+            lag_areas: true,
+            lagged: OrificeAreas::default(),
+            unknowns: [Unknown::GROUND; N_LOCAL],
+            entries: Vec::new(),
+            linear_entries: Vec::new(),
+            kind,
+            source: None,
+        };
         g.reset_contact();
+        g
+    }
+
+    /// The element of a spec whose varying fields may follow contours.
+    pub fn from_source(kind: &'static str, source: Box<dyn FoldSource>, geometry: OrificeGeometry) -> Self {
+        let (params, geometry) = source.fold(&geometry);
+        let mut g = MassGlottis::new(kind, params, geometry);
+        g.source = Some(source);
         g
     }
 
@@ -348,6 +381,18 @@ impl MassGlottis {
 }
 
 impl Element for MassGlottis {
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        let Some(source) = self.source.as_mut() else { return Err(format!("`{}` cannot follow a contour", u.field())) };
+        if !source.set(u.field(), u.scalar()) {
+            return Err(format!("`{}` cannot follow a contour", u.field()));
+        }
+        // Masses, thicknesses and stiffnesses follow at once; the contact
+        // flags and lagged areas are state and keep their accepted values.
+        (self.params, self.geometry) = source.fold(&self.geometry);
+        self.refresh_lagged();
+        Ok(ParamEffect::Local)
+    }
+
     fn setup(&mut self, s: &mut Setup) {
         self.unknowns[IN] = s.port(0);
         self.unknowns[OUT] = s.port(1);

@@ -50,7 +50,7 @@
 use phonate_core::element::Element;
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
-use super::mass_model::{tract_inlet_area, FoldParams, MassGlottis, GLOTTIS_PORTS};
+use super::mass_model::{tract_inlet_area, FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
 use super::orifice::OrificeGeometry;
 
 /// The one-mass glottis (kc → ∞ limit of IF72); see the module docs.
@@ -64,7 +64,7 @@ use super::orifice::OrificeGeometry;
 #[derive(Clone, Debug, PartialEq)]
 pub struct OneMassSpec {
     /// fold mass (m1 + m2 of IF72)
-    #[param(unit = "g", range = positive, default = 0.15)]
+    #[param(unit = "g", range = positive, default = 0.15, varies)]
     pub mass_g: f64,
     /// fold thickness (d1 + d2)
     #[param(unit = "cm", range = positive, default = 0.3)]
@@ -91,10 +91,10 @@ pub struct OneMassSpec {
     #[param(unit = "-", range = non_negative, default = 1.15)]
     pub zeta_closed: f64,
     /// rest (phonation-neutral) area
-    #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05)]
+    #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05, varies)]
     pub rest_area_cm2: f64,
     /// tension Q: m, d divided by Q; k, h multiplied by Q
-    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0)]
+    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies)]
     pub tension_q: f64,
     /// A_1 for the pressure recovery (default: tube at `out`)
     #[param(unit = "cm^2", range = "> 0")]
@@ -107,6 +107,23 @@ impl OneMassSpec {
     pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
         let at = tract_inlet_area(&mut c, ctx, self.tract_inlet_area_cm2);
         c.into_result()?;
+        let air = OrificeGeometry { length_cm: 0.0, d1_cm: 0.0, d2_cm: 0.0, tract_area_cm2: at.expect("checked"), rho_g_cm3: ctx.constants.rho_g_cm3, mu_poise: ctx.constants.mu_poise };
+        Ok(MassGlottis::from_source("one_mass", Box::new(self.clone()), air))
+    }
+}
+
+impl FoldSource for OneMassSpec {
+    fn set(&mut self, field: &str, value: f64) -> bool {
+        match field {
+            "tension_q" => self.tension_q = value,
+            "rest_area_cm2" => self.rest_area_cm2 = value,
+            "mass_g" => self.mass_g = value,
+            _ => return false,
+        }
+        true
+    }
+
+    fn fold(&self, air: &OrificeGeometry) -> (FoldParams, OrificeGeometry) {
         let q = self.tension_q;
         let (m, d, k) = (self.mass_g / q, self.thickness_cm / q, self.k_dyn_cm * q);
         let params = FoldParams {
@@ -125,15 +142,8 @@ impl OneMassSpec {
         };
         // The whole thickness is the "lower" part of the orifice (A_g1 = A_g2, so the
         // split does not change the total drop).
-        let geometry = OrificeGeometry {
-            length_cm: self.length_cm,
-            d1_cm: d,
-            d2_cm: 0.0,
-            tract_area_cm2: at.expect("checked"),
-            rho_g_cm3: ctx.constants.rho_g_cm3,
-            mu_poise: ctx.constants.mu_poise,
-        };
-        Ok(MassGlottis::new("one_mass", params, geometry))
+        let geometry = OrificeGeometry { length_cm: self.length_cm, d1_cm: d, d2_cm: 0.0, ..*air };
+        (params, geometry)
     }
 }
 

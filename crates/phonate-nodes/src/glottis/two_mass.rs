@@ -92,7 +92,7 @@
 use phonate_core::element::Element;
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
-use super::mass_model::{tract_inlet_area, FoldParams, MassGlottis, GLOTTIS_PORTS};
+use super::mass_model::{tract_inlet_area, FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
 use super::orifice::OrificeGeometry;
 
 /// The two-mass glottis of Ishizaka & Flanagan (1972); see the module docs.
@@ -106,10 +106,10 @@ use super::orifice::OrificeGeometry;
 #[derive(Clone, Debug, PartialEq)]
 pub struct TwoMassSpec {
     /// lower mass m1 (before Q scaling)
-    #[param(unit = "g", range = positive, default = 0.125)]
+    #[param(unit = "g", range = positive, default = 0.125, varies)]
     pub mass1_g: f64,
     /// upper mass m2
-    #[param(unit = "g", range = positive, default = 0.025)]
+    #[param(unit = "g", range = positive, default = 0.025, varies)]
     pub mass2_g: f64,
     /// lower-mass thickness d1
     #[param(unit = "cm", range = positive, default = 0.25)]
@@ -157,16 +157,16 @@ pub struct TwoMassSpec {
     #[param(unit = "-", range = non_negative, default = 1.6)]
     pub zeta2_closed: f64,
     /// rest (phonation-neutral) area of both masses
-    #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05)]
+    #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05, varies)]
     pub rest_area_cm2: f64,
     /// rest area A_g01 (overrides rest_area_cm2)
-    #[param(unit = "cm^2", range = between(-1.0, 1.0))]
+    #[param(unit = "cm^2", range = between(-1.0, 1.0), varies)]
     pub rest_area1_cm2: Option<f64>,
     /// rest area A_g02 (overrides rest_area_cm2)
-    #[param(unit = "cm^2", range = between(-1.0, 1.0))]
+    #[param(unit = "cm^2", range = between(-1.0, 1.0), varies)]
     pub rest_area2_cm2: Option<f64>,
     /// tension Q: m, d divided by Q; k, h multiplied by Q
-    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0)]
+    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies)]
     pub tension_q: f64,
     /// kc scales as Q^e (1: IF72 p.1259; 2: p.1260)
     #[param(unit = "-", range = between(0.0, 3.0), default = 1.0)]
@@ -188,6 +188,26 @@ impl TwoMassSpec {
     pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
         let at = tract_inlet_area(&mut c, ctx, self.tract_inlet_area_cm2);
         c.into_result()?;
+        let air = OrificeGeometry { length_cm: 0.0, d1_cm: 0.0, d2_cm: 0.0, tract_area_cm2: at.expect("checked"), rho_g_cm3: ctx.constants.rho_g_cm3, mu_poise: ctx.constants.mu_poise };
+        Ok(MassGlottis::from_source("two_mass", Box::new(self.clone()), air))
+    }
+}
+
+impl FoldSource for TwoMassSpec {
+    fn set(&mut self, field: &str, value: f64) -> bool {
+        match field {
+            "tension_q" => self.tension_q = value,
+            "rest_area_cm2" => self.rest_area_cm2 = value,
+            "rest_area1_cm2" => self.rest_area1_cm2 = Some(value),
+            "rest_area2_cm2" => self.rest_area2_cm2 = Some(value),
+            "mass1_g" => self.mass1_g = value,
+            "mass2_g" => self.mass2_g = value,
+            _ => return false,
+        }
+        true
+    }
+
+    fn fold(&self, air: &OrificeGeometry) -> (FoldParams, OrificeGeometry) {
         let q = self.tension_q;
         let params = FoldParams {
             n_masses: 2,
@@ -203,18 +223,10 @@ impl TwoMassSpec {
             kc_dyn_cm: self.kc_dyn_cm * q.powf(self.kc_tension_exponent),
             length_cm: self.length_cm,
         };
-        let geometry = OrificeGeometry {
-            length_cm: self.length_cm,
-            d1_cm: params.thickness_cm[0],
-            d2_cm: params.thickness_cm[1],
-            tract_area_cm2: at.expect("checked"),
-            rho_g_cm3: ctx.constants.rho_g_cm3,
-            mu_poise: ctx.constants.mu_poise,
-        };
-        Ok(MassGlottis::new("two_mass", params, geometry))
+        let geometry = OrificeGeometry { length_cm: self.length_cm, d1_cm: params.thickness_cm[0], d2_cm: params.thickness_cm[1], ..*air };
+        (params, geometry)
     }
 }
-
 
 #[cfg(test)]
 pub(crate) mod tests {

@@ -1,0 +1,171 @@
+//! Phase: controls. The graph's `controls:` section and the contours given
+//! with the load (`--control NODE.FIELD=FILE.csv`, or arrays from the library)
+//! become [`Control`]s: each names a field its kind declares `varies`, has
+//! finite, strictly increasing times, and every point's value is of the
+//! field's type and inside its declared range (checked on the node's spec with
+//! the value set, so the messages are the field's own). One control per path.
+
+use std::collections::HashMap;
+
+use ron::value::RawValue;
+use serde::Deserialize;
+
+use super::diagnostics::{ron_options, Src};
+use super::parse::RawNode;
+use super::set::{set_field, target, NodeText};
+use crate::controls::{check_times, Contour, Control, Interpolation};
+use crate::error::Diagnostic;
+use crate::params::NodeInfo;
+use crate::spec::NodeSpec;
+
+/// A contour given with the load rather than in the file: `label` locates its
+/// problems (e.g. `--control glottis.tension_q=q.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlInput {
+    pub path: String,
+    pub times_s: Vec<f64>,
+    pub values: Vec<f64>,
+    pub interpolation: Interpolation,
+    pub label: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawControl<'a> {
+    path: String,
+    #[serde(borrow)]
+    points: Vec<(f64, &'a RawValue)>,
+    #[serde(default)]
+    interpolation: Interpolation,
+}
+
+/// Where a problem is reported: a place in the graph file, or a label.
+enum Place<'s, 'a> {
+    File(&'s Src<'a>, usize),
+    Label(&'s str),
+}
+
+impl Place<'_, '_> {
+    fn diag(&self, node: Option<&str>, field: Option<&str>, message: String) -> Diagnostic {
+        match self {
+            Place::File(src, off) => src.diag(*off, node, field, message),
+            Place::Label(l) => Diagnostic { file: l.to_string(), line: 0, col: 0, node: node.map(str::to_string), field: field.map(str::to_string), message },
+        }
+    }
+}
+
+/// Every control of the file and of the load, checked; problems go to `diags`.
+pub(crate) fn controls(src: &Src, raw: &[&RawValue], inputs: &[ControlInput], nodes: &[RawNode], names: &HashMap<String, usize>, texts: &[NodeText], diags: &mut Vec<Diagnostic>) -> Vec<Control> {
+    let mut out: Vec<Control> = Vec::new();
+    let mut seen: HashMap<String, ()> = HashMap::new();
+    let mut add = |c: Control, place: &Place, diags: &mut Vec<Diagnostic>| {
+        if seen.insert(c.path.clone(), ()).is_some() {
+            let (node, field) = c.path.split_once('.').unwrap_or((&c.path, ""));
+            diags.push(place.diag(Some(node), Some(field), format!("`{}` has two controls; give each field one contour", c.path)));
+        } else {
+            out.push(c);
+        }
+    };
+    for r in raw {
+        let place = Place::File(src, src.offset_of(r.get_ron()));
+        let rc: RawControl = match ron_options().from_str(r.get_ron()) {
+            Ok(c) => c,
+            Err(e) => {
+                diags.push(place.diag(None, None, format!("a control is (path: \"NODE.FIELD\", points: [(T_S, VALUE), …], interpolation: Linear | Step | Smooth): {}", e.code)));
+                continue;
+            }
+        };
+        let points: Vec<(f64, String, Place)> = rc.points.iter().map(|(t, v)| (*t, v.get_ron().trim().to_string(), Place::File(src, src.offset_of(v.get_ron())))).collect();
+        if let Some(c) = control(&rc.path, &points, rc.interpolation, &place, names, nodes, texts, diags) {
+            add(c, &place, diags);
+        }
+    }
+    for input in inputs {
+        let place = Place::Label(&input.label);
+        let points: Vec<(f64, String, Place)> = input.times_s.iter().zip(&input.values).map(|(&t, &v)| (t, format!("{v:?}"), Place::Label(&input.label))).collect();
+        if let Some(c) = control(&input.path, &points, input.interpolation, &place, names, nodes, texts, diags) {
+            add(c, &place, diags);
+        }
+    }
+    out
+}
+
+/// One control: the field, the times, each point's value; None after a problem.
+#[allow(clippy::too_many_arguments)]
+fn control(path: &str, points: &[(f64, String, Place)], interpolation: Interpolation, place: &Place, names: &HashMap<String, usize>, nodes: &[RawNode], texts: &[NodeText], diags: &mut Vec<Diagnostic>) -> Option<Control> {
+    let (idx, info, field) = match target(path, names, texts) {
+        Ok(t) => t,
+        Err((node, field, message)) => {
+            diags.push(place.diag(node, field, message));
+            return None;
+        }
+    };
+    let node = nodes[idx].name.as_str();
+    let param = info.params.iter().find(|p| p.name == field).expect("target checked the field");
+    if !param.varies {
+        diags.push(place.diag(Some(node), Some(field), not_varying(&info, field)));
+        return None;
+    }
+    let times: Vec<f64> = points.iter().map(|p| p.0).collect();
+    if let Err(m) = check_times(&times) {
+        diags.push(place.diag(Some(node), Some(field), m));
+        return None;
+    }
+    let mut values: Vec<f64> = Vec::new();
+    let mut width = None;
+    let mut ok = true;
+    for (i, (_, text, at)) in points.iter().enumerate() {
+        match point_value(text, &texts[idx].text, &info, field) {
+            Ok(v) if width.is_none_or(|w| w == v.len()) => {
+                width = Some(v.len());
+                values.extend(v);
+            }
+            Ok(v) => {
+                diags.push(at.diag(Some(node), Some(field), format!("point {}: {} values where the first point has {}", i + 1, v.len(), width.unwrap_or(0))));
+                ok = false;
+            }
+            Err(m) => {
+                diags.push(at.diag(Some(node), Some(field), format!("point {}: {m}", i + 1)));
+                ok = false;
+            }
+        }
+    }
+    let width = width.filter(|_| ok)?;
+    Some(Control { node: idx, path: path.to_string(), field: field.to_string(), contour: Contour::new(times, values, width, interpolation) })
+}
+
+/// Why a field cannot follow a contour, with the fields of the kind that can.
+fn not_varying(info: &NodeInfo, field: &str) -> String {
+    let can: Vec<&str> = info.params.iter().filter(|p| p.varies).map(|p| p.name).collect();
+    let which = if can.is_empty() { format!("no field of `{}` can", info.kind) } else { format!("fields of `{}` that can: {}", info.kind, can.join(", ")) };
+    format!("`{field}` cannot follow a contour: a field that shapes the system (a section count, a port, a choice of form) is fixed for the run, and `{}` declares no contour for this one ({which})", info.kind)
+}
+
+/// A point's value as numbers: a number or an array of numbers, finite, and
+/// inside the field's declared range (the node's spec with the value set must
+/// raise no problem on this field).
+fn point_value(text: &str, node_text: &str, info: &NodeInfo, field: &str) -> Result<Vec<f64>, String> {
+    let opts = ron_options();
+    let v: Vec<f64> = if let Ok(x) = opts.from_str::<f64>(text) {
+        vec![x]
+    } else if let Ok(xs) = opts.from_str::<Vec<f64>>(text) {
+        xs
+    } else {
+        return Err(format!("`{text}` is not a number or an array of numbers"));
+    };
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(format!("values must be finite, got {bad}"));
+    }
+    if v.is_empty() {
+        return Err("an empty array".into());
+    }
+    let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
+    let edited = set_field(node_text, field, text, replaces)?;
+    let spec: Box<dyn NodeSpec> = opts.from_str(&edited).map_err(|e| format!("`{text}` does not fit the field: {}", e.code))?;
+    let problems: Vec<String> = spec.declared_problems().into_iter().filter(|p| p.field.as_deref() == Some(field)).map(|p| p.message).collect();
+    if problems.is_empty() {
+        Ok(v)
+    } else {
+        Err(problems.join("; "))
+    }
+}

@@ -1,0 +1,64 @@
+//! The parameter phase: at the start of a step, before the sources, every
+//! contour is evaluated at the step's time and a value that changed goes to
+//! its element (`Element::set_param`), which recomputes what it derives from
+//! it. A graph without contours skips the phase entirely, so its samples are
+//! those of a build without it. `solver.control_rate_hz` evaluates the
+//! contours every k-th step instead (k = round(sample rate / control rate)).
+
+use crate::controls::Control;
+use crate::element::{Element, ParamUpdate};
+use crate::error::SimError;
+
+pub(crate) struct ParamPhase {
+    controls: Vec<Control>,
+    /// Where each control's value starts in `now` and `last`.
+    offsets: Vec<usize>,
+    now: Vec<f64>,
+    /// The value each element last received (NaN: none yet, so the first
+    /// step applies every contour).
+    last: Vec<f64>,
+    every: u64,
+}
+
+impl ParamPhase {
+    pub(crate) fn new(controls: Vec<Control>, sample_rate_hz: f64, control_rate_hz: Option<f64>) -> ParamPhase {
+        let mut offsets = Vec::with_capacity(controls.len());
+        let mut total = 0;
+        for c in &controls {
+            offsets.push(total);
+            total += c.contour.width();
+        }
+        let every = control_rate_hz.map_or(1, |r| ((sample_rate_hz / r).round() as u64).max(1));
+        ParamPhase { controls, offsets, now: vec![0.0; total], last: vec![f64::NAN; total], every }
+    }
+
+    pub(crate) fn is_empty(&self) -> bool {
+        self.controls.is_empty()
+    }
+
+    /// Forgets what was applied, so the next step applies every contour again.
+    pub(crate) fn reset(&mut self) {
+        self.last.iter_mut().for_each(|v| *v = f64::NAN);
+    }
+
+    /// Evaluates the contours at `t_s` and hands changed values to their elements.
+    /// Allocates nothing unless an element refuses a value.
+    pub(crate) fn apply(&mut self, step_index: u64, t_s: f64, elements: &mut [Box<dyn Element>], names: &[String]) -> Result<(), SimError> {
+        if step_index % self.every != 0 {
+            return Ok(());
+        }
+        for (k, c) in self.controls.iter().enumerate() {
+            let (a, b) = (self.offsets[k], self.offsets[k] + c.contour.width());
+            c.contour.eval_into(t_s, &mut self.now[a..b]);
+            // Bitwise: NaN in `last` never equals, so the first step applies.
+            if self.now[a..b].iter().zip(&self.last[a..b]).all(|(x, y)| x.to_bits() == y.to_bits()) {
+                continue;
+            }
+            elements[c.node]
+                .set_param(&ParamUpdate::new(&c.field, &self.now[a..b]))
+                .map_err(|m| SimError::Unsupported(format!("node `{}`: control `{}`: {m}", names[c.node], c.path)))?;
+            self.last[a..b].copy_from_slice(&self.now[a..b]);
+        }
+        Ok(())
+    }
+}
