@@ -1,8 +1,11 @@
 //! phonate-analysis: measures on simulated signals and responses: resonance
-//! picking with −3 dB bandwidths, spectra, and (for voiced runs) F0 and
-//! glottal-flow quotients.
+//! picking with −3 dB bandwidths, spectra and spectrograms, band-limited
+//! interpolation, and (for voiced runs) F0, glottal-flow quotients and the
+//! phase lag (docs/voice-measures.md).
 
+pub mod bandlimit;
 pub mod resonance;
+pub mod spectrogram;
 pub mod spectrum;
 pub mod voice;
 

@@ -1,11 +1,16 @@
-//! Voice measures on glottal signals: F0, open (duty) quotient, speed quotient,
-//! peak flow, maximum flow declination and the phase lag between the two glottal
-//! edges (Ishizaka & Flanagan 1972 p.1251: "phase difference" and "duty ratio").
+//! Voice measures on glottal signals, with the definitions of
+//! `docs/voice-measures.md`: F0, open quotient, speed quotient, peak and
+//! minimum flow, maximum flow declination rate (the flow-glottogram measures of
+//! Holmberg, Hillman & Perkell 1988, JASA 84:511) and the phase lag between the
+//! two glottal edges (Ishizaka & Flanagan 1972 p.1251, "phase difference").
 //!
-//! All functions are pure and take sampled signals and a sample rate. Periods are
-//! delimited by the upward crossings of the signal's mean, located to a fraction
-//! of a sample by linear interpolation, so F0 is accurate far below one sample of
-//! period resolution.
+//! Every signal is first band-limited at [`VoiceConfig::cutoff_hz`] and
+//! resampled to at least [`VoiceConfig::grid_rate_hz`] ([`crate::bandlimit`]),
+//! and every instant (a crossing, a peak) is located on that signal. A measure
+//! then depends on the waveform, not on where the simulation's samples fell:
+//! with a fixed cutoff the same pulse gives the same number at 16 and 96 kHz.
+
+use crate::bandlimit::{band_limit, level_crossings, refined_max, BandLimited};
 
 /// Fractional sample positions of the upward crossings of the mean, with
 /// hysteresis (the signal must fall below mean − 10% of its half range before the
@@ -41,34 +46,49 @@ pub struct Periods {
     pub period_samples: f64,
 }
 
+/// Why a signal has no sustained oscillation, for the summary's null reasons.
+fn not_periodic(x: &[f64], min_peak_to_peak: f64) -> Option<String> {
+    let n = x.len();
+    if n < 16 {
+        return Some(format!("the signal has {n} samples, too few to measure"));
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return Some("the signal is not finite".into());
+    }
+    let pp = |s: &[f64]| s.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - s.iter().cloned().fold(f64::INFINITY, f64::min);
+    if pp(x) < min_peak_to_peak {
+        return Some(format!("no oscillation: the peak-to-peak swing {:.4} is below the threshold {:.4}", pp(x), min_peak_to_peak));
+    }
+    let (q3, q4) = (&x[n / 2..3 * n / 4], &x[3 * n / 4..]);
+    if pp(q4) < 0.8 * pp(q3) {
+        return Some("the oscillation decays (last quarter below 80% of the swing of the quarter before)".into());
+    }
+    None
+}
+
 /// Detects a sustained oscillation: at least 3 whole periods, period jitter
 /// (standard deviation / mean) below 10%, a peak-to-peak amplitude of at least
 /// `min_peak_to_peak`, and an amplitude in the last quarter of the signal at
 /// least 80% of that in the quarter before (not a decaying transient).
 pub fn periods(x: &[f64], min_peak_to_peak: f64) -> Option<Periods> {
-    let n = x.len();
-    if n < 16 || x.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let pp = |s: &[f64]| s.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - s.iter().cloned().fold(f64::INFINITY, f64::min);
-    if pp(x) < min_peak_to_peak {
-        return None;
-    }
-    let (q3, q4) = (&x[n / 2..3 * n / 4], &x[3 * n / 4..]);
-    if pp(q4) < 0.8 * pp(q3) {
-        return None;
+    periods_or_reason(x, min_peak_to_peak).ok()
+}
+
+fn periods_or_reason(x: &[f64], min_peak_to_peak: f64) -> Result<Periods, String> {
+    if let Some(reason) = not_periodic(x, min_peak_to_peak) {
+        return Err(reason);
     }
     let starts = upward_crossings(x);
     if starts.len() < 4 {
-        return None;
+        return Err(format!("fewer than 3 whole periods ({} upward crossings of the mean)", starts.len()));
     }
     let d: Vec<f64> = starts.windows(2).map(|w| w[1] - w[0]).collect();
     let mean = d.iter().sum::<f64>() / d.len() as f64;
     let var = d.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / d.len() as f64;
     if var.sqrt() > 0.1 * mean {
-        return None;
+        return Err(format!("not periodic: the period jitter is {:.0}% (a voice has below 10%)", 100.0 * var.sqrt() / mean));
     }
-    Some(Periods { starts, period_samples: mean })
+    Ok(Periods { starts, period_samples: mean })
 }
 
 /// F0 in Hz of a sustained oscillation (see [`periods`]), else None.
@@ -76,212 +96,210 @@ pub fn f0_hz(x: &[f64], sample_rate_hz: f64, min_peak_to_peak: f64) -> Option<f6
     periods(x, min_peak_to_peak).map(|p| sample_rate_hz / p.period_samples)
 }
 
-/// Sample range covering whole periods: [first start, last start).
-fn whole_periods(p: &Periods) -> (usize, usize) {
-    (p.starts[0].ceil() as usize, p.starts[p.starts.len() - 1].ceil() as usize)
-}
-
-/// Open quotient (IF72's duty ratio): the fraction of time, over whole periods,
-/// during which `area` exceeds `open_fraction` of its maximum (use the minimum
-/// glottal area; 0.01 resolves closure without counting numerical leakage).
-pub fn open_quotient(area: &[f64], p: &Periods, open_fraction: f64) -> f64 {
-    let (a, b) = whole_periods(p);
-    let s = &area[a..b.min(area.len())];
-    let max = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let thr = open_fraction * max;
-    s.iter().filter(|&&v| v > thr).count() as f64 / s.len().max(1) as f64
-}
-
-/// Speed quotient of the flow pulses: opening time / closing time, averaged over
-/// pulses. In each period the pulse peak is found; opening starts at the last
-/// sample before the peak at or below base + `level`·(peak − base) and closing
-/// ends at the first sample after it at or below that level (base = the period's
-/// minimum). The measure refers to that level, not to the true flow onset.
-pub fn speed_quotient(flow: &[f64], p: &Periods, level: f64) -> Option<f64> {
-    let mut peaks = Vec::new();
-    for w in p.starts.windows(2) {
-        let (a, b) = (w[0].ceil() as usize, (w[1].ceil() as usize).min(flow.len()));
-        if b <= a {
-            continue;
-        }
-        if let Some((i, _)) = flow[a..b].iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)) {
-            peaks.push(a + i);
-        }
-    }
-    let mut ratios = Vec::new();
-    for w in peaks.windows(3) {
-        let (prev, k, next) = (w[0], w[1], w[2]);
-        let base = flow[prev..next].iter().cloned().fold(f64::INFINITY, f64::min);
-        let thr = base + level * (flow[k] - base);
-        // A pulse that never falls to the level (a ripple peak) is skipped.
-        let (Some(rise), Some(fall)) = ((prev..k).rev().find(|&i| flow[i] <= thr), (k..next).find(|&i| flow[i] <= thr)) else {
-            continue;
-        };
-        if fall > k && k > rise {
-            ratios.push((k - rise) as f64 / (fall - k) as f64);
-        }
-    }
-    if ratios.is_empty() {
-        None
-    } else {
-        Some(ratios.iter().sum::<f64>() / ratios.len() as f64)
-    }
-}
-
-/// Largest value over whole periods (peak glottal flow, cm³/s).
-pub fn peak(x: &[f64], p: &Periods) -> f64 {
-    let (a, b) = whole_periods(p);
-    x[a..b.min(x.len())].iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// Maximum flow declination rate: the magnitude of the most negative dU/dt over
-/// whole periods (backward differences), cm³/s².
-pub fn max_flow_declination(flow: &[f64], p: &Periods, sample_rate_hz: f64) -> f64 {
-    let (a, b) = whole_periods(p);
-    let b = b.min(flow.len());
-    (a.max(1)..b).map(|i| (flow[i - 1] - flow[i]) * sample_rate_hz).fold(0.0, f64::max)
-}
-
-/// Phase lag of `upper` behind `lower`, degrees in (−180, 180]: the lag (to a
-/// fraction of a sample, parabolic peak) that maximises the cross-correlation of
-/// the mean-removed signals over whole periods of `p`.
-pub fn phase_lag_deg(lower: &[f64], upper: &[f64], p: &Periods) -> f64 {
-    let (a, b) = whole_periods(p);
-    let n = b.min(lower.len()).min(upper.len());
-    let period = p.period_samples;
-    let max_lag = period.ceil() as usize;
-    if n < a + max_lag + 2 {
-        return f64::NAN;
-    }
-    let len = n - a - max_lag;
-    let ml = lower[a..a + len].iter().sum::<f64>() / len as f64;
-    let mu = upper[a..n].iter().sum::<f64>() / (n - a) as f64;
-    let corr = |lag: usize| (0..len).map(|i| (lower[a + i] - ml) * (upper[a + i + lag] - mu)).sum::<f64>();
-    let c: Vec<f64> = (0..=max_lag).map(corr).collect();
-    let k = (0..max_lag).max_by(|&x, &y| c[x].total_cmp(&c[y])).unwrap_or(0);
-    let (cm, c0, cp) = (if k > 0 { c[k - 1] } else { c[max_lag - 1] }, c[k], c[k + 1]);
-    let den = cm - 2.0 * c0 + cp;
-    let frac = if den.abs() > 0.0 { 0.5 * (cm - cp) / den } else { 0.0 };
-    let deg = ((k as f64 + frac) / period * 360.0).rem_euclid(360.0);
-    if deg > 180.0 {
-        deg - 360.0
-    } else {
-        deg
-    }
-}
-
-/// A magnitude spectrogram: `db[frame][bin]` at `times_s[frame]`, `freqs_hz[bin]`.
+/// The stated choices behind the measures (docs/voice-measures.md).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Spectrogram {
-    pub times_s: Vec<f64>,
-    pub freqs_hz: Vec<f64>,
-    pub db: Vec<Vec<f64>>,
+pub struct VoiceConfig {
+    /// Low-pass cutoff of the signals whose instants are located (cycle starts,
+    /// opening, peak, closing), Hz.
+    pub cutoff_hz: f64,
+    /// Low-pass cutoff of the flow whose derivative gives the MFDR, Hz.
+    pub mfdr_cutoff_hz: f64,
+    /// Minimum rate of the interpolated grid, Hz.
+    pub grid_rate_hz: f64,
+    /// The flow is "open" above min + `open_level`·(peak − min) of its cycle.
+    pub open_level: f64,
+    /// A cycle closes when its glottal area falls to `closure_area_fraction` of
+    /// the peak area or below (or, without an area, its flow falls to
+    /// `closure_flow_fraction` of the peak flow or below).
+    pub closure_area_fraction: f64,
+    pub closure_flow_fraction: f64,
 }
 
-/// Short-time spectrum with a Hann window of `window_s` every `hop_s`, bins up to
-/// `f_max_hz`. A wideband spectrogram (formants, not harmonics) uses a window
-/// shorter than one glottal period, e.g. 4 ms (≈ 360 Hz resolution with Hann).
-pub fn spectrogram(x: &[f64], sample_rate_hz: f64, window_s: f64, hop_s: f64, f_max_hz: f64) -> Spectrogram {
-    let n_win = ((window_s * sample_rate_hz).round() as usize).max(8);
-    let hop = ((hop_s * sample_rate_hz).round() as usize).max(1);
-    let n_fft = crate::spectrum::next_pow2(4 * n_win);
-    let df = sample_rate_hz / n_fft as f64;
-    let n_bins = ((f_max_hz / df).floor() as usize + 1).min(n_fft / 2 + 1);
-    let mut sg = Spectrogram { times_s: Vec::new(), freqs_hz: (0..n_bins).map(|k| k as f64 * df).collect(), db: Vec::new() };
-    let mut start = 0;
-    while start + n_win <= x.len() {
-        let m = crate::spectrum::magnitude_db_hann(&x[start..start + n_win], n_fft);
-        sg.db.push(m[..n_bins].to_vec());
-        sg.times_s.push((start as f64 + 0.5 * n_win as f64) / sample_rate_hz);
-        start += hop;
+impl Default for VoiceConfig {
+    fn default() -> Self {
+        // 2 kHz for the instants: 13 harmonics of a 150 Hz voice keep the pulse's
+        // shape, and the ripple of the tract's F3 and F4 (2.7–3 kHz on
+        // two_mass_a), which moves the flow's peak by a ripple period, is gone.
+        // 4 kHz for the MFDR: the widest band that the lowest rate phonate runs
+        // at (16 kHz) carries with the same filter (half its Nyquist frequency);
+        // the MFDR of a pulse that closes with a corner grows with the band.
+        // 10%: the level of Holmberg et al. (1988)'s open-phase judgement is a
+        // convention; 10% of the AC flow is clear of the tract ripple in the
+        // closed phase and of the rounding of the band-limited closing corner.
+        // 1% of the peak area resolves closure without counting a leak.
+        VoiceConfig {
+            cutoff_hz: 2000.0,
+            mfdr_cutoff_hz: 4000.0,
+            grid_rate_hz: 192_000.0, open_level: 0.1, closure_area_fraction: 0.01, closure_flow_fraction: 0.05 }
     }
-    sg
+}
+
+/// The glottal signals of a run over its steady part (same length, same rate).
+pub struct VoiceSignals<'a> {
+    pub sample_rate_hz: f64,
+    /// Glottal volume velocity, cm³/s.
+    pub flow_cm3_s: &'a [f64],
+    /// The narrowest glottal area (cm²), which defines the cycle and closure; None
+    /// for a flow-driven tract (the flow then defines both).
+    pub area_cm2: Option<&'a [f64]>,
+    /// Lower and upper edge areas of a mass model, for the phase lag.
+    pub edges_cm2: Option<(&'a [f64], &'a [f64])>,
+}
+
+/// The measures of one run; a None has its reason in `null_reasons`.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct VoiceMeasures {
+    pub f0_hz: Option<f64>,
+    pub open_quotient: Option<f64>,
+    pub speed_quotient: Option<f64>,
+    /// Mean over cycles of the cycle's peak flow (the whole signal's maximum
+    /// when there are no cycles), cm³/s.
+    pub peak_flow_cm3_s: Option<f64>,
+    /// Mean over cycles of the cycle's minimum flow (Holmberg's "minimum flow", the DC leak), cm³/s.
+    pub min_flow_cm3_s: Option<f64>,
+    /// Mean over cycles of the most negative dU/dt, as a positive number, cm³/s².
+    pub max_flow_declination: Option<f64>,
+    pub phase_lag_deg: Option<f64>,
+    /// Number of flow pulses the per-cycle measures average over.
+    pub n_cycles: usize,
+    /// (measure, why it is null).
+    pub null_reasons: Vec<(&'static str, String)>,
+}
+
+/// Per-pulse instants on the fine grid (fractional indices) and values.
+struct Pulse {
+    open: f64,
+    peak: f64,
+    close: f64,
+    peak_flow: f64,
+    min_flow: f64,
+    mfdr: f64,
+    closes: bool,
+}
+
+/// The flow pulses between successive period starts: peak, the cycle's
+/// minimum (over the neighbouring inter-peak gaps), opening (the first upward
+/// crossing of the open level after the previous pulse fell below it) and
+/// closing (the first downward crossing after the peak).
+fn pulses(u: &BandLimited, du_dt: &[f64], starts: &[f64], level: f64, closed: &dyn Fn(usize, usize) -> bool) -> Vec<Pulse> {
+    let peaks: Vec<(f64, f64)> = starts.windows(2).filter_map(|w| refined_max(&u.x, w[0].ceil() as usize..w[1].ceil() as usize)).collect();
+    let min_of = |a: f64, b: f64| u.x[a.ceil() as usize..(b.floor() as usize + 1).min(u.x.len())].iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut out = Vec::new();
+    for w in peaks.windows(3) {
+        let ((p0, _), (p, peak_flow), (p2, _)) = (w[0], w[1], w[2]);
+        let min_flow = min_of(p0, p).min(min_of(p, p2));
+        let thr = min_flow + level * (peak_flow - min_flow);
+        let (a, b) = (p0.ceil() as usize, (p2.floor() as usize + 1).min(u.x.len()));
+        let seg = &u.x[a..b];
+        let off = |v: f64| v + a as f64;
+        let rel = p - a as f64;
+        let Some(&fell) = level_crossings(seg, thr, false).iter().find(|&&c| c < rel) else { continue };
+        let Some(&open) = level_crossings(seg, thr, true).iter().find(|&&c| c > fell && c < rel) else { continue };
+        let Some(&close) = level_crossings(seg, thr, false).iter().find(|&&c| c > rel) else { continue };
+        let mfdr = du_dt[p.ceil() as usize..(p2.floor() as usize + 1).min(du_dt.len())].iter().map(|d| -d).fold(0.0, f64::max);
+        let closes = closed(off(fell).floor() as usize, off(open).ceil() as usize);
+        out.push(Pulse { open: off(open), peak: p, close: off(close), peak_flow, min_flow, mfdr, closes });
+    }
+    out
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// All measures of `s` with the choices of `cfg` (docs/voice-measures.md).
+pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
+    let fs = s.sample_rate_hz;
+    let bl = |x: &[f64]| band_limit(x, fs, cfg.cutoff_hz, cfg.grid_rate_hz);
+    let u = bl(s.flow_cm3_s);
+    let du = band_limit(s.flow_cm3_s, fs, cfg.mfdr_cutoff_hz, u.rate_hz);
+    let mut m = VoiceMeasures { peak_flow_cm3_s: s.flow_cm3_s.iter().cloned().reduce(f64::max), ..Default::default() };
+    // The period comes from the folds' area where there is one: the flow
+    // carries the tract's ripple on top, and (two_mass_a at 16 to 32 kHz) can
+    // fall back almost to zero just after opening.
+    let (timing, min_pp) = match s.area_cm2 {
+        Some(a) => (bl(a), 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
+        // A sustained oscillation modulates the flow by 5% of its peak (+1 cm³/s):
+        // the decaying tract ripple over a static glottis stays far below that.
+        None => (u.clone(), 0.05 * m.peak_flow_cm3_s.unwrap_or(0.0).abs() + 1.0),
+    };
+    let per_cycle = ["f0_hz", "open_quotient", "speed_quotient", "max_flow_declination", "phase_lag_deg"];
+    let p = match periods_or_reason(&timing.x, min_pp) {
+        Ok(p) => p,
+        Err(reason) => {
+            let reason = format!("no sustained oscillation: {reason}");
+            m.null_reasons = per_cycle.iter().filter(|k| **k != "phase_lag_deg" || s.edges_cm2.is_some()).map(|k| (*k, reason.clone())).collect();
+            m.null_reasons.push(("min_flow_cm3_s", reason));
+            return m;
+        }
+    };
+    let rate = timing.rate_hz;
+    m.f0_hz = Some(rate / p.period_samples);
+    // Closure is judged on the raw samples between a pulse's fall and its next opening.
+    let ratio = fs / rate;
+    let closed = |a: usize, b: usize| {
+        let (a, b) = ((a as f64 * ratio) as usize, ((b as f64 * ratio).ceil() as usize + 1).min(s.flow_cm3_s.len()));
+        match s.area_cm2 {
+            Some(area) => area[a..b].iter().cloned().fold(f64::INFINITY, f64::min) <= cfg.closure_area_fraction * area.iter().cloned().fold(0.0, f64::max),
+            None => s.flow_cm3_s[a..b].iter().cloned().fold(f64::INFINITY, f64::min) <= cfg.closure_flow_fraction * m.peak_flow_cm3_s.unwrap_or(0.0),
+        }
+    };
+    let pulses = pulses(&u, &du.dx_dt, &p.starts, cfg.open_level, &closed);
+    m.n_cycles = pulses.len();
+    if pulses.is_empty() {
+        let r = "no flow pulse rises and falls through its open level between two periods".to_string();
+        m.null_reasons.extend(["open_quotient", "speed_quotient", "max_flow_declination", "min_flow_cm3_s"].map(|k| (k, r.clone())));
+    } else {
+        m.peak_flow_cm3_s = mean(pulses.iter().map(|q| q.peak_flow));
+        m.min_flow_cm3_s = mean(pulses.iter().map(|q| q.min_flow));
+        m.max_flow_declination = mean(pulses.iter().map(|q| q.mfdr));
+        let n_closed = pulses.iter().filter(|q| q.closes).count();
+        if 2 * n_closed < pulses.len() {
+            let reason = no_closure_reason(s, cfg, &m);
+            m.null_reasons.extend(["open_quotient", "speed_quotient"].map(|k| (k, reason.clone())));
+        } else {
+            let closing: Vec<&Pulse> = pulses.iter().filter(|q| q.closes).collect();
+            m.open_quotient = mean(closing.iter().map(|q| (q.close - q.open) / p.period_samples));
+            m.speed_quotient = mean(closing.iter().map(|q| (q.peak - q.open) / (q.close - q.peak)));
+        }
+    }
+    if let Some((lower, upper)) = s.edges_cm2 {
+        m.phase_lag_deg = Some(if lower == upper { 0.0 } else { phase_lag(&bl(lower), &bl(upper), p.period_samples) });
+    }
+    m
+}
+
+/// The null reason of OQ and SQ for a glottis that does not close.
+fn no_closure_reason(s: &VoiceSignals, cfg: &VoiceConfig, m: &VoiceMeasures) -> String {
+    match s.area_cm2 {
+        Some(a) => {
+            let (lo, hi) = a.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+            format!(
+                "the glottis never closes: its smallest area {lo:.4} cm² is {:.1}% of its peak {hi:.4} cm² (closure: at most {}%)",
+                100.0 * lo / hi,
+                100.0 * cfg.closure_area_fraction
+            )
+        }
+        None => format!(
+            "the flow never closes: its minimum {:.1} cm³/s is {:.1}% of its peak {:.1} cm³/s (closure: at most {}%)",
+            m.min_flow_cm3_s.unwrap_or(f64::NAN),
+            100.0 * m.min_flow_cm3_s.unwrap_or(f64::NAN) / m.peak_flow_cm3_s.unwrap_or(f64::NAN),
+            m.peak_flow_cm3_s.unwrap_or(f64::NAN),
+            100.0 * cfg.closure_flow_fraction
+        ),
+    }
+}
+
+/// Phase lag of `upper` behind `lower`, degrees in (−180, 180]: the mean delay
+/// of each upward crossing of the upper edge's mean after the nearest one of the
+/// lower edge's, as a fraction of the period.
+fn phase_lag(lower: &BandLimited, upper: &BandLimited, period: f64) -> f64 {
+    let (lo, up) = (upward_crossings(&lower.x), upward_crossings(&upper.x));
+    let lags = lo.iter().filter_map(|&l| up.iter().find(|&&u| u > l - 0.5 * period).map(|&u| u - l)).filter(|d| d.abs() <= 0.5 * period);
+    mean(lags).map_or(f64::NAN, |d| d / period * 360.0)
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use std::f64::consts::PI;
-
-    const FS: f64 = 44100.0;
-
-    fn rosenberg(t: f64, period: f64, oq: f64, sq: f64) -> f64 {
-        let tau = t.rem_euclid(period);
-        let tp = oq * period * sq / (1.0 + sq);
-        let tn = oq * period / (1.0 + sq);
-        if tau < tp {
-            0.5 * (1.0 - (PI * tau / tp).cos())
-        } else if tau < tp + tn {
-            (PI * (tau - tp) / (2.0 * tn)).cos()
-        } else {
-            0.0
-        }
-    }
-
-    fn pulses(f0: f64, oq: f64, sq: f64, dur: f64) -> Vec<f64> {
-        (0..(dur * FS) as usize).map(|i| 500.0 * rosenberg(i as f64 / FS, 1.0 / f0, oq, sq)).collect()
-    }
-
-    #[test]
-    fn when_sinusoid_137hz_expect_f0_within_0_01_percent() {
-        // Interpolated crossings of a pure tone: error ~ (ωΔt)²/… ≪ 1e-4.
-        let x: Vec<f64> = (0..13230).map(|i| (2.0 * PI * 137.3 * i as f64 / FS).sin()).collect();
-        let f0 = f0_hz(&x, FS, 1e-3).unwrap();
-        assert!((f0 / 137.3 - 1.0).abs() < 1e-4, "{f0}");
-    }
-
-    #[test]
-    fn when_decaying_or_flat_expect_no_f0() {
-        let decaying: Vec<f64> = (0..13230).map(|i| (-(i as f64) / 2000.0).exp() * (2.0 * PI * 150.0 * i as f64 / FS).sin()).collect();
-        assert_eq!(f0_hz(&decaying, FS, 1e-6), None);
-        let flat = vec![0.05; 5000];
-        assert_eq!(f0_hz(&flat, FS, 1e-3), None);
-    }
-
-    #[test]
-    fn when_rosenberg_pulses_expect_open_and_speed_quotients() {
-        let x = pulses(125.0, 0.6, 2.0, 0.3);
-        let p = periods(&x, 1.0).unwrap();
-        assert!((FS / p.period_samples / 125.0 - 1.0).abs() < 1e-3);
-        // Open above 1% of the peak: the raised-cosine rise is below 1% for
-        // acos(0.98)/π = 6.4% of Tp and the cosine fall for 1 − 2acos(0.01)/π = 0.64% of Tn.
-        let tp = 0.6 * 2.0 / 3.0;
-        let tn = 0.6 / 3.0;
-        let expected_oq = tp * (1.0 - (0.98f64).acos() / PI) + tn * 2.0 * (0.01f64).acos() / PI;
-        let oq = open_quotient(&x, &p, 0.01);
-        // One sample of 353 per period at each edge: 2/353 = 0.6%.
-        assert!((oq - expected_oq).abs() < 0.006, "{oq} vs {expected_oq}");
-        // Speed quotient at the 1% level: SQ·(1 − acos(0.98)/π)/(2acos(0.01)/π).
-        let expected_sq = 2.0 * (1.0 - (0.98f64).acos() / PI) / (2.0 * (0.01f64).acos() / PI);
-        let sq = speed_quotient(&x, &p, 0.01).unwrap();
-        // One sample in ~71 of closing time: 1.5%.
-        assert!((sq / expected_sq - 1.0).abs() < 0.02, "{sq} vs {expected_sq}");
-        assert!((peak(&x, &p) - 500.0).abs() < 0.01);
-        // Steepest fall of A·cos(π t/(2Tn)): A·π/(2Tn) at the end of the fall.
-        let mfdr = max_flow_declination(&x, &p, FS);
-        let expected = 500.0 * PI / (2.0 * tn / 125.0);
-        assert!((mfdr / expected - 1.0).abs() < 0.02, "{mfdr} vs {expected}");
-    }
-
-    #[test]
-    fn when_spectrogram_of_a_1khz_tone_expect_peak_bin_at_1khz() {
-        let x: Vec<f64> = (0..4410).map(|i| (2.0 * PI * 1000.0 * i as f64 / FS).sin()).collect();
-        let sg = spectrogram(&x, FS, 0.004, 0.002, 5000.0);
-        assert!(sg.db.len() > 40);
-        let frame = &sg.db[10];
-        let k = (0..frame.len()).max_by(|&a, &b| frame[a].total_cmp(&frame[b])).unwrap();
-        // Bin spacing 44100/1024 = 43 Hz: the peak lies within one bin of 1 kHz.
-        assert!((sg.freqs_hz[k] - 1000.0).abs() < 43.1, "{}", sg.freqs_hz[k]);
-    }
-
-    #[test]
-    fn when_upper_lags_lower_by_55_degrees_expect_55() {
-        let f0 = 150.0;
-        let lower: Vec<f64> = (0..13230).map(|i| (2.0 * PI * f0 * i as f64 / FS).sin().max(0.0)).collect();
-        let upper: Vec<f64> = (0..13230).map(|i| (2.0 * PI * f0 * i as f64 / FS - 55f64.to_radians()).sin().max(0.0)).collect();
-        let p = periods(&lower, 1e-3).unwrap();
-        let lag = phase_lag_deg(&lower, &upper, &p);
-        // Parabolic interpolation of a 294-sample period: error < 0.2°.
-        assert!((lag - 55.0).abs() < 0.2, "{lag}");
-    }
-}
+#[path = "voice_tests.rs"]
+mod tests;

@@ -79,7 +79,7 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     let traces: Vec<phonate_plot::voice_figure::Trace> =
         areas.iter().enumerate().map(|(k, y)| phonate_plot::voice_figure::Trace { label: if areas.len() == 1 { "A_g" } else { labels[k] }, y }).collect();
     // Wideband: a 4 ms Hann window (shorter than a glottal period) every 1 ms, to 5 kHz.
-    let sg = phonate_analysis::voice::spectrogram(speech, fs, 0.004, 0.001, 5000.0);
+    let sg = phonate_analysis::spectrogram::spectrogram(speech, fs, 0.004, 0.001, 5000.0);
     let spec_t_ms: Vec<f64> = sg.times_s.iter().map(|t| t * 1e3).collect();
     let title = format!("{} (Childers Fig. A10.29)", std::path::Path::new(&g.file).file_name().map_or(g.file.clone(), |f| f.to_string_lossy().to_string()));
     let fig = phonate_plot::voice_figure::VoiceFigure {

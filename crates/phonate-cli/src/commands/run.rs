@@ -153,11 +153,12 @@ pub fn write_outputs(r: &RunOutput, dir: &Path, extra: Map<String, Value>) -> Re
 /// The node whose probes feed the `voice` metrics of summary.json.
 pub const GLOTTIS_NODE: &str = "glottis";
 
-/// The `voice` object of summary.json (DESIGN.md), measured on the last half of
-/// the run, when the graph has a node named [`GLOTTIS_NODE`] with a probe of its
-/// `flow` output. The open quotient uses its `min_area` probe (else the smaller
-/// of `ag1`/`ag2`, else the flow); `phase_lag_deg` needs `ag1` and `ag2` probes.
-/// Without a sustained oscillation `f0_hz` and the per-period measures are null.
+/// The `voice` object of summary.json (DESIGN.md; definitions in
+/// docs/voice-measures.md), measured on the last half of the run, when the
+/// graph has a node named [`GLOTTIS_NODE`] with a probe of its `flow` output.
+/// The cycle and closure come from its `min_area` probe (else the smaller of
+/// `ag1`/`ag2`, else the flow); `phase_lag_deg` needs `ag1` and `ag2` probes.
+/// A measure that cannot be defined is null, and `null_reasons` says why.
 pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
     use phonate_analysis::voice;
     let probe_of = |output: &str| g.probes.iter().find(|p| p.node == GLOTTIS_NODE && p.output == output).and_then(|p| r.probe(&p.name));
@@ -171,49 +172,27 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         (None, Some(a), None) | (None, None, Some(a)) => Some(a.clone()),
         _ => None,
     };
-    let peak_flow = flow.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    // A sustained oscillation must modulate the flow by 5% of its peak (+1 cm³/s):
-    // the decaying tract ripple over a static glottis stays far below that.
-    let min_pp = 0.05 * peak_flow.abs() + 1.0;
     let fs = r.sample_rate_hz;
-    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
-    let mut v = json!({
-        "f0_hz": null, "open_quotient": null, "speed_quotient": null,
-        "peak_flow_cm3_s": num(Some(peak_flow)), "max_flow_declination": null, "phase_lag_deg": null,
-        "steady_from_s": (flow_all.len() / 2) as f64 / fs,
-    });
-    // The vibratory period is the folds': taken from the glottal area where
-    // the glottis reports one. The flow carries the tract's ripple on top, and
-    // at some rates (two_mass_a at 16 to 32 kHz) it falls back almost to zero
-    // just after opening, which a mean-crossing detector counts as a second
-    // cycle. A flow-driven tract (a flow source) has only the flow.
-    let periods = match &area {
-        Some(a) => {
-            let peak_area = a.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            voice::periods(a, 0.05 * peak_area.abs() + 1e-6)
-        }
-        None => voice::periods(&flow, min_pp),
+    let edges = match (&ag1, &ag2) {
+        (Some(a), Some(b)) => Some((a.as_slice(), b.as_slice())),
+        _ => None,
     };
-    if let Some(p) = periods {
-        let oq = match &area {
-            Some(a) => voice::open_quotient(a, &p, 0.01),
-            None => {
-                let base = flow.iter().cloned().fold(f64::INFINITY, f64::min);
-                voice::open_quotient(&flow.iter().map(|x| x - base).collect::<Vec<_>>(), &p, 0.01)
-            }
-        };
-        v["f0_hz"] = num(Some(fs / p.period_samples));
-        v["open_quotient"] = num(Some(oq));
-        v["speed_quotient"] = num(voice::speed_quotient(&flow, &p, 0.01));
-        v["peak_flow_cm3_s"] = num(Some(voice::peak(&flow, &p)));
-        v["max_flow_declination"] = num(Some(voice::max_flow_declination(&flow, &p, fs)));
-        if let (Some(a), Some(b)) = (&ag1, &ag2) {
-            // Identical edges (a one-mass glottis) have no lag by construction.
-            let lag = if a == b { 0.0 } else { voice::phase_lag_deg(a, b, &p) };
-            v["phase_lag_deg"] = num(Some(lag));
-        }
-    }
-    Some(v)
+    let signals = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: area.as_deref(), edges_cm2: edges };
+    let m = voice::measure(&signals, &voice::VoiceConfig::default());
+    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
+    let reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    Some(json!({
+        "f0_hz": num(m.f0_hz),
+        "open_quotient": num(m.open_quotient),
+        "speed_quotient": num(m.speed_quotient),
+        "peak_flow_cm3_s": num(m.peak_flow_cm3_s),
+        "min_flow_cm3_s": num(m.min_flow_cm3_s),
+        "max_flow_declination": num(m.max_flow_declination),
+        "phase_lag_deg": num(m.phase_lag_deg),
+        "cycles": m.n_cycles,
+        "steady_from_s": (flow_all.len() / 2) as f64 / fs,
+        "null_reasons": reasons,
+    }))
 }
 
 /// Extra summary.json keys of a run of `g` (the `voice` object when there is a glottis).
