@@ -5,7 +5,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::{ensure_font, PlotError};
+use crate::{ensure_font, tick_label, tick_step, PlotError, CAPTION_PX, LABEL_PX, TITLE_PX};
 
 /// One curve of a panel.
 pub struct Series<'a> {
@@ -49,22 +49,27 @@ pub fn stacked_png(path: &Path, title: &str, x_label: &str, panels: &[Panel], wi
     ensure_font();
     let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(PlotError::from_any)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(PlotError::from_any)?;
+    let root = root.titled(title, ("sans-serif", CAPTION_PX)).map_err(PlotError::from_any)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.x.iter().copied()));
         let (y0, y1) = range(panel.series.iter().flat_map(|s| s.y.iter().copied()));
         let mut chart = ChartBuilder::on(area)
             .margin(8)
-            .x_label_area_size(36)
-            .y_label_area_size(70)
+            .x_label_area_size(48)
+            .y_label_area_size(84)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(PlotError::from_any)?;
+        let (x_step, y_step) = (tick_step(x0, x1), tick_step(y0, y1));
+        let (fx, fy) = (move |v: &f64| tick_label(*v, x_step), move |v: &f64| tick_label(*v, y_step));
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(panel.y_label)
-            .label_style(("sans-serif", 13))
+            .label_style(("sans-serif", LABEL_PX))
+            .axis_desc_style(("sans-serif", TITLE_PX))
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
             .draw()
             .map_err(PlotError::from_any)?;
         for (k, s) in panel.series.iter().enumerate() {
@@ -76,7 +81,7 @@ pub fn stacked_png(path: &Path, title: &str, x_label: &str, panels: &[Panel], wi
             }
         }
         if panel.series.len() > 1 {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 13)).draw().map_err(PlotError::from_any)?;
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", LABEL_PX)).draw().map_err(PlotError::from_any)?;
         }
     }
     root.present().map_err(PlotError::from_any)?;
