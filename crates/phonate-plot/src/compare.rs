@@ -21,8 +21,10 @@ fn series(cs: &[Curve]) -> Vec<Series<'_>> {
 /// Overlays `transfer` (panel 1) and, when not empty, `spectra` (radiated
 /// spectra, dB) and `resistance` (normalized radiation resistance R·A/(ρc) of
 /// each load with its references) in further panels, against frequency.
-pub fn compare_png(path: &Path, title: &str, transfer: &[Curve], spectra: &[Curve], resistance: &[Curve]) -> Result<(), PlotError> {
-    let mut panels = vec![Panel { y_label: "transfer |H| (dB)", series: series(transfer) }];
+/// `transfer_label` names the transfer function shown, e.g.
+/// "lip volume velocity / glottal volume velocity (dB)".
+pub fn compare_png(path: &Path, title: &str, transfer_label: &str, transfer: &[Curve], spectra: &[Curve], resistance: &[Curve]) -> Result<(), PlotError> {
+    let mut panels = vec![Panel { y_label: transfer_label, series: series(transfer) }];
     if !spectra.is_empty() {
         panels.push(Panel { y_label: "radiated spectrum (dB)", series: series(spectra) });
     }
@@ -45,7 +47,7 @@ mod tests {
         let dir = std::env::temp_dir().join("phonate_plot_compare_test");
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("compare.png");
-        compare_png(&p, "two", &[a, b], &[], &[]).unwrap();
+        compare_png(&p, "two", "|H| (dB)", &[a, b], &[], &[]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         // PNG signature.
         assert_eq!(&bytes[..8], &[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]);

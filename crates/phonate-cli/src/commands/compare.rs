@@ -166,6 +166,19 @@ fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<Option<Spectrum>, CliE
     Ok(Some((name.clone(), f, db)))
 }
 
+/// The transfer function in words: "lip volume velocity / glottal volume
+/// velocity" for the defaults (a unit volume velocity drives the input).
+fn transfer_name(input: &str, output: &str) -> String {
+    let out = match output.split_once('.') {
+        Some(("lips", "flow")) => "lip volume velocity".to_string(),
+        Some((node, "flow")) => format!("{node} volume velocity"),
+        Some((node, "pressure" | "radiated_pressure")) => format!("{node} {}", output.rsplit('.').next().unwrap_or("").replace('_', " ")),
+        _ => output.to_string(),
+    };
+    let inp = if input == "glottis" { "glottal volume velocity".to_string() } else { format!("{input} volume velocity") };
+    format!("{out} / {inp}")
+}
+
 pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if !(a.transient_s.is_finite() && a.transient_s >= 0.0) {
         return Err(CliError::BadInput(format!("--transient-s must be >= 0, got {}", a.transient_s)));
@@ -252,11 +265,13 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();
     // Radiation resistance of each load, with the exact baffled piston and the
     // piston in a 9 cm sphere (tabulated for 1–8 cm²) at the first load's area.
-    let f_dev: Vec<f64> = (1..=DEVIATION_F_MAX_HZ as usize).map(|k| k as f64).collect();
+    // The panel honours --f-max-hz (the deviation itself is over 0–5 kHz).
+    let f_plot_max = a.ac.f_max_hz.min(DEVIATION_F_MAX_HZ);
+    let f_dev: Vec<f64> = (1..=f_plot_max as usize).map(|k| k as f64).collect();
     let mut resistance: Vec<Curve> = Vec::new();
     for (v, r) in vars.iter().zip(&results) {
         for d in &r.1 {
-            resistance.push(Curve { label: format!("{} {}", v.label, d.node), f_hz: f_dev.clone(), y_db: d.resistance_normalized.clone() });
+            resistance.push(Curve { label: format!("{} {}", v.label, d.node), f_hz: f_dev.clone(), y_db: d.resistance_normalized[..f_dev.len()].to_vec() });
         }
     }
     if let (Some(d), Some(k)) = (results.iter().flat_map(|r| r.1.iter()).next(), &constants) {
@@ -269,7 +284,11 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
             resistance.push(Curve { label: "piston in a 9 cm sphere (table)".into(), f_hz: f, y_db: y });
         }
     }
-    compare_png(&a.out.join("compare.png"), "phonate compare", &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
+    let ratio = transfer_name(a.ac.input(), a.ac.output());
+    // The title says which transfer function; the axis names its symbol.
+    let transfer_label = "|H| (dB)";
+    let title = format!("phonate compare: H = {ratio}");
+    compare_png(&a.out.join("compare.png"), &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
     for (v, (ac, dev, _, _)) in vars.iter().zip(&results) {
         let _ = writeln!(
             out,
