@@ -293,7 +293,13 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let transfer_label = "|H| (dB)";
     let title = format!("phonate compare: H = {ratio}");
     compare_png(&a.out.join("compare.png"), &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
-    for (v, (ac, dev, _, _)) in vars.iter().zip(&results) {
+    print_summary(&vars, &results, &a.out, out);
+    Ok(())
+}
+
+/// One line per graph (its first resonances and radiation deviations), then the files written.
+fn print_summary(vars: &[Variant], results: &[VariantResult], dir: &Path, out: &mut dyn Write) {
+    for (v, (ac, dev, _, _)) in vars.iter().zip(results) {
         let _ = writeln!(
             out,
             "{}: {}{}",
@@ -302,6 +308,5 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
             dev.iter().map(|d| format!("; {} {} RMS dev {:.4} ρc/A", d.node, d.kind, d.rms)).collect::<String>()
         );
     }
-    let _ = writeln!(out, "wrote {} and {}", a.out.join("compare.json").display(), a.out.join("compare.png").display());
-    Ok(())
+    let _ = writeln!(out, "wrote {} and {}", dir.join("compare.json").display(), dir.join("compare.png").display());
 }
