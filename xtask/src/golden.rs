@@ -50,7 +50,7 @@ pub fn summary(path: &Path) -> Result<Value> {
     let duration = probe.solver.duration_s.min(MAX_DURATION_S);
     let g = Graph::from_str(&name, &text, base, &LoadOptions { duration_s: Some(duration), ..Default::default() }).map_err(|e| anyhow::anyhow!("{e}"))?;
     let r = run::simulate(&g, false).map_err(|e| anyhow::anyhow!("{}: {}", name, e.message()))?;
-    let full = run::summary_json(&r, Map::new());
+    let full = run::summary_json(&r, run::summary_extra(&g, &r));
     let mut probes = Map::new();
     for (pname, unit, _, x) in &r.probes {
         let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
