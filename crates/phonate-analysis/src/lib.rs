@@ -4,6 +4,7 @@
 //! phase lag (docs/voice-measures.md).
 
 pub mod bandlimit;
+pub mod f0_track;
 pub mod resonance;
 pub mod spectrogram;
 pub mod spectrum;

@@ -181,6 +181,10 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
     let m = voice::measure(&signals, &voice::VoiceConfig::default());
     let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
     let reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    // The F0 contour over the whole run (onsets and glides included), on the
+    // folds' area where the glottis reports one.
+    let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
+    let f0_track: Vec<Value> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
     Some(json!({
         "f0_hz": num(m.f0_hz),
         "open_quotient": num(m.open_quotient),
@@ -192,6 +196,7 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         "cycles": m.n_cycles,
         "steady_from_s": (flow_all.len() / 2) as f64 / fs,
         "null_reasons": reasons,
+        "f0_track": f0_track,
     }))
 }
 
