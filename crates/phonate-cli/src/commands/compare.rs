@@ -73,7 +73,7 @@ fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
     let swap = a.swap.as_deref().map(parse_swap).transpose()?;
     let mut out = Vec::new();
     for file in &a.graphs {
-        let text = std::fs::read_to_string(file).map_err(|e| CliError::BadInput(format!("{}: cannot read the graph: {e}", file.display())))?;
+        let text = phonate_core::graph::read_input_text(file).map_err(|e| CliError::BadInput(format!("the graph: {e}")))?;
         let stem = file.file_stem().map_or_else(|| file.display().to_string(), |s| s.to_string_lossy().into_owned());
         match &swap {
             None => out.push(Variant { label: stem, file: file.clone(), swap: None, text }),

@@ -83,7 +83,7 @@ pub struct FitArgs {
 /// Reads a two-column CSV; errors name the file and the line.
 pub fn read_waveform_csv(path: &Path) -> Result<Waveform, CliError> {
     let f = path.display();
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::BadInput(format!("{f}: cannot read: {e}")))?;
+    let text = phonate_core::graph::read_input_text(path).map_err(|e| CliError::BadInput(format!("{f}: {e}")))?;
     let mut w = Waveform::default();
     let mut first_data = true;
     for (idx, line) in text.lines().enumerate() {

@@ -74,7 +74,11 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
     let start = Instant::now();
     for k in 0..steps {
         tr.step()?;
-        for (c, v) in cols.iter_mut().zip(tr.probe_values()) {
+        let values = tr.probe_values();
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(non_finite_probe(&tr.circuit.probes[i].name, k + 1, fs, values[i]));
+        }
+        for (c, v) in cols.iter_mut().zip(values) {
             c.push(*v);
         }
         if let Some(b) = &bar {
@@ -99,6 +103,16 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
         probes,
         metadata,
     })
+}
+
+/// A probe that left the finite numbers: the run has failed (exit 1), whether
+/// or not the solver's unknowns stayed finite (a probe may divide by a tiny
+/// parameter, as the radiated pressure does by the microphone distance).
+pub fn non_finite_probe(name: &str, step: u64, fs: f64, value: f64) -> CliError {
+    CliError::Failure(format!(
+        "probe `{name}` is {value} at t = {} s (step {step}); the run stopped and wrote nothing. Check the parameters of the probe's node",
+        phonate_core::error::fmt_value(step as f64 / fs)
+    ))
 }
 
 /// summary.json of a run (keys of the DESIGN.md contract).

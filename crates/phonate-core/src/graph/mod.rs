@@ -14,6 +14,7 @@
 mod adjacency;
 mod build;
 mod diagnostics;
+mod limits;
 mod parse;
 pub(crate) mod paths;
 mod probes;
@@ -34,6 +35,7 @@ use crate::spec::{BuildCtx, FieldProblem, NodeSpec};
 use build::{Built, LoadEnv};
 use diagnostics::Src;
 
+pub use limits::{read_input_text, MAX_INPUT_BYTES};
 pub use paths::{FileCache, FileUse};
 pub use ron_text::field_offset;
 pub use set::{set_field, swap_node_kind};
@@ -164,8 +166,8 @@ impl Graph {
     /// Reads and validates a graph file.
     pub fn load(path: &Path, opts: &LoadOptions) -> Result<Graph, LoadError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| LoadError {
-            diagnostics: vec![Diagnostic { file: file.clone(), line: 0, col: 0, node: None, field: None, message: format!("cannot read the graph: {e}") }],
+        let text = read_input_text(path).map_err(|e| LoadError {
+            diagnostics: vec![Diagnostic { file: file.clone(), line: 0, col: 0, node: None, field: None, message: format!("the graph: {e}") }],
         })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Graph::from_str(&file, &text, &base, opts)
@@ -175,6 +177,8 @@ impl Graph {
     /// relative paths in it resolve against `base_dir`). Runs the phases in order; each adds its
     /// problems to one list, so every problem is reported at once.
     pub fn from_str(file: &str, text: &str, base_dir: &Path, opts: &LoadOptions) -> Result<Graph, LoadError> {
+        // A UTF-8 byte-order mark (some editors write one) is not part of the graph.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let src = Src { file, text };
         let raw = parse::parse(&src)?;
         let mut diags: Vec<Diagnostic> = Vec::new();

@@ -47,14 +47,36 @@ pub(crate) fn names(src: &Src, nodes: &[RawNode], diags: &mut Vec<Diagnostic>) -
     let mut names: HashMap<String, usize> = HashMap::new();
     for (i, n) in nodes.iter().enumerate() {
         let off = src.offset_of(n.kind.get_ron());
-        if n.name.is_empty() || n.name == "ground" || n.name.contains('.') || n.name.contains(char::is_whitespace) {
-            diags.push(src.diag(off, Some(&n.name), None, "node names must be non-empty, without dots or spaces, and not `ground`"));
+        if let Some(why) = identifier_problem(&n.name) {
+            diags.push(src.diag(off, Some(&n.name), Some("name"), format!("node name `{}` {why}", n.name.escape_debug())));
+        } else if n.name == "ground" {
+            diags.push(src.diag(off, Some(&n.name), Some("name"), "`ground` is the reference, not a node name"));
         }
         if names.insert(n.name.clone(), i).is_some() {
             diags.push(src.diag(off, Some(&n.name), None, "a node with this name is defined more than once"));
         }
     }
     names
+}
+
+/// The longest node or probe name: a probe's name plus `.wav` stays a short file name.
+pub(crate) const MAX_NAME_CHARS: usize = 64;
+
+/// Why `name` is not an identifier (ASCII letters, digits, `_`, `-`), if it is
+/// not. Probe names become file names (`NAME.wav`) and CSV headers, so a
+/// slash, a dot, a comma or a newline must never reach them.
+pub(crate) fn identifier_problem(name: &str) -> Option<String> {
+    if name.is_empty() {
+        return Some("is empty; names are letters, digits, `_` and `-`".into());
+    }
+    let bad: String = name.chars().filter(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-')).collect();
+    if !bad.is_empty() {
+        return Some(format!("has characters other than letters, digits, `_` and `-` ({})", bad.escape_debug()));
+    }
+    if name.chars().count() > MAX_NAME_CHARS {
+        return Some(format!("is longer than {MAX_NAME_CHARS} characters"));
+    }
+    None
 }
 
 /// The kind tag of a node's text `{"tag": (…)}`, if it has that shape.

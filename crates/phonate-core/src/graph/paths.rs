@@ -33,7 +33,7 @@ pub(crate) fn set_base_dir(opts: &LoadOptions, graph_dir: &Path) -> PathBuf {
 
 /// Reads a file as text; the message names the path as resolved.
 pub(crate) fn read_file(path: &Path) -> Result<Arc<str>, String> {
-    std::fs::read_to_string(path).map(Arc::from).map_err(|e| format!("cannot read {}: {e}", path.display()))
+    super::limits::read_input_text(path).map(Arc::from)
 }
 
 struct Entry {

@@ -23,6 +23,10 @@ pub(crate) fn check_probes(src: &Src, raw: &[&RawValue], names: &HashMap<String,
                 continue;
             }
         };
+        if let Some(why) = super::parse::identifier_problem(&p.name) {
+            // The name becomes `NAME.wav` under --out and a CSV header: it must stay a name.
+            diags.push(src.diag(off, Some(&p.node), Some("name"), format!("probe name `{}` {why}", p.name.escape_debug())));
+        }
         if !probe_names.insert(p.name.clone()) {
             diags.push(src.diag(off, Some(&p.node), Some("name"), format!("probe name `{}` is used twice", p.name)));
         }

@@ -1,0 +1,136 @@
+//! Issue 19: nothing outside --out, nothing read without bounds, no infinity
+//! at exit 0. Each test failed on the code before the fix it guards.
+
+use std::path::{Path, PathBuf};
+
+use phonate_tests::*;
+
+/// A short, valid graph (a flow pulse into a 3-section tube) whose speech probe
+/// is named `PROBE`; tests replace it.
+const GRAPH: &str = r#"#![enable(implicit_some)]
+(
+    solver: (sample_rate_hz: 8000.0, duration_s: 0.01),
+    nodes: [
+        (name: "glottis", kind: {"flow_source": (waveform: Impulse(volume_cm3: 1.0))}),
+        (name: "tract", kind: {"area_function": (areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0)}),
+        (name: "lips", kind: {"flanagan_radiation": ()}),
+    ],
+    connections: [["glottis.out", "tract.in"], ["tract.out", "lips.in"]],
+    probes: [(name: "PROBE", node: "lips", output: "radiated_pressure")],
+)"#;
+
+fn write_graph(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("g.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Every file under `dir`, relative to it, sorted.
+fn tree(dir: &Path) -> Vec<String> {
+    fn walk(base: &Path, d: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                out.push(p.strip_prefix(base).unwrap().display().to_string());
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(dir, dir, &mut v);
+    v.sort();
+    v
+}
+
+#[test]
+fn when_probe_name_is_a_path_or_breaks_csv_expect_check_and_run_refuse_with_location() {
+    let dir = scratch("reliability_names");
+    let abs = dir.join("abs_escape");
+    let abs_name = abs.display().to_string();
+    for name in ["../escaped", abs_name.as_str(), "sp/eech", "lip,flow\\nx"] {
+        let g = write_graph(&dir, &GRAPH.replace("PROBE", name));
+        let (code, _, err) = cli(&["check", g.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains("g.ron:10:") && err.contains("field `name`") && err.contains("letters, digits, `_` and `-`"), "{name}: {err}");
+        let out = dir.join("sub").join("out");
+        let (code, _, err) = cli(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+    }
+    // Nothing was written anywhere: not beside --out, not at the absolute path.
+    assert_eq!(tree(&dir), vec!["g.ron".to_string()]);
+    assert!(!abs.with_extension("wav").exists() && !Path::new(&format!("{abs_name}.wav")).exists());
+}
+
+#[test]
+fn when_node_name_is_not_an_identifier_expect_exit_two_naming_it() {
+    let dir = scratch("reliability_node_names");
+    let g = write_graph(&dir, &GRAPH.replace("PROBE", "speech").replace(r#"(name: "lips""#, r#"(name: "li/ps""#).replace("\"lips.in\"", "\"li/ps.in\"").replace("node: \"lips\"", "node: \"li/ps\""));
+    let (code, _, err) = cli(&["check", g.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node `li/ps`") && err.contains("node name `li/ps` has characters other than"), "{err}");
+}
+
+/// Runs `check` on a graph whose tract reads `areas_file`, in a thread, so a
+/// read that blocks fails the test instead of hanging it.
+fn check_with_areas_file(dir: &Path, areas_file: &str) -> (i32, String) {
+    let text = GRAPH.replace("PROBE", "speech").replace("areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0", &format!("areas_file: \"{areas_file}\""));
+    let g = write_graph(dir, &text);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let (code, _, err) = cli(&["check", g.to_str().unwrap()]);
+        let _ = tx.send((code, err));
+    });
+    rx.recv_timeout(std::time::Duration::from_secs(20)).expect("check blocked on the file")
+}
+
+#[test]
+fn when_graph_names_dev_zero_or_a_fifo_expect_exit_two_before_reading() {
+    let dir = scratch("reliability_special_files");
+    let (code, err) = check_with_areas_file(&dir, "/dev/zero");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("node `tract`") && err.contains("/dev/zero") && err.contains("not a regular file"), "{err}");
+    let fifo = dir.join("areas.fifo");
+    let ok = std::process::Command::new("mkfifo").arg(&fifo).status().map(|s| s.success()).unwrap_or(false);
+    assert!(ok, "mkfifo is needed for this test");
+    let (code, err) = check_with_areas_file(&dir, "areas.fifo");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("areas.fifo") && err.contains("not a regular file"), "{err}");
+    // The graph itself and fit's measured waveform obey the same rule.
+    let (code, _, err) = cli(&["check", fifo.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
+    let (code, _, err) = cli(&["fit", "--area", "/dev/zero", "--out", dir.join("fit").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
+}
+
+#[test]
+fn when_graph_file_larger_than_the_limit_expect_exit_two_naming_the_limit() {
+    let dir = scratch("reliability_big_file");
+    let big = dir.join("big.csv");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(phonate_core::graph::MAX_INPUT_BYTES + 1).unwrap();
+    let (code, err) = check_with_areas_file(&dir, "big.csv");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("64 MiB"), "{err}");
+}
+
+#[test]
+fn when_graph_starts_with_a_byte_order_mark_expect_it_loads() {
+    let dir = scratch("reliability_bom");
+    let g = write_graph(&dir, &format!("\u{feff}{}", GRAPH.replace("PROBE", "speech")));
+    let (code, _, err) = cli(&["check", g.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn when_a_probe_becomes_infinite_expect_exit_one_naming_probe_time_and_value() {
+    let dir = scratch("reliability_inf");
+    let g = graph_path("vowel_a_tract.ron");
+    let out = dir.join("out");
+    let (code, _, err) = cli(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.02", "--set", "lips.mic_distance_cm=1e-308"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("probe `speech`") && err.contains("inf") && err.contains("t = "), "{err}");
+    assert!(!out.join("signals.csv").exists());
+}
