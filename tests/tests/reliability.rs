@@ -134,3 +134,82 @@ fn when_a_probe_becomes_infinite_expect_exit_one_naming_probe_time_and_value() {
     assert!(err.contains("probe `speech`") && err.contains("inf") && err.contains("t = "), "{err}");
     assert!(!out.join("signals.csv").exists());
 }
+
+/// The rows of signals.csv and the `steps` of summary.json in `out`.
+fn rows_and_steps(out: &Path) -> (usize, u64) {
+    let csv = std::fs::read_to_string(out.join("signals.csv")).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (csv.lines().count() - 1, s["steps"].as_u64().unwrap())
+}
+
+fn run_into(g: &Path, out: &Path, duration_s: &str) -> (i32, String) {
+    let (code, _, err) = cli(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", duration_s]);
+    (code, err)
+}
+
+#[test]
+fn when_a_probe_is_renamed_expect_the_old_wav_gone_and_only_the_new_run_in_out() {
+    let dir = scratch("reliability_stale_wav");
+    let out = dir.join("out");
+    let g = write_graph(&dir, &GRAPH.replace("PROBE", "speech"));
+    assert_eq!(run_into(&g, &out, "0.01").0, 0);
+    assert!(out.join("speech.wav").exists());
+    let g = write_graph(&dir, &GRAPH.replace("PROBE", "voice"));
+    assert_eq!(run_into(&g, &out, "0.01").0, 0);
+    assert_eq!(tree(&out), vec!["signals.csv", "summary.json", "voice.wav"]);
+    // Nothing but --out and its lock is left beside it.
+    let beside: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(beside.iter().all(|n| ["out", ".out.lock", "g.ron"].contains(&n.as_str())), "{beside:?}");
+}
+
+#[test]
+fn when_writing_fails_midway_expect_exit_one_and_the_previous_outputs_whole() {
+    let dir = scratch("reliability_write_failure");
+    let out = dir.join("out");
+    let g = write_graph(&dir, &GRAPH.replace("PROBE", "speech"));
+    assert_eq!(run_into(&g, &out, "0.01").0, 0);
+    let before = tree(&out);
+    assert_eq!(rows_and_steps(&out), (80, 80));
+    // A full disk after 2 kB: signals.csv of the new run is cut mid-row.
+    phonate_cli::outdir::fail_writes_after(Some(2000));
+    let (code, err) = run_into(&g, &out, "0.02");
+    phonate_cli::outdir::fail_writes_after(None);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("no space left") && err.contains("still holds the previous outputs"), "{err}");
+    assert_eq!(tree(&out), before);
+    assert_eq!(rows_and_steps(&out), (80, 80));
+    let beside: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(!beside.iter().any(|n| n.contains("partial")), "{beside:?}");
+}
+
+#[test]
+fn when_runs_write_one_out_at_once_expect_one_whole_run_and_the_others_refused() {
+    let dir = scratch("reliability_concurrent");
+    let out = dir.join("out");
+    let g = write_graph(&dir, &GRAPH.replace("PROBE", "speech"));
+    let durations = ["1", "2", "3", "4", "5", "6"];
+    let handles: Vec<_> = durations
+        .iter()
+        .map(|d| {
+            let (g, out, d) = (g.clone(), out.clone(), d.to_string());
+            std::thread::spawn(move || run_into(&g, &out, &d))
+        })
+        .collect();
+    let results: Vec<(i32, String)> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    for (code, err) in &results {
+        assert!(*code == 0 || (*code == 2 && err.contains("being written by another phonate run")), "{code}: {err}");
+    }
+    assert!(results.iter().any(|r| r.0 == 0));
+    let (rows, steps) = rows_and_steps(&out);
+    assert_eq!(rows as u64, steps, "signals.csv and summary.json are of one run");
+}
+
+#[test]
+fn when_out_cannot_be_created_expect_exit_two_before_the_run() {
+    let dir = scratch("reliability_out_unwritable");
+    std::fs::write(dir.join("file"), "").unwrap();
+    let out = dir.join("file").join("out");
+    let (code, err) = run_into(&graph_path("two_mass_a.ron"), &out, "60");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot create"), "{err}");
+}

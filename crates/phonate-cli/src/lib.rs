@@ -2,7 +2,9 @@
 //! that prints, parses arguments, or uses anyhow.
 
 pub mod commands;
+pub mod outdir;
 pub mod output;
+pub mod stream;
 
 use std::io::Write;
 

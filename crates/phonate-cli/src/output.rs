@@ -1,49 +1,134 @@
 //! Files written by the commands: signals.csv, WAV files, JSON summaries.
+//! Numbers are written with ryu, the shortest decimal that reads back to the
+//! same f64 (exact, and several times faster than `{:e}` formatting).
 
-use std::io::Write;
-use std::path::Path;
+use std::io::{Read, Seek, Write};
 
-use anyhow::Context;
+/// Appends `v` to `line` as the shortest decimal that round-trips.
+pub fn push_f64(line: &mut Vec<u8>, buf: &mut ryu::Buffer, v: f64) {
+    line.extend_from_slice(buf.format(v).as_bytes());
+}
 
 /// Writes `t_s` plus one column per signal.
-pub fn write_signals_csv(path: &Path, dt_s: f64, names: &[String], columns: &[Vec<f64>]) -> anyhow::Result<()> {
-    let f = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(f);
-    write!(w, "t_s")?;
-    for n in names {
-        write!(w, ",{n}")?;
-    }
-    writeln!(w)?;
+pub fn write_signals_csv(w: &mut dyn Write, dt_s: f64, names: &[String], columns: &[Vec<f64>]) -> std::io::Result<()> {
+    w.write_all(csv_header(names).as_bytes())?;
     let n = columns.first().map_or(0, Vec::len);
+    let mut buf = ryu::Buffer::new();
+    let mut line = Vec::with_capacity(32 * (columns.len() + 1));
     for i in 0..n {
-        write!(w, "{:.9e}", i as f64 * dt_s)?;
+        line.clear();
+        push_f64(&mut line, &mut buf, i as f64 * dt_s);
         for c in columns {
-            write!(w, ",{:.12e}", c[i])?;
+            line.push(b',');
+            push_f64(&mut line, &mut buf, c[i]);
         }
-        writeln!(w)?;
+        line.push(b'\n');
+        w.write_all(&line)?;
     }
-    Ok(())
+    w.flush()
+}
+
+/// `t_s,NAME,…\n` (names are identifiers, checked by the loader).
+pub fn csv_header(names: &[String]) -> String {
+    let mut h = String::from("t_s");
+    for n in names {
+        h.push(',');
+        h.push_str(n);
+    }
+    h.push('\n');
+    h
+}
+
+/// The physical value (signal units) of a WAV's full scale: the peak is 0.9 of it.
+pub fn wav_full_scale(peak_abs: f64) -> f64 {
+    if peak_abs > 0.0 {
+        peak_abs / 0.9
+    } else {
+        1.0
+    }
+}
+
+fn wav_spec(sample_rate_hz: f64) -> hound::WavSpec {
+    hound::WavSpec { channels: 1, sample_rate: sample_rate_hz.round() as u32, bits_per_sample: 16, sample_format: hound::SampleFormat::Int }
+}
+
+fn to_i16(v: f64, full_scale: f64) -> i16 {
+    (v / full_scale * 32767.0).round().clamp(-32768.0, 32767.0) as i16
 }
 
 /// Writes a mono 16-bit WAV normalized to a peak of 0.9 full scale; returns the
 /// physical value (signal units) of full scale.
-pub fn write_wav(path: &Path, sample_rate_hz: f64, x: &[f64]) -> anyhow::Result<f64> {
-    let spec = hound::WavSpec { channels: 1, sample_rate: sample_rate_hz.round() as u32, bits_per_sample: 16, sample_format: hound::SampleFormat::Int };
-    let mut w = hound::WavWriter::create(path, spec).with_context(|| format!("cannot create {}", path.display()))?;
-    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let full_scale = if peak > 0.0 { peak / 0.9 } else { 1.0 };
+pub fn write_wav<W: Write + Seek>(w: W, sample_rate_hz: f64, x: &[f64]) -> Result<f64, hound::Error> {
+    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz))?;
+    let full_scale = wav_full_scale(x.iter().fold(0.0f64, |m, v| m.max(v.abs())));
     for v in x {
-        let s = (v / full_scale * 32767.0).round().clamp(-32768.0, 32767.0) as i16;
-        w.write_sample(s)?;
+        w.write_sample(to_i16(*v, full_scale))?;
     }
     w.finalize()?;
     Ok(full_scale)
 }
 
+/// Writes the 16-bit WAV of samples stored as little-endian f64 in `raw`
+/// (the streamed run's scratch file), reading it in blocks so memory stays
+/// bounded; hound patches the header's lengths when it finalizes.
+pub fn write_wav_from_raw<W: Write + Seek>(w: W, sample_rate_hz: f64, raw: &mut dyn Read, full_scale: f64) -> Result<(), hound::Error> {
+    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz))?;
+    let mut block = vec![0u8; 8 << 13];
+    loop {
+        let n = read_full(raw, &mut block)?;
+        for s in block[..n - n % 8].chunks_exact(8) {
+            w.write_sample(to_i16(f64::from_le_bytes(s.try_into().expect("8 bytes")), full_scale))?;
+        }
+        if n < block.len() {
+            break;
+        }
+    }
+    w.finalize()
+}
+
+/// Reads until `buf` is full or the input ends; the count read.
+fn read_full(r: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n)
+}
+
 /// min, max and RMS of a signal.
 pub fn stats(x: &[f64]) -> (f64, f64, f64) {
-    let min = x.iter().cloned().fold(f64::INFINITY, f64::min);
-    let max = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let rms = if x.is_empty() { 0.0 } else { (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt() };
-    (min, max, rms)
+    let mut s = Stats::default();
+    x.iter().for_each(|v| s.push(*v));
+    s.min_max_rms()
+}
+
+/// min, max and the sum of squares of a signal, taken one sample at a time.
+#[derive(Clone, Copy, Debug)]
+pub struct Stats {
+    pub min: f64,
+    pub max: f64,
+    pub sum_sq: f64,
+    pub n: u64,
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Stats { min: f64::INFINITY, max: f64::NEG_INFINITY, sum_sq: 0.0, n: 0 }
+    }
+}
+
+impl Stats {
+    pub fn push(&mut self, v: f64) {
+        self.min = self.min.min(v);
+        self.max = self.max.max(v);
+        self.sum_sq += v * v;
+        self.n += 1;
+    }
+    pub fn min_max_rms(&self) -> (f64, f64, f64) {
+        let rms = if self.n == 0 { 0.0 } else { (self.sum_sq / self.n as f64).sqrt() };
+        (self.min, self.max, rms)
+    }
 }

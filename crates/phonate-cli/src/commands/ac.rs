@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 
-use super::{create_dir, load_graph, refuse_time_options, GraphArgs};
+use super::{load_graph, refuse_time_options, GraphArgs};
+use crate::outdir::OutDir;
 use crate::CliError;
 use phonate_core::ac::{self, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -104,17 +105,18 @@ pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Resul
 pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
     refuse_time_options("ac", &a.graph, "it solves the circuit in frequency (set the grid with --f-max-hz and --df-hz)")?;
     let g = load_graph(&a.graph)?;
+    let od = OutDir::begin(&a.out)?;
     let c = Circuit::build(&g)?;
     let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
     let r = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
-    create_dir(&a.out)?;
     let mut csv = String::from("f_hz,magnitude_db,phase_rad\n");
     for i in 0..r.f_hz.len() {
         csv.push_str(&format!("{},{:.9},{:.9}\n", r.f_hz[i], r.magnitude_db[i], r.phase_rad[i]));
     }
-    std::fs::write(a.out.join("response.csv"), csv).map_err(|e| CliError::Failure(e.to_string()))?;
+    od.write("response.csv", csv.as_bytes())?;
     let res: Vec<_> = r.resonances.iter().map(|x| json!({"f_hz": x.f_hz, "bandwidth_hz": x.bandwidth_hz})).collect();
-    std::fs::write(a.out.join("resonances.json"), serde_json::to_string_pretty(&json!({"resonances": res})).unwrap()).map_err(|e| CliError::Failure(e.to_string()))?;
+    od.write("resonances.json", serde_json::to_string_pretty(&json!({"resonances": res})).expect("a JSON value serializes").as_bytes())?;
+    od.commit()?;
     let _ = writeln!(out, "{}: resonances {}", g.file, r.resonances.iter().map(|x| format!("{:.1} Hz (bw {:.1})", x.f_hz, x.bandwidth_hz)).collect::<Vec<_>>().join(", "));
     Ok(())
 }

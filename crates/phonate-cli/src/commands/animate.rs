@@ -16,7 +16,8 @@ use phonate_glottogram::{displacement_grid_cm, glottograms, FoldDisplacement, Sa
 use phonate_nodes::glottis::ribbon::RibbonGlottisSpec;
 use phonate_plot::folds::{fold_gif, fold_png, FoldAnimation, Trace, TracePanel};
 
-use super::{create_dir, load_graph, refuse_time_options, GraphArgs};
+use super::{load_graph, refuse_time_options, GraphArgs};
+use crate::outdir::OutDir;
 use crate::output;
 use crate::CliError;
 
@@ -108,19 +109,23 @@ pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ],
         lateral_scale: 4.0,
     };
-    create_dir(&a.out)?;
-    let gif = a.out.join("folds.gif");
-    let png = a.out.join("folds_frame.png");
+    let od = OutDir::begin(&a.out)?;
+    let gif = od.path().join("folds.gif");
+    let png = od.path().join("folds_frame.png");
     // Frame delay: the cycle is slowed to last about one second per cycle.
     let delay_ms = (1000 / a.frames_per_cycle as u32).max(20);
-    fold_gif(&gif, &anim, a.width, a.height, delay_ms).map_err(|e| CliError::Failure(e.to_string()))?;
+    fold_gif(&gif, &anim, a.width, a.height, delay_ms).map_err(|e| od.failed(&format!("cannot write folds.gif: {e}")))?;
     let widest = (0..n_frames)
         .max_by(|&i, &j| phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[i]).total_cmp(&phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[j])))
         .unwrap_or(0);
-    fold_png(&png, &anim, widest, a.width, a.height).map_err(|e| CliError::Failure(e.to_string()))?;
+    fold_png(&png, &anim, widest, a.width, a.height).map_err(|e| od.failed(&format!("cannot write folds_frame.png: {e}")))?;
     let names = ["projected_area_cm2", "minimum_area_cm2", "contact_area_cm2", "egg_rel"].map(String::from);
     let cols = [traces.projected_area_cm2.clone(), traces.minimum_area_cm2.clone(), traces.contact_area_cm2.clone(), traces.egg.clone()];
-    output::write_signals_csv(&a.out.join("glottograms.csv"), 1.0 / (f0 * TRACE_SAMPLES_PER_CYCLE as f64), &names, &cols)?;
+    let mut csv = od.create("glottograms.csv")?;
+    output::write_signals_csv(&mut csv, 1.0 / (f0 * TRACE_SAMPLES_PER_CYCLE as f64), &names, &cols).map_err(|e| od.failed(&format!("cannot write glottograms.csv: {e}")))?;
+    drop(csv);
+    let (gif, png) = (od.final_path("folds.gif"), od.final_path("folds_frame.png"));
+    od.commit()?;
     let _ = writeln!(out, "{}: {n_frames} frames of node `{}` -> {}, {}", g.file, node.name, gif.display(), png.display());
     Ok(())
 }

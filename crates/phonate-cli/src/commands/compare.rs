@@ -16,7 +16,8 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::ac::{analyse, resolve_ports, AcOptions, AcOutputData};
-use super::{create_dir, load_options, parse_sets};
+use super::{load_options, parse_sets};
+use crate::outdir::OutDir;
 use crate::CliError;
 use phonate_core::ac::{self as core_ac, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -172,7 +173,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let sets = parse_sets(&a.sets)?;
     let vars = variants(a)?;
-    create_dir(&a.out)?;
+    let od = OutDir::begin(&a.out)?;
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
     for v in &vars {
@@ -247,7 +248,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "graphs": graphs,
         "radiation_loads": loads,
     });
-    std::fs::write(a.out.join("compare.json"), serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| CliError::Failure(format!("cannot write compare.json: {e}")))?;
+    od.write("compare.json", serde_json::to_string_pretty(&doc).expect("a JSON value serializes").as_bytes())?;
     let transfer: Vec<Curve> = vars.iter().zip(&results).map(|(v, r)| Curve { label: v.label.clone(), f_hz: r.0.f_hz.clone(), y_db: r.0.magnitude_db.clone() }).collect();
     let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();
     // Radiation resistance of each load, with the exact baffled piston and the
@@ -269,7 +270,8 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
             resistance.push(Curve { label: "piston in a 9 cm sphere (table)".into(), f_hz: f, y_db: y });
         }
     }
-    compare_png(&a.out.join("compare.png"), "phonate compare", &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
+    compare_png(&od.path().join("compare.png"), "phonate compare", &transfer, &spectra, &resistance).map_err(|e| od.failed(&format!("cannot write compare.png: {e}")))?;
+    od.commit()?;
     for (v, (ac, dev, _, _)) in vars.iter().zip(&results) {
         let _ = writeln!(
             out,

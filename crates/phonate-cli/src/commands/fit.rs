@@ -26,7 +26,7 @@ use phonate_glottogram::fit::{fit_ribbon, progress_total, AreaMeasure, FitConfig
 use phonate_plot::lines::{stacked_png, Panel, Series};
 use serde_json::{json, Map, Value};
 
-use super::create_dir;
+use crate::outdir::OutDir;
 use crate::CliError;
 
 /// The graph the fitted glottis is written into, and the tract area file it reads.
@@ -236,7 +236,7 @@ pub fn run(a: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ..FitConfig::default()
     };
     // Before the fit, so a bad --out does not cost the annealing.
-    create_dir(&a.out)?;
+    let od = OutDir::begin(&a.out)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(progress_total(&cfg));
         b.set_style(indicatif::ProgressStyle::with_template("fit {bar:40} {percent}% {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
@@ -279,11 +279,12 @@ pub fn run(a: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "egg_file": a.egg.as_ref().map(|p| p.display().to_string()),
         "wall_time_s": wall,
     });
-    let write = |name: &str, text: &str| std::fs::write(a.out.join(name), text).map_err(|e| CliError::Failure(format!("cannot write {}: {e}", a.out.join(name).display())));
+    let write = |name: &str, text: &str| od.write(name, text.as_bytes());
     write("fit.json", &serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failure(e.to_string()))?)?;
     write("fitted.ron", &fitted_graph_text(&r)?)?;
     write(AREAS_COPY, AREAS_CSV)?;
-    plot(&a.out.join("fit.png"), &r)?;
+    plot(&od.path().join("fit.png"), &r).map_err(|e| od.failed(e.message()))?;
+    od.commit()?;
     let _ = writeln!(
         out,
         "{}: error distance {:.4} over {} cycles (f0 {:.2} Hz), {} evaluations in {:.2} s -> {}",

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{create_dir, load_graph, run, GraphArgs};
+use super::{load_graph, run, GraphArgs};
+use crate::outdir::OutDir;
 use crate::CliError;
 
 #[derive(Args, Debug)]
@@ -54,9 +55,9 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     if !has(None, "radiated_pressure") {
         return Err(missing("a `radiated_pressure` output (e.g. `lips.radiated_pressure`)"));
     }
-    create_dir(&a.out)?;
+    let od = OutDir::begin(&a.out)?;
     let r = run::simulate(&g, true)?;
-    run::write_outputs(&r, &a.out, run::summary_extra(&g, &r))?;
+    run::write_outputs(&r, &od, run::summary_extra(&g, &r))?;
     let fs = r.sample_rate_hz;
     let flow = probe(&g, &r, glottis, "flow").ok_or_else(|| missing("`glottis.flow`"))?;
     let speech = probe(&g, &r, None, "radiated_pressure").ok_or_else(|| missing("`radiated_pressure`"))?;
@@ -94,8 +95,10 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
         spec_db: &sg.db,
         spec_range_db: 60.0,
     };
-    let png = a.out.join("voice.png");
-    phonate_plot::voice_figure::voice_figure_png(&png, &fig, 1000, 1100).map_err(|e| CliError::Failure(e.to_string()))?;
+    let png = od.path().join("voice.png");
+    phonate_plot::voice_figure::voice_figure_png(&png, &fig, 1000, 1100).map_err(|e| od.failed(&format!("cannot write voice.png: {e}")))?;
+    let png = od.final_path("voice.png");
+    od.commit()?;
     let _ = writeln!(out, "{}: {} steps -> {}", g.file, r.steps, png.display());
     Ok(())
 }

@@ -1,14 +1,17 @@
 //! `phonate run GRAPH --out DIR`: a transient simulation.
 
 use std::io::{IsTerminal, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
 use serde_json::{json, Map, Value};
 
-use super::{create_dir, load_graph, GraphArgs};
+use super::{load_graph, GraphArgs};
+use crate::outdir::OutDir;
+use phonate_core::circuit::Probe;
 use crate::output;
+use crate::stream::Streams;
 use crate::CliError;
 
 #[derive(Args, Debug)]
@@ -30,8 +33,14 @@ pub struct RunOutput {
     pub newton_iterations: u64,
     /// Refreshes of the low-rank fast path's reference factorization.
     pub low_rank_refreshes: u64,
-    /// (probe name, unit, audio, samples)
+    /// (probe name, unit, audio, samples). A streamed run ([`simulate_streamed`])
+    /// keeps only the voice window of the probes [`voice_summary`] reads, and
+    /// no samples of the others.
     pub probes: Vec<(String, String, bool, Vec<f64>)>,
+    /// The step of each probe's first kept sample (0 unless streamed and longer than the window).
+    pub first_kept_step: u64,
+    /// Streamed min, max and RMS of every probe over the whole run, in probe order.
+    pub stats: Vec<output::Stats>,
     /// node → metadata
     pub metadata: Vec<(String, Vec<(&'static str, String)>)>,
 }
@@ -42,15 +51,19 @@ impl RunOutput {
     }
 }
 
-/// Builds and runs a loaded graph; `progress` shows a bar on a terminal.
+/// The most steps of the glottis probes a streamed run keeps for the voice
+/// summary: 2²⁰ (23.8 s at 44.1 kHz, 8 MB a probe). A longer run measures the
+/// voice on the last half of this window, the steady part of a long run.
+pub const VOICE_WINDOW_STEPS: u64 = 1 << 20;
+
+/// The glottis outputs [`voice_summary`] reads; a streamed run keeps their window.
+pub const VOICE_OUTPUTS: &[&str] = &["flow", "ag1", "ag2", "min_area"];
+
+/// Builds and runs a loaded graph, keeping every sample in memory (plot,
+/// compare, sweep and the tests); `progress` shows a bar on a terminal.
 pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, CliError> {
-    let circuit = phonate_core::circuit::Circuit::build(g)?;
-    let metadata: Vec<(String, Vec<(&'static str, String)>)> =
-        (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
-    let mut tr = phonate_core::transient::Transient::new(circuit)?;
-    let fs = g.solver.sample_rate_hz;
-    let steps = (g.solver.duration_s * fs).round() as u64;
-    let n_probes = tr.circuit.probes.len();
+    let steps = (g.solver.duration_s * g.solver.sample_rate_hz).round() as u64;
+    let n_probes = g.probes.len();
     let mut cols: Vec<Vec<f64>> = Vec::with_capacity(n_probes);
     for _ in 0..n_probes {
         let mut c = Vec::new();
@@ -64,6 +77,64 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
         })?;
         cols.push(c);
     }
+    let mut r = step_all(g, progress, |_, values, _| {
+        for (c, v) in cols.iter_mut().zip(values) {
+            c.push(*v);
+        }
+        Ok(())
+    })?;
+    for (p, c) in r.probes.iter_mut().zip(cols) {
+        p.3 = c;
+    }
+    Ok(r)
+}
+
+/// Builds and runs a loaded graph, writing signals.csv and the WAVs into `od`
+/// as it goes; memory is bounded by [`VOICE_WINDOW_STEPS`] whatever the duration.
+pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -> Result<(RunOutput, Map<String, Value>), CliError> {
+    let steps = (g.solver.duration_s * g.solver.sample_rate_hz).round() as u64;
+    let first_kept = steps.saturating_sub(VOICE_WINDOW_STEPS);
+    let keep: Vec<bool> = g.probes.iter().map(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).collect();
+    let mut windows: Vec<Vec<f64>> = keep.iter().map(|k| if *k { Vec::with_capacity((steps - first_kept) as usize) } else { Vec::new() }).collect();
+    let mut streams: Option<Streams> = None;
+    let mut r = step_all(g, progress, |k, values, probes| {
+        let streams = match &mut streams {
+            Some(s) => s,
+            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz)?),
+        };
+        streams.push(k, values).map_err(|e| od.failed(&format!("cannot write signals.csv or a WAV: {e}")))?;
+        if k >= first_kept {
+            for ((w, v), keep) in windows.iter_mut().zip(values).zip(&keep) {
+                if *keep {
+                    w.push(*v);
+                }
+            }
+        }
+        Ok(())
+    })?;
+    let wavs = streams.expect("a run has at least one step (validated)").finish(od)?;
+    for (p, w) in r.probes.iter_mut().zip(windows) {
+        p.3 = w;
+    }
+    r.first_kept_step = first_kept;
+    Ok((r, wavs))
+}
+
+/// (name, unit, audio) of each probe, in probe order.
+fn probe_columns(probes: &[Probe]) -> Vec<(String, String, bool)> {
+    probes.iter().map(|p| (p.name.clone(), p.info.unit.to_string(), p.info.audio)).collect()
+}
+
+/// Steps the graph to the end, handing each step's probe values (all finite)
+/// to `sink` with the step's index; the probes of the result hold no samples.
+fn step_all(g: &phonate_core::Graph, progress: bool, mut sink: impl FnMut(u64, &[f64], &[Probe]) -> Result<(), CliError>) -> Result<RunOutput, CliError> {
+    let circuit = phonate_core::circuit::Circuit::build(g)?;
+    let metadata: Vec<(String, Vec<(&'static str, String)>)> =
+        (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
+    let mut tr = phonate_core::transient::Transient::new(circuit)?;
+    let fs = g.solver.sample_rate_hz;
+    let steps = (g.solver.duration_s * fs).round() as u64;
+    let mut stats = vec![output::Stats::default(); tr.circuit.probes.len()];
     let bar = if progress && steps > 20_000 && std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(steps);
         b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps {eta}").unwrap());
@@ -78,9 +149,10 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(non_finite_probe(&tr.circuit.probes[i].name, k + 1, fs, values[i]));
         }
-        for (c, v) in cols.iter_mut().zip(values) {
-            c.push(*v);
+        for (s, v) in stats.iter_mut().zip(values) {
+            s.push(*v);
         }
+        sink(k, values, &tr.circuit.probes)?;
         if let Some(b) = &bar {
             if k % 4096 == 0 {
                 b.set_position(k);
@@ -91,7 +163,7 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let probes = tr.circuit.probes.iter().zip(cols).map(|(p, c)| (p.name.clone(), p.info.unit.to_string(), p.info.audio, c)).collect();
+    let probes = tr.circuit.probes.iter().map(|p| (p.name.clone(), p.info.unit.to_string(), p.info.audio, Vec::new())).collect();
     Ok(RunOutput {
         graph_file: g.file.clone(),
         sample_rate_hz: fs,
@@ -101,6 +173,8 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
         newton_iterations: tr.newton_iterations,
         low_rank_refreshes: tr.low_rank_refreshes,
         probes,
+        first_kept_step: 0,
+        stats,
         metadata,
     })
 }
@@ -118,8 +192,8 @@ pub fn non_finite_probe(name: &str, step: u64, fs: f64, value: f64) -> CliError 
 /// summary.json of a run (keys of the DESIGN.md contract).
 pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
     let mut probes = Map::new();
-    for (name, unit, _, x) in &r.probes {
-        let (min, max, rms) = output::stats(x);
+    for ((name, unit, _, _), st) in r.probes.iter().zip(&r.stats) {
+        let (min, max, rms) = st.min_max_rms();
         probes.insert(name.clone(), json!({"unit": unit, "min": min, "max": max, "rms": rms}));
     }
     let mut nodes = Map::new();
@@ -144,23 +218,30 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
     s
 }
 
-/// Writes signals.csv, one WAV per audio probe and summary.json into `dir`.
-pub fn write_outputs(r: &RunOutput, dir: &Path, extra: Map<String, Value>) -> Result<Value, CliError> {
-    create_dir(dir)?;
+/// Writes signals.csv, one WAV per audio probe and summary.json of an
+/// in-memory run into `od`.
+pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> Result<Value, CliError> {
     let names: Vec<String> = r.probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
     let cols: Vec<Vec<f64>> = r.probes.iter().map(|p| p.3.clone()).collect();
-    output::write_signals_csv(&dir.join("signals.csv"), 1.0 / r.sample_rate_hz, &names, &cols)?;
+    let mut csv = od.create("signals.csv")?;
+    output::write_signals_csv(&mut csv, 1.0 / r.sample_rate_hz, &names, &cols).map_err(|e| od.failed(&format!("cannot write signals.csv: {e}")))?;
     let mut wavs = Map::new();
     for (name, unit, audio, x) in &r.probes {
         if *audio {
-            let fs = output::write_wav(&dir.join(format!("{name}.wav")), r.sample_rate_hz, x)?;
-            wavs.insert(name.clone(), json!({"file": format!("{name}.wav"), "full_scale": fs, "unit": unit}));
+            let file = format!("{name}.wav");
+            let fs = output::write_wav(od.create(&file)?, r.sample_rate_hz, x).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
+            wavs.insert(name.clone(), json!({"file": file, "full_scale": fs, "unit": unit}));
         }
     }
+    write_summary(r, od, extra, wavs)
+}
+
+/// Writes summary.json with its `wav` object.
+fn write_summary(r: &RunOutput, od: &OutDir, extra: Map<String, Value>, wavs: Map<String, Value>) -> Result<Value, CliError> {
     let mut extra = extra;
     extra.insert("wav".into(), Value::Object(wavs));
     let s = summary_json(r, extra);
-    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&s).unwrap()).map_err(|e| CliError::Failure(format!("cannot write summary.json: {e}")))?;
+    od.write("summary.json", serde_json::to_string_pretty(&s).expect("a JSON value serializes").as_bytes())?;
     Ok(s)
 }
 
@@ -233,7 +314,11 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
 /// Extra summary.json keys of a run of `g` (the `voice` object when there is a glottis).
 pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
     let mut m = Map::new();
-    if let Some(v) = voice_summary(g, r) {
+    if let Some(mut v) = voice_summary(g, r) {
+        // The voice window of a long streamed run starts after step 0.
+        if let Some(t) = v.get_mut("steady_from_s").and_then(|t| t.as_f64().map(|x| (t, x))) {
+            *t.0 = json!(t.1 + r.first_kept_step as f64 / r.sample_rate_hz);
+        }
         m.insert("voice".into(), v);
     }
     m
@@ -242,9 +327,12 @@ pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Valu
 pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
     // Before the run, so a bad --out does not cost a long simulation.
-    create_dir(&a.out)?;
-    let r = simulate(&g, true)?;
-    let s = write_outputs(&r, &a.out, summary_extra(&g, &r))?;
+    let od = OutDir::begin(&a.out)?;
+    let (r, s) = od.finish(|od| {
+        let (r, wavs) = simulate_streamed(&g, true, od)?;
+        let s = write_summary(&r, od, summary_extra(&g, &r), wavs)?;
+        Ok((r, s))
+    })?;
     let _ = writeln!(
         out,
         "{}: {} steps ({:.3} s at {} Hz) in {:.3} s wall, {:.1}x real time -> {}",
