@@ -219,7 +219,9 @@ fn when_sweeping_tension_expect_sweep_csv_rows_and_an_error_row_for_a_bad_value(
     .collect();
     let (mut o, mut e) = (Vec::new(), Vec::new());
     let code = phonate_cli::main_with(&args, &mut o, &mut e);
-    assert_eq!(code, 0, "{}", String::from_utf8_lossy(&e));
+    // Two of the three runs fail: the sweep says so with exit 1 (issue 19), and keeps every row.
+    assert_eq!(code, 1, "{}", String::from_utf8_lossy(&e));
+    assert!(String::from_utf8_lossy(&e).contains("2 of 3 runs failed"));
     let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let header: Vec<&str> = lines[0].split(',').collect();

@@ -213,3 +213,76 @@ fn when_out_cannot_be_created_expect_exit_two_before_the_run() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("cannot create"), "{err}");
 }
+
+/// The stop flag of a sweep is the process's (SIGINT's): sweeps of these tests run one at a time.
+static SWEEPS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn sweep(out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let g = graph_path("uniform_tube.ron");
+    let mut args = vec!["sweep", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "1"];
+    if !extra.contains(&"--duration-s") {
+        args.extend(["--duration-s", "0.002"]);
+    }
+    args.extend_from_slice(extra);
+    cli(&args)
+}
+
+fn first_column(out: &Path) -> Vec<String> {
+    std::fs::read_to_string(out.join("sweep.csv")).unwrap().lines().skip(1).map(|l| l.split(',').next().unwrap().to_string()).collect()
+}
+
+#[test]
+fn when_sweeping_decimal_steps_expect_the_values_as_written_and_a_failure_exits_one() {
+    let _one = SWEEPS.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = scratch("reliability_sweep_values");
+    let out = dir.join("out");
+    let (code, _, err) = sweep(&out, &["--set", "tract.section_length_cm=0.75:0.95:0.1"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(first_column(&out), ["0.75", "0.85", "0.95"]);
+    // Every run failing used to exit 0.
+    // Every run failing (here, a probe that overflows) used to exit 0.
+    let (code, _, err) = sweep(&out, &["--set", "lips.mic_distance_cm=1e-308:2e-308:1e-308"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("2 of 2 runs failed"), "{err}");
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert!(text.lines().nth(1).unwrap().contains("is inf at t ="), "{text}");
+}
+
+#[test]
+fn when_a_sweep_is_stopped_expect_finished_rows_kept_and_resume_to_finish_the_rest() {
+    let _one = SWEEPS.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = scratch("reliability_sweep_resume");
+    let out = dir.join("out");
+    // Stop after the third finished run, as Ctrl-C does (the handler sets the same flag).
+    let (tx, rx) = std::sync::mpsc::channel::<()>();
+    let watcher = std::thread::spawn({
+        let out = out.clone();
+        move || loop {
+            let partial = std::fs::read_dir(out.parent().unwrap()).unwrap().flatten().find(|e| e.file_name().to_string_lossy().contains("partial"));
+            if let Some(p) = partial {
+                let rows = std::fs::read_to_string(p.path().join("sweep.csv")).map(|t| t.lines().count()).unwrap_or(0);
+                if rows >= 4 {
+                    phonate_cli::commands::sweep_rows::request_stop();
+                    return;
+                }
+            }
+            if rx.try_recv().is_ok() {
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    });
+    let (code, _, err) = sweep(&out, &["--set", "tract.section_length_cm=0.5:2.0:0.05", "--duration-s", "0.05"]);
+    let _ = tx.send(());
+    watcher.join().unwrap();
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("interrupted") && err.contains("--resume"), "{err}");
+    let kept = first_column(&out);
+    assert!(kept.len() >= 3 && kept.len() < 31, "{kept:?}");
+    let (code, out_text, err) = sweep(&out, &["--set", "tract.section_length_cm=0.5:2.0:0.05", "--duration-s", "0.05", "--resume"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out_text.contains(&format!("{} kept from before", kept.len())), "{out_text}");
+    let all = first_column(&out);
+    assert_eq!(all.len(), 31);
+    assert_eq!(&all[..3], ["0.5", "0.55", "0.6"]);
+}

@@ -10,6 +10,7 @@ pub mod nodes;
 pub mod plot;
 pub mod run;
 pub mod sweep;
+pub mod sweep_rows;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -116,13 +117,4 @@ pub fn refuse_time_options(command: &str, g: &GraphArgs, why: &str) -> Result<()
         return Ok(());
     }
     Err(CliError::BadInput(format!("{command} does not use {}: {why}", given.join(" or "))))
-}
-
-/// Creates the output directory. A path that names an existing file is the
-/// user's mistake (exit 2); anything else that fails is the system's (exit 1).
-pub fn create_dir(dir: &std::path::Path) -> Result<(), CliError> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(CliError::BadInput(format!("--out {} is an existing file, not a directory", dir.display())));
-    }
-    std::fs::create_dir_all(dir).map_err(|e| CliError::Failure(format!("cannot create {}: {e}", dir.display())))
 }

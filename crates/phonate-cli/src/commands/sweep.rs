@@ -4,18 +4,24 @@
 //! parallel across cores, and writes `DIR/sweep.csv`: one row per run, the swept
 //! values, then every numeric summary metric (dotted keys of summary.json, e.g.
 //! `voice.f0_hz`, `probes.glottal_flow.rms`), then an `error` column. A run that
-//! fails fills its row with the error message instead of stopping the sweep.
+//! fails fills its row with the error message instead of stopping the sweep,
+//! and the sweep exits 1. Each row is appended as its run finishes; Ctrl-C
+//! lets the runs in flight finish and keeps every finished row (sorted into
+//! grid order at the end); `--resume` runs only the rows not yet finished.
 
-use std::collections::BTreeSet;
+use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use clap::Args;
 use rayon::prelude::*;
 use serde_json::Value;
 
-use super::{create_dir, load_options, parse_sets, run};
+use super::sweep_rows::{self, previous_rows, Metrics, Row, SigintGuard, SweepCsv};
+use super::{load_options, parse_sets, run};
+use crate::outdir::OutDir;
 use crate::CliError;
 
 #[derive(Args, Debug)]
@@ -37,6 +43,9 @@ pub struct SweepArgs {
     /// Override the graph's sample rate, Hz.
     #[arg(long)]
     pub sample_rate_hz: Option<f64>,
+    /// Keep the finished rows of the sweep.csv already in --out and run only the others.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// A swept field and its values.
@@ -64,7 +73,16 @@ pub fn parse_range(text: &str) -> Option<Result<Vec<f64>, String>> {
     if count > 100_000 {
         return Some(Err(format!("`{text}`: {count} values is more than 100000")));
     }
-    Some(Ok((0..count).map(|i| start + i as f64 * step).collect()))
+    // start + i·step carries binary noise in the last digit or two
+    // (0.75 + 1·0.1 = 0.8500000000000001); rounded to 15 significant digits
+    // (what an f64 holds exactly in decimal), each value is the decimal the
+    // user meant, and `{}` prints its shortest round-trip form (`0.85`).
+    Some(Ok((0..count).map(|i| round_significant(start + i as f64 * step)).collect()))
+}
+
+/// `v` rounded to 15 significant digits, through its decimal text.
+fn round_significant(v: f64) -> f64 {
+    format!("{v:.14e}").parse().unwrap_or(v)
 }
 
 /// Every combination of the axes' values (the first axis varies slowest).
@@ -75,9 +93,6 @@ pub fn combinations(axes: &[Axis]) -> Vec<Vec<f64>> {
     }
     out
 }
-
-/// Numeric summary metrics of one run: (dotted key, value or null).
-type Metrics = Vec<(String, Option<f64>)>;
 
 fn flatten(prefix: &str, v: &Value, out: &mut Metrics) {
     match v {
@@ -90,14 +105,6 @@ fn flatten(prefix: &str, v: &Value, out: &mut Metrics) {
         Value::Number(n) => out.push((prefix.to_string(), n.as_f64())),
         Value::Null => out.push((prefix.to_string(), None)),
         _ => {}
-    }
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
-    } else {
-        s.to_string()
     }
 }
 
@@ -114,21 +121,26 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     if axes.is_empty() {
         return Err(CliError::BadInput("sweep: give at least one --set NODE.FIELD=START:STOP:STEP".into()));
     }
+    if a.jobs == Some(0) {
+        return Err(CliError::BadInput("--jobs must be at least 1".into()));
+    }
     // Validate the graph and every swept path once, before any run (bad input is exit 2).
     let opts = |sets: Vec<(String, String)>| load_options(sets, a.sample_rate_hz, a.duration_s);
     let first: Vec<(String, String)> = fixed.iter().cloned().chain(axes.iter().map(|ax| (ax.path.clone(), format!("{:?}", ax.values[0])))).collect();
     phonate_core::Graph::load(&a.graph, &opts(first))?;
-    create_dir(&a.out)?;
-
     let combos = combinations(&axes);
-    let done = AtomicU64::new(0);
-    let bar = if std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(combos.len() as u64);
-        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {eta}").unwrap());
-        Some(b)
-    } else {
-        None
-    };
+    let key_of = |values: &[f64]| values.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",");
+    let axis_names: Vec<String> = axes.iter().map(|ax| ax.path.clone()).collect();
+    let (header, kept) = resumed(a, &axis_names)?;
+    let od = OutDir::begin(&a.out)?;
+    let csv = Mutex::new(SweepCsv::open(&od, axis_names, combos.len(), header)?);
+    let mut todo = Vec::new();
+    for (i, c) in combos.iter().enumerate() {
+        match kept.get(&key_of(c)) {
+            Some(row) => csv.lock().expect("no panics hold it").push(i, Row::Kept(row.clone())).map_err(|e| od.failed(&format!("cannot write sweep.csv: {e}")))?,
+            None => todo.push(i),
+        }
+    }
     let one = |values: &Vec<f64>| -> Result<Metrics, String> {
         let mut sets = fixed.clone();
         sets.extend(axes.iter().zip(values).map(|(ax, v)| (ax.path.clone(), format!("{v:?}"))));
@@ -139,66 +151,71 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
         flatten("", &s, &mut m);
         Ok(m)
     };
-    let work = || -> Vec<Result<Metrics, String>> {
-        combos
-            .par_iter()
-            .map(|c| {
-                let r = one(c);
-                let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(b) = &bar {
-                    b.set_position(k);
-                }
-                r
-            })
-            .collect()
+    let bar = (std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {eta}").unwrap());
+        b
+    });
+    let done = AtomicU64::new(0);
+    let write_error: Mutex<Option<String>> = Mutex::new(None);
+    let _sigint = SigintGuard::install();
+    let work = || {
+        todo.par_iter().for_each(|&i| {
+            if sweep_rows::stop_requested() {
+                return;
+            }
+            let row = Row::Run { values: combos[i].iter().map(|v| format!("{v}")).collect(), result: one(&combos[i]) };
+            if let Err(e) = csv.lock().expect("no panics hold it").push(i, row) {
+                *write_error.lock().expect("no panics hold it") = Some(e.to_string());
+                sweep_rows::request_stop();
+            }
+            if let Some(b) = &bar {
+                b.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
+            }
+        })
     };
-    let results = match a.jobs {
-        Some(0) => return Err(CliError::BadInput("--jobs must be at least 1".into())),
+    match a.jobs {
         Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| CliError::Failure(format!("thread pool: {e}")))?.install(work),
         None => work(),
-    };
+    }
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-
-    // Columns: the union of metric keys, in first-seen order (wall-clock keys vary
-    // between runs in value only, never in presence).
-    let mut keys: Vec<String> = Vec::new();
-    let mut seen = BTreeSet::new();
-    for r in results.iter().flatten() {
-        for (k, _) in r {
-            if seen.insert(k.clone()) {
-                keys.push(k.clone());
-            }
-        }
+    if let Some(e) = write_error.into_inner().expect("no panics hold it") {
+        return Err(od.failed(&format!("cannot write sweep.csv: {e}")));
     }
-    let mut text = String::new();
-    let header: Vec<String> = axes.iter().map(|ax| ax.path.clone()).chain(keys.iter().cloned()).chain(["error".to_string()]).collect();
-    text.push_str(&header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","));
-    text.push('\n');
-    let mut n_failed = 0;
-    for (values, r) in combos.iter().zip(&results) {
-        let mut row: Vec<String> = values.iter().map(|v| format!("{v}")).collect();
-        match r {
-            Ok(m) => {
-                for k in &keys {
-                    row.push(m.iter().find(|(x, _)| x == k).and_then(|(_, v)| *v).map_or(String::new(), |v| format!("{v}")));
-                }
-                row.push(String::new());
-            }
-            Err(e) => {
-                n_failed += 1;
-                row.extend(keys.iter().map(|_| String::new()));
-                row.push(csv_field(e));
-            }
-        }
-        text.push_str(&row.join(","));
-        text.push('\n');
+    let csv = csv.into_inner().expect("no panics hold it");
+    let n_failed = csv.rows.iter().flatten().filter(|r| matches!(r, Row::Run { result: Err(_), .. })).count();
+    let n_rows = csv.finish_sorted(&od)?;
+    od.commit()?;
+    let path = a.out.join("sweep.csv");
+    let _ = writeln!(out, "{}: {n_rows} of {} runs in sweep.csv ({} kept from before, {n_failed} failed) -> {}", a.graph.display(), combos.len(), kept.len().min(n_rows), path.display());
+    if n_rows < combos.len() {
+        return Err(CliError::Failure(format!("interrupted: {n_rows} of {} runs are in {} (every finished one); run again with --resume to do the rest", combos.len(), path.display())));
+    }
+    if n_failed > 0 {
+        return Err(CliError::Failure(format!("{n_failed} of {} runs failed; their errors are in the `error` column of {}", combos.len(), path.display())));
+    }
+    Ok(())
+}
+
+/// With --resume, the header and finished rows of the sweep.csv already in --out.
+fn resumed(a: &SweepArgs, axes: &[String]) -> Result<(Option<Vec<String>>, HashMap<String, String>), CliError> {
+    if !a.resume {
+        return Ok((None, HashMap::new()));
     }
     let path = a.out.join("sweep.csv");
-    std::fs::write(&path, text).map_err(|e| CliError::Failure(format!("cannot write {}: {e}", path.display())))?;
-    let _ = writeln!(out, "{}: {} runs ({} failed) -> {}", a.graph.display(), combos.len(), n_failed, path.display());
-    Ok(())
+    if !path.exists() {
+        return Ok((None, HashMap::new()));
+    }
+    let bad = |m: String| CliError::BadInput(format!("--resume: {}: {m}", path.display()));
+    let text = phonate_core::graph::read_input_text(&path).map_err(bad)?;
+    let (header, rows) = previous_rows(&text, axes.len()).map_err(|m| bad(m.to_string()))?;
+    let header: Vec<String> = header.split(',').map(str::to_string).collect();
+    if header.len() < axes.len() + 1 || header[..axes.len()] != *axes {
+        return Err(bad(format!("its swept fields ({}) are not this sweep's ({})", header.join(","), axes.join(","))));
+    }
+    Ok((Some(header), rows))
 }
 
 #[cfg(test)]
@@ -212,6 +229,8 @@ mod tests {
         assert_eq!(parse_range("0:0.3:0.1").unwrap().unwrap().len(), 4);
         assert!(parse_range("8.0").is_none());
         assert!(parse_range("1:0:1").unwrap().is_err());
+        let printed: Vec<String> = parse_range("0.75:0.95:0.1").unwrap().unwrap().iter().map(|v| format!("{v}")).collect();
+        assert_eq!(printed, ["0.75", "0.85", "0.95"]);
     }
 
     #[test]
