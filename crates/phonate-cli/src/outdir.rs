@@ -42,7 +42,7 @@ impl OutDir {
         std::fs::create_dir_all(&parent).map_err(|e| CliError::BadInput(format!("--out {}: cannot create {}: {e}", out.display(), parent.display())))?;
         let lock_path = parent.join(format!(".{name}.lock"));
         let lock = File::options().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| CliError::BadInput(format!("--out {}: cannot write in {}: {e}", out.display(), parent.display())))?;
-        match lock.try_lock() {
+        match try_lock_for(&lock, std::time::Duration::from_secs(1)) {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 return Err(CliError::BadInput(format!("--out {} is being written by another phonate run (it holds {}); wait for it or choose another --out", out.display(), lock_path.display())));
@@ -123,6 +123,19 @@ impl Drop for OutDir {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.partial);
+        }
+    }
+}
+
+/// Takes the lock, retrying for `patience`: a child process that another
+/// thread is starting holds a copy of every descriptor until it executes, so a
+/// lock just released can read as held for a moment under load.
+fn try_lock_for(lock: &File, patience: std::time::Duration) -> Result<(), std::fs::TryLockError> {
+    let until = std::time::Instant::now() + patience;
+    loop {
+        match lock.try_lock() {
+            Err(std::fs::TryLockError::WouldBlock) if std::time::Instant::now() < until => std::thread::sleep(std::time::Duration::from_millis(10)),
+            other => return other,
         }
     }
 }
