@@ -16,7 +16,8 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::ac::{analyse, resolve_ports, AcOptions, AcOutputData};
-use super::{create_dir, load_options, parse_controls, parse_sets};
+use super::{load_options, parse_controls, parse_sets};
+use crate::outdir::OutDir;
 use crate::CliError;
 use phonate_core::ac::{self as core_ac, AcPorts};
 use phonate_core::circuit::Circuit;
@@ -76,7 +77,7 @@ fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
     let swap = a.swap.as_deref().map(parse_swap).transpose()?;
     let mut out = Vec::new();
     for file in &a.graphs {
-        let text = std::fs::read_to_string(file).map_err(|e| CliError::BadInput(format!("{}: cannot read the graph: {e}", file.display())))?;
+        let text = phonate_core::graph::read_input_text(file).map_err(|e| CliError::BadInput(format!("the graph: {e}")))?;
         let stem = file.file_stem().map_or_else(|| file.display().to_string(), |s| s.to_string_lossy().into_owned());
         match &swap {
             None => out.push(Variant { label: stem, file: file.clone(), swap: None, text }),
@@ -189,7 +190,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let sets = parse_sets(&a.sets)?;
     let controls = parse_controls(&a.controls)?;
     let vars = variants(a)?;
-    create_dir(&a.out)?;
+    let od = OutDir::begin(&a.out)?;
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
     for v in &vars {
@@ -264,7 +265,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "graphs": graphs,
         "radiation_loads": loads,
     });
-    std::fs::write(a.out.join("compare.json"), serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| CliError::Failure(format!("cannot write compare.json: {e}")))?;
+    od.write("compare.json", serde_json::to_string_pretty(&doc).expect("a JSON value serializes").as_bytes())?;
     let transfer: Vec<Curve> = vars.iter().zip(&results).map(|(v, r)| Curve { label: v.label.clone(), f_hz: r.0.f_hz.clone(), y_db: r.0.magnitude_db.clone() }).collect();
     let spectra: Vec<Curve> = vars.iter().zip(&results).filter_map(|(v, r)| r.2.as_ref().map(|(_, f, db)| Curve { label: v.label.clone(), f_hz: f.clone(), y_db: db.clone() })).collect();
     // Radiation resistance of each load, with the exact baffled piston and the
@@ -292,7 +293,8 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     // The title says which transfer function; the axis names its symbol.
     let transfer_label = "|H| (dB)";
     let title = format!("phonate compare: H = {ratio}");
-    compare_png(&a.out.join("compare.png"), &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| CliError::Failure(e.to_string()))?;
+    compare_png(&od.path().join("compare.png"), &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| od.failed(&format!("cannot write compare.png: {e}")))?;
+    od.commit()?;
     print_summary(&vars, &results, &a.out, out);
     Ok(())
 }
