@@ -52,9 +52,12 @@ impl RunOutput {
 }
 
 /// The most steps of the glottis probes a streamed run keeps for the voice
-/// summary: 2²⁰ (23.8 s at 44.1 kHz, 8 MB a probe). A longer run measures the
-/// voice on the last half of this window, the steady part of a long run.
-pub const VOICE_WINDOW_STEPS: u64 = 1 << 20;
+/// summary: 2¹⁷ (2.97 s at 44.1 kHz, 1 MB a probe). A longer run measures the
+/// voice on the last half of this window, the steady part of a long run, and
+/// its `f0_track` covers the window. Small because the band-limited measures
+/// resample to at least 192 kHz (docs/voice-measures.md): a 2²⁰ window made
+/// a minute of vowel_a_tract peak at 598 MB, this one at a tenth of that.
+pub const VOICE_WINDOW_STEPS: u64 = 1 << 17;
 
 /// The glottis outputs [`voice_summary`] reads; a streamed run keeps their window.
 pub const VOICE_OUTPUTS: &[&str] = &["flow", "ag1", "ag2", "min_area"];
