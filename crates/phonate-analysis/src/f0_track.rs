@@ -43,9 +43,9 @@ pub fn f0_track(x: &[f64], sample_rate_hz: f64) -> Vec<(f64, f64)> {
     // sample, and a crossing judged against one mean for both samples can slip
     // between two steps and be lost.
     let mut prev = x[0] - local(0).0;
-    for i in 1..n {
+    for (i, &xi) in x.iter().enumerate().skip(1) {
         let (mean, range) = local(i);
-        let cur = x[i] - mean;
+        let cur = xi - mean;
         let last = std::mem::replace(&mut prev, cur);
         if range < 0.05 * swing_all {
             armed = false;

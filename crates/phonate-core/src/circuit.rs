@@ -213,7 +213,10 @@ impl Junctions {
 
 /// The graph's elements (taken from its load, or built anew) and the unknown
 /// of each element's ports; every problem of every node at once.
-fn take_elements(graph: &Graph, junction_unknown: &[Unknown]) -> Result<(Vec<Box<dyn Element>>, Vec<Vec<Unknown>>), LoadError> {
+/// The elements in graph order and the unknowns of each one's ports.
+type Elements = (Vec<Box<dyn Element>>, Vec<Vec<Unknown>>);
+
+fn take_elements(graph: &Graph, junction_unknown: &[Unknown]) -> Result<Elements, LoadError> {
     let diag = |node: &str, message: String| Diagnostic { file: graph.file.clone(), line: 0, col: 0, node: Some(node.to_string()), field: None, message };
     let mut elements: Vec<Box<dyn Element>> = Vec::new();
     let mut element_ports = Vec::new();

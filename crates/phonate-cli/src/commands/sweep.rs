@@ -203,8 +203,11 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     Ok(())
 }
 
+/// The header of an earlier sweep.csv and its finished rows, keyed by their swept values.
+type Resumed = (Option<Vec<String>>, HashMap<String, String>);
+
 /// With --resume, the header and finished rows of the sweep.csv already in --out.
-fn resumed(a: &SweepArgs, axes: &[String]) -> Result<(Option<Vec<String>>, HashMap<String, String>), CliError> {
+fn resumed(a: &SweepArgs, axes: &[String]) -> Result<Resumed, CliError> {
     if !a.resume {
         return Ok((None, HashMap::new()));
     }

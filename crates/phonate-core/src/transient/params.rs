@@ -44,6 +44,8 @@ impl ParamPhase {
     /// Evaluates the contours at `t_s` and hands changed values to their elements.
     /// Allocates nothing unless an element refuses a value.
     pub(crate) fn apply(&mut self, step_index: u64, t_s: f64, elements: &mut [Box<dyn Element>], names: &[String]) -> Result<(), SimError> {
+        // `is_multiple_of` is newer than the workspace's MSRV (1.86).
+        #[allow(clippy::manual_is_multiple_of)]
         if step_index % self.every != 0 {
             return Ok(());
         }

@@ -7,7 +7,7 @@
 //! [`super::one_mass`].
 
 use phonate_core::element::{ParamEffect, ParamUpdate, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
-use phonate_core::spec::{BuildCtx, Checks};
+use phonate_core::spec::{BuildCtx, Checks, FieldProblem};
 use phonate_core::PortInfo;
 
 use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
@@ -195,12 +195,17 @@ impl MassGlottis {
         g
     }
 
-    /// The element of a spec whose varying fields may follow contours.
-    pub fn from_source(kind: &'static str, source: Box<dyn FoldSource>, geometry: OrificeGeometry) -> Self {
-        let (params, geometry) = source.fold(&geometry);
+    /// The element of a spec whose varying fields may follow contours:
+    /// `c` holds the declared-range problems; the tract inlet area (given,
+    /// or the tube's at `out`) is checked here, then the spec derives the rest.
+    pub fn build(kind: &'static str, source: Box<dyn FoldSource>, ctx: &BuildCtx, mut c: Checks, tract_inlet_area_cm2: Option<f64>) -> Result<Self, Vec<FieldProblem>> {
+        let at = tract_inlet_area(&mut c, ctx, tract_inlet_area_cm2);
+        c.into_result()?;
+        let air = OrificeGeometry { length_cm: 0.0, d1_cm: 0.0, d2_cm: 0.0, tract_area_cm2: at.expect("checked"), rho_g_cm3: ctx.constants.rho_g_cm3, mu_poise: ctx.constants.mu_poise };
+        let (params, geometry) = source.fold(&air);
         let mut g = MassGlottis::new(kind, params, geometry);
         g.source = Some(source);
-        g
+        Ok(g)
     }
 
     fn reset_contact(&mut self) {

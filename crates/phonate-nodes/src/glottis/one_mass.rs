@@ -50,7 +50,7 @@
 use phonate_core::element::Element;
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
-use super::mass_model::{tract_inlet_area, FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
+use super::mass_model::{FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
 use super::orifice::OrificeGeometry;
 
 /// The one-mass glottis (kc → ∞ limit of IF72); see the module docs.
@@ -104,11 +104,8 @@ pub struct OneMassSpec {
 impl OneMassSpec {
     /// Builds the concrete element (Q scaling applied); `c` holds the problems
     /// of the declared ranges ([`OneMassSpec::param_checks`]).
-    pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
-        let at = tract_inlet_area(&mut c, ctx, self.tract_inlet_area_cm2);
-        c.into_result()?;
-        let air = OrificeGeometry { length_cm: 0.0, d1_cm: 0.0, d2_cm: 0.0, tract_area_cm2: at.expect("checked"), rho_g_cm3: ctx.constants.rho_g_cm3, mu_poise: ctx.constants.mu_poise };
-        Ok(MassGlottis::from_source("one_mass", Box::new(self.clone()), air))
+    pub fn build_glottis(&self, ctx: &BuildCtx, c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
+        MassGlottis::build("one_mass", Box::new(self.clone()), ctx, c, self.tract_inlet_area_cm2)
     }
 }
 
