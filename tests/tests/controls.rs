@@ -140,3 +140,15 @@ fn when_controls_are_bad_expect_exit_2_with_located_messages() {
     assert_eq!(code, 2);
     assert!(err.contains("has two controls"), "{err}");
 }
+
+#[test]
+fn when_ac_at_is_not_a_time_expect_exit_2() {
+    let out = scratch("controls-ac-at");
+    let g = graph_path("f0_glide.ron");
+    for bad in ["-1", "NaN", "inf"] {
+        let at = format!("--at={bad}");
+        let (code, _, err) = cli(&["ac", g.to_str().unwrap(), &at, "--out", out.join("x").to_str().unwrap()]);
+        assert_eq!(code, 2, "--at {bad}: {err}");
+        assert!(err.contains("--at must be a time >= 0 s"), "{err}");
+    }
+}

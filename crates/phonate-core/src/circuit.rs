@@ -138,6 +138,20 @@ impl Circuit {
         })
     }
 
+    /// Sets every contour's value at `t_s` on its element, as the transient's
+    /// parameter phase does at that time, so an AC analysis sees that
+    /// instant (`phonate ac --at`).
+    pub fn freeze_controls_at(&mut self, t_s: f64) -> Result<(), crate::error::SimError> {
+        for c in &self.controls {
+            let mut v = vec![0.0; c.contour.width()];
+            c.contour.eval_into(t_s, &mut v);
+            self.elements[c.node]
+                .set_param(&crate::element::ParamUpdate::new(&c.field, &v))
+                .map_err(|m| crate::error::SimError::Unsupported(format!("node `{}`: control `{}`: {m}", self.element_names[c.node], c.path)))?;
+        }
+        Ok(())
+    }
+
     /// Number of unknowns, ground excluded.
     pub fn n_unknowns(&self) -> usize {
         self.unknowns.len() - 1

@@ -20,6 +20,10 @@ pub struct AcArgs {
     pub out: PathBuf,
     #[command(flatten)]
     pub ac: AcOptions,
+    /// Freeze every contour (`controls:`, `--control`) at this time, s: the
+    /// transfer function of that instant. Default 0, where a run starts.
+    #[arg(long, value_name = "T_S")]
+    pub at: Option<f64>,
 }
 
 /// What an AC analysis drives and measures, and its frequency grid (`ac`
@@ -105,8 +109,13 @@ pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Resul
 pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
     refuse_time_options("ac", &a.graph, "it solves the circuit in frequency (set the grid with --f-max-hz and --df-hz)")?;
     let g = load_graph(&a.graph)?;
+    let at = a.at.unwrap_or(0.0);
+    if !(at.is_finite() && at >= 0.0) {
+        return Err(CliError::BadInput(format!("--at must be a time >= 0 s, got {at}")));
+    }
     let od = OutDir::begin(&a.out)?;
-    let c = Circuit::build(&g)?;
+    let mut c = Circuit::build(&g)?;
+    c.freeze_controls_at(at)?;
     let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
     let r = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
     let mut csv = String::from("f_hz,magnitude_db,phase_rad\n");
