@@ -8,9 +8,11 @@
 //! branches the same way, so a substitution is about log₂ m dependent steps
 //! instead of m. Where that order's diagonal pivots fail the check below,
 //! faer's own orders (COLAMD with partial pivoting) are used. In either order
-//! the factors of P·A·Q are recomputed here densely, O(m³) flops at every
-//! build (milliseconds for the few hundred unknowns of an acoustic graph; a
-//! rebuild reuses the buffers). The transient builds
+//! the structure of the factors of P·A·Q is analysed once per order (which
+//! entries of L and U exist, by structure, not by value), and the values are
+//! recomputed on that structure by a sparse row-by-row elimination whose cost
+//! is the elimination's flops, with no allocation ([`CompiledLu::refactor`];
+//! the factors equal a dense elimination's bit for bit). The transient builds
 //! once per α for a linear graph, and for a nonlinear one at every new
 //! reference matrix A0 of its fast path: the first step, a new α, and every
 //! refresh after a failed Newton attempt (`transient/low_rank.rs`). The factors are
@@ -50,9 +52,29 @@ pub struct CompiledLu {
     u_runs: Vec<Run>,
     /// 1/D by solution position (x[dst[i]] is scaled by 1/D_i).
     inv_diag: Vec<f64>,
-    /// Work space of the dense recomputation (kept for rebuilds).
-    dense: Vec<f64>,
     row_inv: Vec<usize>,
+    /// The structure of the factors in pivot numbering, fixed by the
+    /// pattern and the orders (`analyse`): row i of L has the pivot columns
+    /// `sym_l[sym_l_ptr[i]..]` (ascending, as `l_col` stores them), row i of U
+    /// the columns `sym_u[sym_u_ptr[i]..]` right of the diagonal (ascending).
+    sym_l_ptr: Vec<u32>,
+    sym_l: Vec<u32>,
+    sym_u_ptr: Vec<u32>,
+    sym_u: Vec<u32>,
+    /// U's values beside `sym_u` (not divided by D) and the pivots D, which
+    /// the next rows' elimination reads.
+    u_fact: Vec<f64>,
+    diag: Vec<f64>,
+    /// Row i of P·A·Q as (index into the CSC values, pivot column).
+    a_row_ptr: Vec<u32>,
+    a_row: Vec<(u32, u32)>,
+    /// A dense row of work (zero between rows), and the analysis's marks and counts.
+    w: Vec<f64>,
+    mark: Vec<bool>,
+    count: Vec<u32>,
+    /// The CSC pattern the structure was analysed for (a rebuild with the
+    /// same orders only recomputes values).
+    analysed_nnz: usize,
 }
 
 /// Visited rows `start..end` (in visiting order), each with `len` entries,
@@ -263,7 +285,8 @@ pub fn level_order(m: usize, col_ptr: &[usize], row_idx: &[usize], diag_nonzero:
     Some((rows, order))
 }
 
-/// Largest matrix the dense recomputation accepts (64 MB of doubles).
+/// Largest matrix the kernel accepts: the symbolic analysis walks a dense
+/// row of marks per row, O(m²).
 pub const MAX_DIM: usize = 2800;
 
 impl CompiledLu {
@@ -286,8 +309,19 @@ impl CompiledLu {
             l_runs: Vec::new(),
             u_runs: Vec::new(),
             inv_diag: vec![0.0; m],
-            dense: vec![0.0; m * m],
             row_inv: vec![0; m],
+            sym_l_ptr: vec![0; m + 1],
+            sym_l: Vec::new(),
+            sym_u_ptr: vec![0; m + 1],
+            sym_u: Vec::new(),
+            u_fact: Vec::new(),
+            diag: vec![0.0; m],
+            a_row_ptr: vec![0; m + 1],
+            a_row: Vec::new(),
+            w: vec![0.0; m],
+            mark: vec![false; m],
+            count: vec![0; m + 1],
+            analysed_nnz: usize::MAX,
         };
         if !c.rebuild(col_ptr, row_idx, vals, rows_fwd, cols_fwd) {
             return None;
@@ -295,10 +329,11 @@ impl CompiledLu {
         // Room for refactorizations with other pivot orders, so a rebuild inside
         // the step loop does not allocate.
         let (nl, nu) = (c.l_val.len(), c.u_val.len());
-        for v in [&mut c.l_col, &mut c.u_col] {
+        for v in [&mut c.l_col, &mut c.u_col, &mut c.sym_l, &mut c.sym_u] {
             v.reserve(4 * (nl + nu) + m);
         }
         c.l_val.reserve(4 * (nl + nu) + m);
+        c.u_fact.reserve(4 * (nl + nu) + m);
         c.l_runs.reserve(m);
         c.u_runs.reserve(m);
         c.u_val.reserve(4 * (nl + nu) + m);
@@ -307,7 +342,24 @@ impl CompiledLu {
 
     /// Recomputes the factors for new values (and orders) of a matrix of the
     /// same dimension, reusing every buffer; false when a pivot vanishes.
+    /// With the orders and pattern of the last build only the values are
+    /// recomputed ([`CompiledLu::refactor`]); new orders analyse the structure again.
     pub fn rebuild(&mut self, col_ptr: &[usize], row_idx: &[usize], vals: &[f64], rows_fwd: &[usize], cols_fwd: &[usize]) -> bool {
+        let same = self.analysed_nnz == row_idx.len()
+            && rows_fwd.iter().zip(&self.src).all(|(&r, &s)| r as u32 == s)
+            && cols_fwd.iter().zip(&self.dst).all(|(&c, &d)| c as u32 == d);
+        if !same {
+            self.analyse(col_ptr, row_idx, rows_fwd, cols_fwd);
+        }
+        self.refactor(vals)
+    }
+
+    /// The structure of L and U of P·A·Q for this pattern and these orders:
+    /// row i of L+U is row i of B = P·A·Q plus, for each k < i in it (in
+    /// ascending order), row k of U (the fill of eliminating k). Entries are
+    /// kept by structure, not by value, so values may change (a contour, a
+    /// new α) without changing what is stored. O(m² + fill).
+    fn analyse(&mut self, col_ptr: &[usize], row_idx: &[usize], rows_fwd: &[usize], cols_fwd: &[usize]) {
         let m = self.m;
         for (i, &r) in rows_fwd.iter().enumerate() {
             self.row_inv[r] = i;
@@ -316,70 +368,118 @@ impl CompiledLu {
         for (j, &c) in cols_fwd.iter().enumerate() {
             self.dst[j] = c as u32;
         }
-        // B[i][j] = A[rows_fwd[i]][cols_fwd[j]], row-major dense.
-        let b = &mut self.dense;
-        b.iter_mut().for_each(|v| *v = 0.0);
+        // Row i of B as (CSC index, pivot column).
+        let count = &mut self.count;
+        count.iter_mut().for_each(|c| *c = 0);
+        for &r in &row_idx[..col_ptr[m]] {
+            count[self.row_inv[r] + 1] += 1;
+        }
+        for i in 0..m {
+            count[i + 1] += count[i];
+        }
+        self.a_row_ptr.copy_from_slice(count);
+        self.a_row.clear();
+        self.a_row.resize(row_idx.len(), (0, 0));
         for (j, &c) in cols_fwd.iter().enumerate() {
             for k in col_ptr[c]..col_ptr[c + 1] {
-                b[self.row_inv[row_idx[k]] * m + j] = vals[k];
+                let i = self.row_inv[row_idx[k]];
+                self.a_row[count[i] as usize] = (k as u32, j as u32);
+                count[i] += 1;
             }
         }
-        // faer chose the pivots; only a vanished one stops the kernel (the
-        // caller then checks a solve against faer's before using it).
-        for k in 0..m {
-            let piv = b[k * m + k];
-            if !(piv != 0.0 && piv.is_finite()) {
-                return false;
+        let mark = &mut self.mark;
+        self.sym_l.clear();
+        self.sym_u.clear();
+        for i in 0..m {
+            for &(_, j) in &self.a_row[self.a_row_ptr[i] as usize..self.a_row_ptr[i + 1] as usize] {
+                mark[j as usize] = true;
             }
-            for i in k + 1..m {
-                let f = b[i * m + k];
+            self.sym_l_ptr[i] = self.sym_l.len() as u32;
+            for k in 0..i {
+                if mark[k] {
+                    self.sym_l.push(k as u32);
+                    for &j in &self.sym_u[self.sym_u_ptr[k] as usize..self.sym_u_ptr[k + 1] as usize] {
+                        mark[j as usize] = true;
+                    }
+                }
+            }
+            self.sym_u_ptr[i] = self.sym_u.len() as u32;
+            for (j, mk) in mark.iter_mut().enumerate() {
+                if j > i && *mk {
+                    self.sym_u.push(j as u32);
+                }
+                *mk = false;
+            }
+            self.sym_u_ptr[i + 1] = self.sym_u.len() as u32;
+        }
+        self.sym_l_ptr[m] = self.sym_l.len() as u32;
+        // The solve's arrays: L top-down with columns ascending; Ũ bottom-up
+        // with columns descending (the order `sweep` visits).
+        self.l_col.clear();
+        self.l_col.extend(self.sym_l.iter().map(|&k| self.dst[k as usize]));
+        self.l_ptr.copy_from_slice(&self.sym_l_ptr);
+        self.u_col.clear();
+        for r in 0..m {
+            let i = m - 1 - r;
+            self.u_ptr[r] = self.u_col.len() as u32;
+            let row = &self.sym_u[self.sym_u_ptr[i] as usize..self.sym_u_ptr[i + 1] as usize];
+            self.u_col.extend(row.iter().rev().map(|&j| self.dst[j as usize]));
+        }
+        self.u_ptr[m] = self.u_col.len() as u32;
+        self.l_val.clear();
+        self.l_val.resize(self.l_col.len(), 0.0);
+        self.u_val.clear();
+        self.u_val.resize(self.u_col.len(), 0.0);
+        self.u_fact.clear();
+        self.u_fact.resize(self.sym_u.len(), 0.0);
+        runs_of(&self.l_ptr, &mut self.l_runs);
+        runs_of(&self.u_ptr, &mut self.u_runs);
+        self.analysed_nnz = row_idx.len();
+    }
+
+    /// Recomputes the factors' values for new values of the analysed matrix
+    /// (same pattern, same orders), in O(flops of the sparse elimination) with
+    /// no allocation; false when a pivot vanishes. Row by row (Doolittle), each
+    /// entry receives the same operations in the same order as a dense
+    /// right-looking elimination, so the factors are those of a fresh build,
+    /// bit for bit.
+    pub fn refactor(&mut self, vals: &[f64]) -> bool {
+        let m = self.m;
+        for i in 0..m {
+            for &(k, j) in &self.a_row[self.a_row_ptr[i] as usize..self.a_row_ptr[i + 1] as usize] {
+                self.w[j as usize] = vals[k as usize];
+            }
+            let (l0, l1) = (self.sym_l_ptr[i] as usize, self.sym_l_ptr[i + 1] as usize);
+            for e in l0..l1 {
+                let k = self.sym_l[e] as usize;
+                let f = self.w[k] / self.diag[k];
+                self.l_val[e] = f;
+                self.w[k] = 0.0;
                 if f == 0.0 {
                     continue;
                 }
-                let f = f / piv;
-                b[i * m + k] = f;
-                let (top, bottom) = b.split_at_mut(i * m);
-                let rk = &top[k * m + k + 1..k * m + m];
-                let ri = &mut bottom[k + 1..m];
-                for (x, y) in ri.iter_mut().zip(rk) {
-                    *x -= f * y;
+                for u in self.sym_u_ptr[k] as usize..self.sym_u_ptr[k + 1] as usize {
+                    self.w[self.sym_u[u] as usize] -= f * self.u_fact[u];
                 }
             }
-        }
-        self.l_col.clear();
-        self.u_col.clear();
-        self.l_val.clear();
-        self.u_val.clear();
-        for j in 0..m {
-            self.inv_diag[self.dst[j] as usize] = 1.0 / b[j * m + j];
-        }
-        // Forward: rows top-down, columns ascending.
-        for i in 0..m {
-            self.l_ptr[i] = self.l_val.len() as u32;
-            for j in 0..i {
-                let v = b[i * m + j];
-                if v != 0.0 {
-                    self.l_col.push(self.dst[j]);
-                    self.l_val.push(v);
-                }
+            let d = self.w[i];
+            self.w[i] = 0.0;
+            if !(d != 0.0 && d.is_finite()) {
+                return false;
+            }
+            self.diag[i] = d;
+            self.inv_diag[self.dst[i] as usize] = 1.0 / d;
+            // Ũ row i is stored at visiting row m − 1 − i, columns descending.
+            let (u0, u1) = (self.sym_u_ptr[i] as usize, self.sym_u_ptr[i + 1] as usize);
+            let at = self.u_ptr[m - 1 - i] as usize + (u1 - u0);
+            for u in u0..u1 {
+                let j = self.sym_u[u] as usize;
+                let v = self.w[j];
+                self.w[j] = 0.0;
+                self.u_fact[u] = v;
+                self.u_val[at - 1 - (u - u0)] = v / d;
             }
         }
-        self.l_ptr[m] = self.l_val.len() as u32;
-        // Backward on Ũ = D⁻¹U: rows bottom-up, columns descending.
-        for r in 0..m {
-            let i = m - 1 - r;
-            self.u_ptr[r] = self.u_val.len() as u32;
-            for j in (i + 1..m).rev() {
-                let v = b[i * m + j];
-                if v != 0.0 {
-                    self.u_col.push(self.dst[j]);
-                    self.u_val.push(v / b[i * m + i]);
-                }
-            }
-        }
-        self.u_ptr[m] = self.u_val.len() as u32;
-        runs_of(&self.l_ptr, &mut self.l_runs);
-        runs_of(&self.u_ptr, &mut self.u_runs);
         true
     }
 
@@ -476,4 +576,69 @@ mod tests {
         }
         assert_ne!(rows, cols, "rows 0 and 1 are swapped");
     }
+
+    /// A random sparse pattern on m unknowns: a tree (each unknown coupled to
+    /// an earlier one, as tube sections and side branches are) plus a few
+    /// extra couplings, diagonally dominant values from `rng`.
+    fn tree(m: usize, rng: &mut phonate_rng::Xoshiro256) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let mut coupled = vec![Vec::new(); m];
+        for j in 1..m {
+            let parent = (rng.next_f64() * j as f64) as usize;
+            coupled[j].push(parent);
+            coupled[parent].push(j);
+        }
+        for _ in 0..m / 8 {
+            let (a, b) = ((rng.next_f64() * m as f64) as usize, (rng.next_f64() * m as f64) as usize);
+            if a != b && !coupled[a].contains(&b) {
+                coupled[a].push(b);
+                coupled[b].push(a);
+            }
+        }
+        let (mut col_ptr, mut row_idx, mut vals) = (vec![0], Vec::new(), Vec::new());
+        for (j, rows) in coupled.iter_mut().enumerate() {
+            rows.push(j);
+            rows.sort_unstable();
+            for &i in rows.iter() {
+                row_idx.push(i);
+                vals.push(if i == j { 4.0 + 4.0 * rng.next_f64() } else { rng.symmetric() });
+            }
+            col_ptr.push(row_idx.len());
+        }
+        (col_ptr, row_idx, vals)
+    }
+
+    #[test]
+    fn when_values_change_expect_the_numeric_refactor_to_equal_a_fresh_build_and_solve_the_system() {
+        // The refactor keeps the order and the structure and recomputes the
+        // values: the factors must equal a fresh build's bit for bit (same
+        // operations in the same order), and the solve must satisfy A·x = b to
+        // rounding: |A·x − b| ≤ 1e-13·(|A|·|x| + |b|), a few hundred roundings.
+        let mut rng = phonate_rng::Xoshiro256::seed_from_u64(2026);
+        for (m, trial) in [(63, 0), (150, 1), (400, 2)] {
+            let (col_ptr, row_idx, vals) = if trial == 0 { chain(m) } else { tree(m, &mut rng) };
+            let (rows, cols) = level_order(m, &col_ptr, &row_idx, &vec![true; m], &vec![false; m]).expect("an order");
+            let mut k = CompiledLu::new(m, &col_ptr, &row_idx, &vals, &rows, &cols).expect("diagonal pivots");
+            for _ in 0..10 {
+                let v2: Vec<f64> = vals.iter().map(|v| v * (1.0 + 0.3 * rng.symmetric())).collect();
+                assert!(k.rebuild(&col_ptr, &row_idx, &v2, &rows, &cols), "pivots survive a 30% change");
+                let fresh = CompiledLu::new(m, &col_ptr, &row_idx, &v2, &rows, &cols).expect("fresh");
+                assert!(k.l_val == fresh.l_val && k.u_val == fresh.u_val && k.inv_diag == fresh.inv_diag, "m = {m}: refactor differs from a fresh build");
+                let b: Vec<f64> = (0..m).map(|_| rng.symmetric()).collect();
+                let (mut x, mut work) = (b.clone(), vec![0.0; m]);
+                k.solve(&mut x, &mut work);
+                let mut r = b.iter().map(|v| -v).collect::<Vec<_>>();
+                let mut scale = vec![0.0; m];
+                for j in 0..m {
+                    for e in col_ptr[j]..col_ptr[j + 1] {
+                        r[row_idx[e]] += v2[e] * x[j];
+                        scale[row_idx[e]] += (v2[e] * x[j]).abs();
+                    }
+                }
+                for i in 0..m {
+                    assert!(r[i].abs() <= 1e-13 * (scale[i] + b[i].abs()), "m = {m}, row {i}: residual {}", r[i]);
+                }
+            }
+        }
+    }
 }
+

@@ -230,7 +230,7 @@ impl Transient {
         if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
             return false;
         }
-        // A rebuild reuses the first compile's buffers: O(m³) flops, no allocation.
+        // A rebuild with the same orders recomputes values only (the flops of the sparse elimination, no allocation).
         self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
         let mut lr = self.low_rank.take().expect("checked above");
         let n = self.n;
