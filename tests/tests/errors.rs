@@ -145,8 +145,8 @@ fn when_set_replaces_tract_geometry_expect_new_file_and_lip_area_used() {
         assert_eq!(code, 0, "{err}");
         let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
         assert!(s["nodes"]["tract"]["geometry_source"].as_str().unwrap().ends_with("v.csv"));
-        assert_eq!(s["nodes"]["tract"]["n_sections"], "2");
-        assert_eq!(s["nodes"]["lips"]["area_cm2"], "7");
+        assert_eq!(s["nodes"]["tract"]["n_sections"], 2);
+        assert_eq!(s["nodes"]["lips"]["area_cm2"], 7);
     }
 }
 

@@ -81,10 +81,10 @@ fn when_cli_set_path_is_relative_expect_working_directory_not_graph_directory() 
     assert_eq!(code, 0, "{err}");
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     // The working directory's table (last area 7), not graph/v.csv (last area 5).
-    assert_eq!(s["nodes"]["lips"]["area_cm2"], "7");
+    assert_eq!(s["nodes"]["lips"]["area_cm2"], 7);
     // Inside the file, the same name is the graph directory's table.
     let (code, _, err) = cli(&["run", dir.join("graph/g.ron").to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01"]);
     assert_eq!(code, 0, "{err}");
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["nodes"]["lips"]["area_cm2"], "5");
+    assert_eq!(s["nodes"]["lips"]["area_cm2"], 5);
 }

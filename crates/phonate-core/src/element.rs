@@ -461,7 +461,9 @@ pub trait Element: Send {
     fn stored_energy(&self, _view: &View) -> f64 {
         0.0
     }
-    /// Facts about the built element for summary.json (e.g. the geometry source).
+    /// Facts about the built element for summary.json (e.g. the geometry source);
+    /// a value that reads as a number, a boolean or a `[..]` list of numbers is
+    /// written there as a JSON number, boolean or array, anything else as a string.
     fn metadata(&self) -> Vec<(&'static str, String)> {
         Vec::new()
     }

@@ -192,6 +192,31 @@ pub fn non_finite_probe(name: &str, step: u64, fs: f64, value: f64) -> CliError 
     ))
 }
 
+/// A node fact as JSON: a number, boolean or list of numbers stays one
+/// (`"5.0273"` → `5.0273`, `"[0.125, 0.025]"` → an array); anything else
+/// (a model name, a file, "4 x 8") is a string.
+pub fn typed_fact(v: &str) -> Value {
+    let t = v.trim();
+    if let Ok(b) = t.parse::<bool>() {
+        return Value::Bool(b);
+    }
+    if let Ok(x) = t.parse::<f64>() {
+        // Integers stay integers ("44" → 44, not 44.0); non-finite values have no JSON number.
+        return match t.parse::<i64>() {
+            Ok(i) => json!(i),
+            Err(_) if x.is_finite() => json!(x),
+            Err(_) => Value::String(v.to_string()),
+        };
+    }
+    if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+        let items: Vec<Value> = inner.split(',').map(str::trim).filter(|s| !s.is_empty()).map(typed_fact).collect();
+        if items.iter().all(|i| i.is_number() || i.is_boolean()) {
+            return Value::Array(items);
+        }
+    }
+    Value::String(v.to_string())
+}
+
 /// summary.json of a run (keys of the DESIGN.md contract).
 pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
     let mut probes = Map::new();
@@ -201,7 +226,7 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
     }
     let mut nodes = Map::new();
     for (n, m) in &r.metadata {
-        nodes.insert(n.clone(), Value::Object(m.iter().map(|(k, v)| (k.to_string(), Value::String(v.clone()))).collect()));
+        nodes.insert(n.clone(), Value::Object(m.iter().map(|(k, v)| (k.to_string(), typed_fact(v))).collect()));
     }
     let mut s = json!({
         "graph": r.graph_file,
