@@ -194,7 +194,7 @@ fn when_area_table_is_ragged_or_column_ambiguous_expect_exit_two_naming_file_and
 #[test]
 fn when_set_value_has_wrong_type_expect_field_and_assignment_named() {
     let g = graph_path("two_mass_a.ron");
-    expect_exit(&["check", g.to_str().unwrap(), "--set", "glottis.mass1_g=(1)"], 2, "node `glottis`: field `mass1_g`: Expected float (after --set glottis.mass1_g=(1))");
+    expect_exit(&["check", g.to_str().unwrap(), "--set", "glottis.mass1_g=(1)"], 2, "error: --set glottis.mass1_g=(1): node `glottis`: field `mass1_g`: `(1)` is not a valid `mass1_g` for `two_mass` (Expected float); expected in g");
     // A --set has no place in the file: the assignment is the location.
     expect_exit(&["check", g.to_str().unwrap(), "--set", "glottis.q=1"], 2, "error: --set glottis.q=1: node `glottis`: field `q`: ");
 }

@@ -3,7 +3,10 @@
 //! line (their relative paths resolve against the working directory, see
 //! `paths.rs`). [`target`] is the one reading of a `NODE.FIELD` path.
 //! Values pass through as RON: what a value means (a path with a
-//! `#column`, a number) is the node kind's business, as in the file.
+//! `#column`, a number) is the node kind's business, as in the file. A value
+//! as a shell delivers it (`areas_file=data/a.csv#ii`, the quotes eaten) is
+//! read as a string when it is not RON the field accepts, and a value the
+//! field does not accept is reported at its `--set` argument.
 
 use std::collections::HashMap;
 
@@ -12,6 +15,7 @@ use super::parse::{kind_tag, sorted_names, RawGraph, RawNode};
 use super::ron_text::{body_open, struct_fields};
 use crate::error::Diagnostic;
 use crate::params;
+use crate::spec::NodeSpec;
 
 /// A node's RON text after the assignments, and the fields they set.
 pub(crate) struct NodeText {
@@ -32,7 +36,7 @@ pub(crate) fn apply_sets(nodes: &[RawNode], names: &HashMap<String, usize>, sets
             }
         };
         let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
-        match set_field(&texts[idx].text, field, value, replaces) {
+        match assign(&texts[idx].text, &info, field, value, replaces) {
             Ok(t) => {
                 let n = &mut texts[idx];
                 n.text = t;
@@ -66,6 +70,58 @@ pub(crate) fn target<'p>(path: &'p str, names: &HashMap<String, usize>, texts: &
         return fail(format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")));
     }
     Ok((idx, info, field))
+}
+
+/// Whether the node text parses into its spec.
+fn parses(text: &str) -> bool {
+    ron_options().from_str::<Box<dyn NodeSpec>>(text).is_ok()
+}
+
+/// `A:B` or `A:B:C` of numbers: a `sweep` range, not one value.
+fn is_range(value: &str) -> bool {
+    let parts: Vec<&str> = value.split(':').collect();
+    (2..=3).contains(&parts.len()) && parts.iter().all(|p| p.trim().parse::<f64>().is_ok())
+}
+
+/// [`set_field`] for one `--set`, checked against the node's kind: a value the
+/// field does not accept as RON but would as a string (no RON brackets, commas
+/// or quotes in it) is quoted; otherwise the error says what was expected.
+fn assign(text: &str, info: &params::NodeInfo, field: &str, value: &str, replaces: &[&str]) -> Result<String, String> {
+    if is_range(value) {
+        return Err(format!(
+            "`{value}` is a range; ranges belong to `phonate sweep` (`phonate sweep GRAPH --set NODE.FIELD=START:STOP:STEP`), `--set` outside a sweep takes one value"
+        ));
+    }
+    let edited = set_field(text, field, value, replaces)?;
+    // A node already broken in the file is reported there, not here.
+    if parses(&edited) || !parses(text) {
+        return Ok(edited);
+    }
+    let bare = !value.trim().is_empty() && !value.contains(['"', '\'', '(', ')', '[', ']', '{', '}', ',']);
+    if bare {
+        let quoted = set_field(text, field, &format!("{value:?}"), replaces)?;
+        if parses(&quoted) {
+            return Ok(quoted);
+        }
+    }
+    let why = ron_options().from_str::<Box<dyn NodeSpec>>(&edited).err().map(|e| e.code.to_string()).unwrap_or_default();
+    let expected = match info.params.iter().find(|p| p.name == field) {
+        Some(p) => {
+            let mut parts: Vec<String> = Vec::new();
+            if !p.unit.is_empty() && p.unit != "-" {
+                parts.push(format!("in {}", p.unit));
+            }
+            if !p.range.is_empty() {
+                parts.push(p.range.to_string());
+            }
+            if p.default != "required" {
+                parts.push(format!("e.g. the default `{}`", p.default));
+            }
+            format!("expected {}: {}", parts.join(", "), p.doc).replace("expected : ", "expected: ")
+        }
+        None => "expected a RON value".to_string(),
+    };
+    Err(format!("`{value}` is not a valid `{field}` for `{}` ({why}); {expected}", info.kind))
 }
 
 /// Applies `field = value` to a node's RON text; removes the fields it replaces.
@@ -113,4 +169,3 @@ pub fn swap_node_kind(text: &str, node: &str, new_kind: &str) -> Result<String, 
     let close = kind[open + 1..].find('"').map(|c| open + 1 + c).ok_or_else(|| format!("node `{node}`: unterminated kind tag"))?;
     Ok(format!("{}{}{}", &text[..start + open + 1], new_kind, &text[start + close..]))
 }
-
