@@ -96,7 +96,7 @@ fn when_running_the_example_graph_through_the_custom_binary_expect_outputs() {
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["steps"], 2205);
     // The resonance the node reports is the formula's (see graphs/side_branch.ron).
-    let f: f64 = s["nodes"]["sinus"]["resonance_hz"].as_str().unwrap().parse().unwrap();
+    let f = s["nodes"]["sinus"]["resonance_hz"].as_f64().expect("a number, as every numeric fact");
     assert!((f - 685.71).abs() < 0.01, "{f}");
     for p in ["glottal_flow", "sinus_flow", "lip_flow", "speech"] {
         let rms = s["probes"][p]["rms"].as_f64().unwrap();
