@@ -239,3 +239,16 @@ fn when_time_options_given_to_a_command_that_runs_nothing_in_time_expect_exit_tw
     expect_exit(&["ac", graph_path("vowel_a_tract.ron").to_str().unwrap(), "--out", ac_out.to_str().unwrap(), "--duration-s", "1"], 2, "ac does not use --duration-s");
     expect_exit(&["animate", graph_path("ribbon_a.ron").to_str().unwrap(), "--out", animate_out.to_str().unwrap(), "--sample-rate-hz", "8000"], 2, "animate does not use --sample-rate-hz");
 }
+
+#[test]
+fn when_graph_has_no_nodes_expect_exit_two_located_for_check_and_run() {
+    // It used to run and write a CSV holding only `t_s`.
+    let text = "(\n    nodes: [],\n    connections: [],\n)";
+    expect_bad("empty_graph", text, &["g.ron:2:5:", "the graph has no nodes"]);
+    let dir = scratch("errors_empty_graph_run");
+    let p = dir.join("g.ron");
+    std::fs::write(&p, text).unwrap();
+    let out = dir.join("out");
+    expect_exit(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 2, "the graph has no nodes");
+    assert!(!out.join("signals.csv").exists());
+}

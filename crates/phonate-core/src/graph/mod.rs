@@ -191,6 +191,11 @@ impl Graph {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let src = Src { file, text };
         let raw = parse::parse(&src)?;
+        if raw.nodes.is_empty() {
+            // Nothing to simulate: a run would write a CSV of time alone.
+            let off = text.find("nodes").unwrap_or(0);
+            return Err(LoadError { diagnostics: vec![src.diag(off, None, Some("nodes"), "the graph has no nodes; a graph needs at least one node, connected, with a probe")] });
+        }
         let mut diags: Vec<Diagnostic> = Vec::new();
         let solver = validate::solver(&src, raw.solver, opts, &mut diags);
         let constants = validate::constants(&src, raw.constants, &mut diags);
