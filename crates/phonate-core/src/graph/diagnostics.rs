@@ -44,7 +44,7 @@ impl Src<'_> {
         let off = base + offset_in(within, e.span.start.line, e.span.start.col);
         let msg = e.code.to_string();
         let field = field_of_ron_error(&msg);
-        self.diag(off, node, field.as_deref(), msg)
+        self.diag(off, node, field.as_deref(), msg + &super::suggest::ron_hint(&e.code.to_string()))
     }
 }
 

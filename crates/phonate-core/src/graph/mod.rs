@@ -21,6 +21,7 @@ pub(crate) mod paths;
 mod probes;
 mod ron_text;
 mod set;
+mod suggest;
 mod topology;
 mod validate;
 

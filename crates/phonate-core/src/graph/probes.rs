@@ -31,16 +31,17 @@ pub(crate) fn check_probes(src: &Src, raw: &[&RawValue], names: &HashMap<String,
             diags.push(src.diag(off, Some(&p.node), Some("name"), format!("probe name `{}` is used twice", p.name)));
         }
         match names.get(&p.node) {
-            None => diags.push(src.diag(off, Some(&p.node), Some("node"), format!("probe `{}` targets unknown node `{}`", p.name, p.node))),
+            None => diags.push(src.diag(off, Some(&p.node), Some("node"), format!("probe `{}` targets unknown node `{}`{}", p.name, p.node, super::suggest::hint(&p.node, names.keys().map(String::as_str))))),
             // A node that did not build has its own problem reported already.
             Some(&idx) => {
                 if let Some(outs) = built.outputs(idx) {
                     if !outs.iter().any(|o| o.name == p.output) {
                         diags.push(src.diag(off, Some(&p.node), Some("output"), format!(
-                            "node `{}` has no output `{}`; outputs: {}",
+                            "node `{}` has no output `{}`; outputs: {}{}",
                             p.node,
                             p.output,
-                            outs.iter().map(|o| o.name).collect::<Vec<_>>().join(", ")
+                            outs.iter().map(|o| o.name).collect::<Vec<_>>().join(", "),
+                            super::suggest::hint(&p.output, outs.iter().map(|o| o.name))
                         )));
                     }
                 }

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 use super::diagnostics::{ron_options, set_diag};
 use super::parse::{kind_tag, sorted_names, RawGraph, RawNode};
 use super::ron_text::{body_open, struct_fields};
+use super::suggest::hint;
 use crate::error::Diagnostic;
 use crate::params;
 
@@ -57,13 +58,13 @@ pub(crate) fn target<'p>(path: &'p str, names: &HashMap<String, usize>, texts: &
     };
     let fail = |message: String| Err((Some(node), Some(field), message));
     let Some(&idx) = names.get(node) else {
-        return fail(format!("no node `{node}`; nodes: {}", sorted_names(names)));
+        return fail(format!("no node `{node}`; nodes: {}{}", sorted_names(names), hint(node, names.keys().map(String::as_str))));
     };
     let Some(info) = kind_tag(&texts[idx].text).and_then(|t| params::lookup(&t)) else {
         return fail("the node's kind did not load".into());
     };
     if !info.params.iter().any(|p| p.name == field) {
-        return fail(format!("`{}` ({}) has no field `{field}`; valid fields: {}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")));
+        return fail(format!("`{}` ({}) has no field `{field}`; valid fields: {}{}", node, info.kind, info.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", "), hint(field, info.params.iter().map(|p| p.name))));
     }
     Ok((idx, info, field))
 }
@@ -99,11 +100,11 @@ pub fn swap_node_kind(text: &str, node: &str, new_kind: &str) -> Result<String, 
     let raw: RawGraph = ron_options().from_str(text).map_err(|e| format!("the graph does not parse: {}", e.code))?;
     let Some(n) = raw.nodes.iter().find(|n| n.name == node) else {
         let known: Vec<&str> = raw.nodes.iter().map(|n| n.name.as_str()).collect();
-        return Err(format!("no node `{node}`; nodes: {}", known.join(", ")));
+        return Err(format!("no node `{node}`; nodes: {}{}", known.join(", "), hint(node, known.iter().copied())));
     };
     if params::lookup(new_kind).is_none() {
         let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
-        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}", known.join(", ")));
+        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}{}", known.join(", "), hint(new_kind, known.iter().copied())));
     }
     let kind = n.kind.get_ron();
     let base = text.as_ptr() as usize;

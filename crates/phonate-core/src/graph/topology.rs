@@ -11,6 +11,7 @@ use ron::value::RawValue;
 
 use super::diagnostics::{ron_options, Src};
 use super::parse::{sorted_names, RawNode};
+use super::suggest::hint;
 use super::PortRef;
 use crate::error::Diagnostic;
 use crate::params::NodeInfo;
@@ -67,7 +68,7 @@ fn parse_port_ref(s: &str, names: &HashMap<String, usize>, infos: &[Option<NodeI
         return Err(format!("`{s}` is not a port reference: write `node.port` or `ground`"));
     };
     let Some(&idx) = names.get(node) else {
-        return Err(format!("unknown node `{node}` in `{s}`; nodes: {}", sorted_names(names)));
+        return Err(format!("unknown node `{node}` in `{s}`; nodes: {}{}", sorted_names(names), hint(node, names.keys().map(String::as_str))));
     };
     let Some(info) = &infos[idx] else {
         // The node's own problem is already reported; its ports are not checked.
@@ -76,9 +77,10 @@ fn parse_port_ref(s: &str, names: &HashMap<String, usize>, infos: &[Option<NodeI
     match info.ports.iter().position(|p| p.name == port) {
         Some(p) => Ok(PortRef::Port { node: idx, port: p }),
         None => Err(format!(
-            "node `{node}` ({}) has no port `{port}`; ports: {}",
+            "node `{node}` ({}) has no port `{port}`; ports: {}{}",
             info.kind,
-            info.ports.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+            info.ports.iter().map(|p| p.name).collect::<Vec<_>>().join(", "),
+            hint(port, info.ports.iter().map(|p| p.name))
         )),
     }
 }

@@ -101,7 +101,7 @@ fn spec(src: &Src, n: &RawNode, text: &str, sets: &[(String, String)], diags: &m
     };
     let Some(info) = params::lookup(&tag) else {
         let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
-        diags.push(src.diag(off, Some(&n.name), None, format!("unknown node kind `{tag}`; known kinds: {}", known.join(", "))));
+        diags.push(src.diag(off, Some(&n.name), None, format!("unknown node kind `{tag}`; known kinds: {}{}", known.join(", "), super::suggest::hint(&tag, known.iter().copied()))));
         return None;
     };
     match ron_options().from_str::<Box<dyn NodeSpec>>(text) {
@@ -112,6 +112,7 @@ fn spec(src: &Src, n: &RawNode, text: &str, sets: &[(String, String)], diags: &m
             let msg = e.code.to_string();
             let at = offset_in(text, e.span.start.line, e.span.start.col);
             let field = field_of_ron_error(&msg).or_else(|| field_at(text, at));
+            let msg = msg + &super::suggest::ron_hint(&e.code.to_string());
             let mine: Vec<String> = sets.iter().filter(|(p, _)| p.split('.').next() == Some(n.name.as_str())).map(|(p, v)| format!("{p}={v}")).collect();
             diags.push(src.diag(off, Some(&n.name), field.as_deref(), format!("{msg} (after --set {})", mine.join(" --set "))));
             None
