@@ -97,13 +97,22 @@ pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[No
     // consequence, and the tube's own are the ones to fix. (Only a graph
     // that fails builds a node twice.)
     let failed: Vec<bool> = problems.iter().map(|p| !p.is_empty()).collect();
+    // The junctions each node is in, so a failed node looks at its own, not all.
+    let mut node_junctions: Vec<Vec<usize>> = vec![Vec::new(); specs.len()];
+    for (k, junction) in junctions.iter().enumerate() {
+        for p in junction {
+            if let PortRef::Port { node, .. } = p {
+                node_junctions[*node].push(k);
+            }
+        }
+    }
     for i in 0..specs.len() {
         let Some((spec, _)) = &specs[i] else { continue };
         if !failed[i] {
             continue;
         }
         let mut stand_in = adjacent[i].clone();
-        for junction in junctions {
+        for junction in node_junctions[i].iter().map(|&k| &junctions[k]) {
             let next_to_failed = junction.iter().any(|q| matches!(q, PortRef::Port { node, .. } if *node != i && failed[*node]));
             for p in junction {
                 if let PortRef::Port { node, port } = p {

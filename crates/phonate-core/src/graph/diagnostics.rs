@@ -7,9 +7,16 @@ use crate::error::Diagnostic;
 pub(crate) struct Src<'a> {
     pub file: &'a str,
     pub text: &'a str,
+    /// Byte offset of each line's start, found once: locating a diagnostic
+    /// is then a binary search, not a scan of the text before it (100 000
+    /// diagnostics in a large graph made validation quadratic).
+    line_starts: std::cell::OnceCell<Vec<usize>>,
 }
 
-impl Src<'_> {
+impl<'a> Src<'a> {
+    pub fn new(file: &'a str, text: &'a str) -> Self {
+        Src { file, text, line_starts: std::cell::OnceCell::new() }
+    }
     /// Offset of `s` in the graph text; `s` borrows from it (a `RawValue`),
     /// so its pointer says where it is. 0 for text from elsewhere.
     pub fn offset_of(&self, s: &str) -> usize {
@@ -22,9 +29,12 @@ impl Src<'_> {
         }
     }
     fn line_col(&self, offset: usize) -> (usize, usize) {
-        let before = &self.text[..offset.min(self.text.len())];
-        let line = before.matches('\n').count() + 1;
-        let col = before.rfind('\n').map_or(before.chars().count(), |i| before[i + 1..].chars().count()) + 1;
+        let offset = offset.min(self.text.len());
+        let starts = self.line_starts.get_or_init(|| std::iter::once(0).chain(self.text.match_indices('\n').map(|(i, _)| i + 1)).collect());
+        // The last line start at or before `offset`.
+        let line = starts.partition_point(|&s| s <= offset);
+        let start = starts[line - 1];
+        let col = self.text.get(start..offset).map_or(offset - start, |t| t.chars().count()) + 1;
         (line, col)
     }
     pub fn diag(&self, offset: usize, node: Option<&str>, field: Option<&str>, message: impl Into<String>) -> Diagnostic {

@@ -190,7 +190,7 @@ impl Graph {
     pub fn from_str(file: &str, text: &str, base_dir: &Path, opts: &LoadOptions) -> Result<Graph, LoadError> {
         // A UTF-8 byte-order mark (some editors write one) is not part of the graph.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let src = Src { file, text };
+        let src = Src::new(file, text);
         let raw = parse::parse(&src)?;
         if raw.nodes.is_empty() {
             // Nothing to simulate: a run would write a CSV of time alone.
