@@ -21,6 +21,7 @@ pub(crate) mod paths;
 mod probes;
 mod ron_text;
 mod set;
+mod suggest;
 mod topology;
 mod validate;
 
@@ -189,8 +190,13 @@ impl Graph {
     pub fn from_str(file: &str, text: &str, base_dir: &Path, opts: &LoadOptions) -> Result<Graph, LoadError> {
         // A UTF-8 byte-order mark (some editors write one) is not part of the graph.
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let src = Src { file, text };
+        let src = Src::new(file, text);
         let raw = parse::parse(&src)?;
+        if raw.nodes.is_empty() {
+            // Nothing to simulate: a run would write a CSV of time alone.
+            let off = text.find("nodes").unwrap_or(0);
+            return Err(LoadError { diagnostics: vec![src.diag(off, None, Some("nodes"), "the graph has no nodes; a graph needs at least one node, connected, with a probe")] });
+        }
         let mut diags: Vec<Diagnostic> = Vec::new();
         let solver = validate::solver(&src, raw.solver, opts, &mut diags);
         let constants = validate::constants(&src, raw.constants, &mut diags);
