@@ -381,8 +381,8 @@ impl CompiledLu {
         self.a_row.clear();
         self.a_row.resize(row_idx.len(), (0, 0));
         for (j, &c) in cols_fwd.iter().enumerate() {
-            for k in col_ptr[c]..col_ptr[c + 1] {
-                let i = self.row_inv[row_idx[k]];
+            for (k, &r) in row_idx.iter().enumerate().take(col_ptr[c + 1]).skip(col_ptr[c]) {
+                let i = self.row_inv[r];
                 self.a_row[count[i] as usize] = (k as u32, j as u32);
                 count[i] += 1;
             }
