@@ -152,3 +152,18 @@ fn when_ac_at_is_not_a_time_expect_exit_2() {
         assert!(err.contains("--at must be a time >= 0 s"), "{err}");
     }
 }
+
+#[test]
+fn when_a_control_file_is_not_a_regular_file_expect_exit_2_before_any_read() {
+    // --control reads through the same bounded, regular-file reader as every
+    // file a graph names: a device would otherwise be read without end.
+    let out = scratch("controls-special").join("out");
+    let g = graph_path("onset_offset.ron");
+    for file in ["/dev/zero", "/tmp"] {
+        let arg = format!("lungs.pressure_cmh2o={file}");
+        let (code, _, err) = cli(&["run", g.to_str().unwrap(), "--control", &arg, "--duration-s", "0.01", "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{file}: {err}");
+        assert!(err.contains("phonate reads only regular files"), "{file}: {err}");
+        assert!(!out.exists(), "nothing is written for bad input");
+    }
+}

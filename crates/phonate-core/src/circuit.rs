@@ -145,9 +145,7 @@ impl Circuit {
         for c in &self.controls {
             let mut v = vec![0.0; c.contour.width()];
             c.contour.eval_into(t_s, &mut v);
-            self.elements[c.node]
-                .set_param(&crate::element::ParamUpdate::new(&c.field, &v))
-                .map_err(|m| crate::error::SimError::Unsupported(format!("node `{}`: control `{}`: {m}", self.element_names[c.node], c.path)))?;
+            apply_control(c, &v, self.elements[c.node].as_mut(), &self.element_names[c.node])?;
         }
         Ok(())
     }
@@ -295,4 +293,12 @@ impl Pattern {
             .collect();
         Pattern { value_rc: rc, col_ptr, row_idx, pos }
     }
+}
+
+/// Hands one contour's value to its element; a refusal names the node and the control.
+pub(crate) fn apply_control(c: &crate::controls::Control, value: &[f64], element: &mut dyn Element, node: &str) -> Result<(), crate::error::SimError> {
+    element
+        .set_param(&crate::element::ParamUpdate::new(&c.field, value))
+        .map(|_| ())
+        .map_err(|m| crate::error::SimError::Unsupported(format!("node `{node}`: control `{}`: {m}", c.path)))
 }

@@ -117,7 +117,8 @@ pub fn parse_controls(controls: &[String]) -> Result<Vec<phonate_core::graph::Co
             let (path, file) = s.split_once('=').ok_or_else(|| CliError::BadInput(format!("--control `{s}`: expected NODE.FIELD=FILE.csv")))?;
             let (path, file) = (path.trim(), file.trim());
             let label = format!("--control {path}={file}");
-            let text = std::fs::read_to_string(file).map_err(|e| CliError::BadInput(format!("{label}: cannot read {}: {e}", std::path::Path::new(file).display())))?;
+            // The same bounded, regular-file read as every file a graph names.
+            let text = phonate_core::graph::read_input_text(std::path::Path::new(file)).map_err(|m| CliError::BadInput(format!("{label}: {m}")))?;
             let (times_s, values) = phonate_core::controls::parse_contour_csv(&text).map_err(|m| CliError::BadInput(format!("{label}: {file}: {m}")))?;
             Ok(phonate_core::graph::ControlInput { path: path.to_string(), times_s, values, interpolation: phonate_core::controls::Interpolation::Linear, label })
         })

@@ -110,10 +110,10 @@ impl Transient {
         let m = n - 1;
         let solver = LinearSolver::new(&circuit)?;
         // Every element must take its contours' values: a field it cannot
-        // vary is bad input, found here rather than at the first step.
-        let mut params = ParamPhase::new(circuit.controls.clone(), circuit.settings.sample_rate_hz, circuit.settings.control_rate_hz);
-        params.apply(0, 0.0, &mut circuit.elements, &circuit.element_names)?;
-        params.reset();
+        // vary is bad input, found here rather than at the first step (which
+        // applies the t = 0 values again).
+        circuit.freeze_controls_at(0.0)?;
+        let params = ParamPhase::new(circuit.controls.clone(), circuit.settings.sample_rate_hz, circuit.settings.control_rate_hz);
         let dt = 1.0 / circuit.settings.sample_rate_hz;
         let n_probes = circuit.probes.len();
         // The CSC pattern (unknowns 1..n, stored 0-based) transposed to rows.

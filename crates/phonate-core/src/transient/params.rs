@@ -5,8 +5,9 @@
 //! those of a build without it. `solver.control_rate_hz` evaluates the
 //! contours every k-th step instead (k = round(sample rate / control rate)).
 
+use crate::circuit::apply_control;
 use crate::controls::Control;
-use crate::element::{Element, ParamUpdate};
+use crate::element::Element;
 use crate::error::SimError;
 
 pub(crate) struct ParamPhase {
@@ -56,9 +57,7 @@ impl ParamPhase {
             if self.now[a..b].iter().zip(&self.last[a..b]).all(|(x, y)| x.to_bits() == y.to_bits()) {
                 continue;
             }
-            elements[c.node]
-                .set_param(&ParamUpdate::new(&c.field, &self.now[a..b]))
-                .map_err(|m| SimError::Unsupported(format!("node `{}`: control `{}`: {m}", names[c.node], c.path)))?;
+            apply_control(c, &self.now[a..b], elements[c.node].as_mut(), &names[c.node])?;
             self.last[a..b].copy_from_slice(&self.now[a..b]);
         }
         Ok(())
