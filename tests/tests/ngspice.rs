@@ -141,3 +141,105 @@ fn when_vowel_a_fixed_step_transient_in_ngspice_expect_same_samples() {
     // see an input below 1e-30 of its amplitude). Bound from the issue.
     assert!(nrms < 1e-4, "{nrms}");
 }
+
+/// phonate's lip flow (`lips.flow`) sample by sample, t = k·dt from k = 0.
+fn phonate_lip_flow(graph: &str) -> Vec<f64> {
+    let g = load_graph(graph, &[]);
+    let c = phonate_core::circuit::Circuit::build(&g).unwrap();
+    let lips = c.element_index("lips").unwrap();
+    let flow = c.element(lips).outputs().iter().position(|o| o.name == "flow").unwrap();
+    let probe = c.probes.iter().position(|p| p.element == lips && p.output == flow).unwrap_or_else(|| panic!("{graph} has no probe on lips.flow"));
+    run_probes(&g).swap_remove(probe)
+}
+
+/// ngspice's value at time `t`, linear between its (denser) time points.
+fn at(rows: &[Vec<f64>], col: usize, t: f64) -> Option<f64> {
+    let j = rows.partition_point(|r| r[0] < t);
+    if j == 0 || j >= rows.len() {
+        return None;
+    }
+    let (a, b) = (&rows[j - 1], &rows[j]);
+    Some(a[col] + (t - a[0]) / (b[0] - a[0]) * (b[col] - a[col]))
+}
+
+/// Runs the netlist `phonate netlist GRAPH` prints, unchanged, and compares
+/// its whole `.tran` lip flow with phonate's run of the graph: the RMS of
+/// every 10 ms window, and (for a band-limited source) sample by sample.
+fn check_whole_run(graph: &str, text: &str) {
+    let measures: Vec<&str> = text.lines().find(|l| l.starts_with("* measures:")).unwrap().trim_start_matches("* measures:").split_whitespace().collect();
+    // `wrdata tran.txt` writes one time column, then the measures in this order.
+    let col = 1 + measures.iter().position(|m| m.starts_with("lips.flow=")).unwrap();
+    let dir = scratch(&format!("ngspice_whole_{graph}"));
+    ngspice(&dir, text, "tran.txt");
+    let rows = read_rows(&dir.join("tran.txt"));
+    let ours = phonate_lip_flow(graph);
+    let g = load_graph(graph, &[]);
+    let dt = 1.0 / g.solver.sample_rate_hz;
+    let impulse = std::fs::read_to_string(graph_path(graph)).unwrap().contains("Impulse(");
+    // An impulse reaches ngspice half a step later than phonate (sources.rs,
+    // FlowSource::netlist: the same volume as a triangle on [0, dt]).
+    let shift = if impulse { 0.5 * dt } else { 0.0 };
+    let theirs: Vec<Option<f64>> = (0..ours.len()).map(|k| at(&rows, col, k as f64 * dt + shift)).collect();
+    let last_t = rows.last().unwrap()[0];
+    assert!(last_t >= g.solver.duration_s * (1.0 - 1e-9), "{graph}: ngspice stopped at {last_t} s");
+    let window = (0.01 / dt).round() as usize;
+    let (mut num, mut den) = (0.0, 0.0);
+    for (w, chunk) in ours.chunks(window).enumerate().filter(|(_, c)| c.len() == window) {
+        let pairs: Vec<(f64, f64)> = chunk.iter().enumerate().filter_map(|(i, &a)| theirs[w * window + i].map(|b| (a, b))).collect();
+        let rms = |f: &dyn Fn(&(f64, f64)) -> f64| (pairs.iter().map(|p| f(p).powi(2)).sum::<f64>() / pairs.len() as f64).sqrt();
+        let (ra, rb) = (rms(&|p| p.0), rms(&|p| p.1));
+        num += pairs.iter().map(|p| (p.0 - p.1).powi(2)).sum::<f64>();
+        den += pairs.iter().map(|p| p.1 * p.1).sum::<f64>();
+        // ngspice steps the same circuit at ≤ dt (a few trapezoid sub-steps
+        // and a backward-Euler step after each breakpoint of the PWL), phonate
+        // at dt: their difference is phonate's step error, measured at 3.1%
+        // sample by sample for vowel_a_tract against phonate at 4× the rate,
+        // 1.2% here, and below 0.5% in each window's RMS (3.6% in the first
+        // window of the impulse, the half-step start). 5% bounds that and
+        // catches a source that stops early (the window's RMS drops to ~0).
+        assert!(rel(ra, rb) < 0.05, "{graph}: window {w} ({:.2} s): lip-flow RMS phonate {ra:.4}, ngspice {rb:.4}", w as f64 * 0.01);
+    }
+    let nrms = (num / den).sqrt();
+    println!("{graph}: {} ngspice points over {last_t:.3} s, normalized RMS difference of the lip flow {nrms:.3e}", rows.len());
+    if !impulse {
+        // Sample by sample (band-limited pulses): the 1.2% step error above, 3% bound.
+        assert!(nrms < 0.03, "{graph}: {nrms}");
+    }
+}
+
+#[test]
+fn when_every_linear_graph_netlist_in_ngspice_expect_phonate_lip_flow_over_the_whole_run() {
+    let mut dir: Vec<_> = std::fs::read_dir(repo_root().join("graphs")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "ron")).collect();
+    dir.sort();
+    let mut linear = Vec::new();
+    for path in &dir {
+        let name = path.file_name().unwrap().to_str().unwrap().to_string();
+        let (code, out, err) = cli(&["netlist", path.to_str().unwrap()]);
+        match code {
+            0 => linear.push((name, out)),
+            // Refused: only because a node has no SPICE form (the glottis).
+            _ => assert!(code == 2 && err.contains("has no linear SPICE form"), "{name}: exit {code}: {err}"),
+        }
+    }
+    let names: Vec<&str> = linear.iter().map(|l| l.0.as_str()).collect();
+    // The graphs without a glottis; a new one joins this check by itself.
+    assert_eq!(names, ["uniform_tube.ron", "vowel_a_flanagan.ron", "vowel_a_stevens.ron", "vowel_a_tract.ron"]);
+    std::thread::scope(|s| {
+        for (name, text) in &linear {
+            s.spawn(move || check_whole_run(name, text));
+        }
+    });
+}
+
+#[test]
+fn when_two_mass_netlist_without_allow_partial_expect_refused_with_the_glottis_named() {
+    let path = graph_path("two_mass_a.ron");
+    let (code, out, err) = cli(&["netlist", path.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(out.is_empty(), "a refused netlist prints nothing: {out}");
+    assert!(err.contains("two_mass_a.ron") && err.contains("node `glottis` has no linear SPICE form"), "{err}");
+    let (code, out, err) = cli(&["netlist", path.to_str().unwrap(), "--allow-partial"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("warning:") && err.contains("node `glottis`"), "{err}");
+    assert!(out.contains(".tran") || out.contains("tran "), "{out}");
+}

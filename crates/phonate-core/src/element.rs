@@ -323,9 +323,14 @@ pub struct SpiceWriter<'a> {
     pub(crate) lines: &'a mut Vec<String>,
     pub(crate) measures: &'a mut Vec<(String, String)>,
     pub(crate) counter: usize,
+    pub(crate) duration_s: f64,
 }
 
 impl SpiceWriter<'_> {
+    /// The `.tran` stop time: a sampled source must cover it.
+    pub fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
     /// The SPICE node name of a pressure unknown (`0` for ground).
     pub fn node(&self, u: Unknown) -> String {
         if u.is_ground() {

@@ -12,6 +12,19 @@ pub struct Netlist {
     pub measures: Vec<(String, String)>,
     /// Nodes left out (nonlinear or without a netlist form).
     pub skipped: Vec<String>,
+    /// `NODE.FIELD` paths that follow a contour: the netlist holds the
+    /// built (t = 0) value, so its transient is not the run's.
+    pub frozen_contours: Vec<String>,
+}
+
+impl Netlist {
+    /// One line per way this netlist differs from the circuit phonate runs;
+    /// empty when it is complete.
+    pub fn gaps(&self) -> Vec<String> {
+        let mut gaps: Vec<String> = self.skipped.iter().map(|n| format!("node `{n}` has no linear SPICE form (a nonlinear element) and is left out")).collect();
+        gaps.extend(self.frozen_contours.iter().map(|p| format!("`{p}` follows a contour; the netlist holds its value at t = 0")));
+        gaps
+    }
 }
 
 /// Options of the control blocks.
@@ -40,6 +53,7 @@ pub fn netlist(circuit: &Circuit, opts: &NetlistOptions) -> Netlist {
             lines: &mut lines,
             measures: &mut measures,
             counter: 0,
+            duration_s: circuit.settings.duration_s,
         };
         w.comment(&format!("node {}", circuit.element_names[i]));
         // The writer needs the element's port unknowns; element_ports maps them.
@@ -78,5 +92,6 @@ pub fn netlist(circuit: &Circuit, opts: &NetlistOptions) -> Netlist {
         out_list,
         out_list
     ));
-    Netlist { text, measures, skipped }
+    let frozen_contours = circuit.controls.iter().map(|c| c.path.clone()).collect();
+    Netlist { text, measures, skipped, frozen_contours }
 }

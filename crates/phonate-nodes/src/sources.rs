@@ -305,6 +305,26 @@ impl FlowSource {
     }
 }
 
+impl FlowSource {
+    /// The source sampled at the solver step over the whole `.tran` run (one
+    /// point past its end), the piecewise-linear input the trapezoid sees.
+    /// A point equal to both neighbours is left out (the same function), so
+    /// ngspice's step is not cut at every sample of a closed phase.
+    fn spice_pwl(&self, duration_s: f64) -> String {
+        let dt = self.dt_s;
+        let n = (duration_s / dt).ceil() as usize + 1;
+        let u: Vec<f64> = (0..=n).map(|k| self.value(k as f64 * dt, dt)).collect();
+        let mut s = String::new();
+        for k in 0..=n {
+            if k > 0 && k < n && u[k - 1] == u[k] && u[k] == u[k + 1] {
+                continue;
+            }
+            s.push_str(&format!("{:.17e} {:.17e} ", k as f64 * dt, u[k]));
+        }
+        s.trim_end().to_string()
+    }
+}
+
 impl Element for FlowSource {
     fn setup(&mut self, s: &mut Setup) {
         self.out = s.port(0);
@@ -325,18 +345,13 @@ impl Element for FlowSource {
             Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } if self.onset_s == 0.0 => {
                 format!("SIN(0 {amplitude_cm3_s:.17e} {f_hz:.17e} 0 0 {:.17e}) AC 1", phase_rad.to_degrees())
             }
-            _ => {
-                // Sampled at the solver step: the same piecewise-linear input the trapezoid sees.
-                let dt = self.dt_s;
-                let n = (0.2 / dt) as usize;
-                let mut s = String::from("PWL(");
-                for k in 0..=n {
-                    let t = k as f64 * dt;
-                    s.push_str(&format!("{t:.17e} {:.17e} ", self.value(t, dt)));
-                }
-                s.push_str(") AC 1");
-                s
+            // phonate starts from rest at t = −dt, so the sample V/dt at t = 0
+            // delivers V over [−dt, dt]; ngspice starts at t = 0, so the same
+            // volume V is a triangle on [0, dt] (responses agree up to dt/2).
+            Waveform::Impulse { volume_cm3 } if self.onset_s == 0.0 => {
+                format!("PWL(0 {:.17e} {:.17e} 0) AC 1", 2.0 * volume_cm3 / self.dt_s, self.dt_s)
             }
+            _ => format!("PWL({}) AC 1", self.spice_pwl(w.duration_s())),
         };
         w.current_source("0", &out, &spec);
         true
