@@ -48,36 +48,93 @@ pub fn wav_full_scale(peak_abs: f64) -> f64 {
     }
 }
 
-fn wav_spec(sample_rate_hz: f64) -> hound::WavSpec {
-    hound::WavSpec { channels: 1, sample_rate: sample_rate_hz.round() as u32, bits_per_sample: 16, sample_format: hound::SampleFormat::Int }
+/// How WAVs are written (`--wav`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum WavFormat {
+    /// 16-bit integer, each file normalized to a peak of 0.9 full scale
+    /// (for listening; the full scale's value is in summary.json).
+    #[default]
+    Pcm16,
+    /// 32-bit IEEE float at absolute level: a pressure probe in pascals
+    /// (1 dyn/cm² = 0.1 Pa), any other probe in its own unit; comparable
+    /// across probes and runs.
+    Float,
+}
+
+/// The factor from a probe's unit to a float WAV's samples, and the samples'
+/// unit: CGS pressure dyn/cm² = 0.1 Pa (1 dyn = 1e−5 N, 1 cm² = 1e−4 m²);
+/// other units pass unchanged.
+pub fn float_wav_scale(unit: &str) -> (f64, String) {
+    match unit {
+        "dyn_cm2" => (0.1, "Pa".to_string()),
+        u => (1.0, u.to_string()),
+    }
+}
+
+fn wav_spec(sample_rate_hz: f64, format: WavFormat) -> hound::WavSpec {
+    let (bits_per_sample, sample_format) = match format {
+        WavFormat::Pcm16 => (16, hound::SampleFormat::Int),
+        WavFormat::Float => (32, hound::SampleFormat::Float),
+    };
+    hound::WavSpec { channels: 1, sample_rate: sample_rate_hz.round() as u32, bits_per_sample, sample_format }
 }
 
 fn to_i16(v: f64, full_scale: f64) -> i16 {
     (v / full_scale * 32767.0).round().clamp(-32768.0, 32767.0) as i16
 }
 
-/// Writes a mono 16-bit WAV normalized to a peak of 0.9 full scale; returns the
-/// physical value (signal units) of full scale.
-pub fn write_wav<W: Write + Seek>(w: W, sample_rate_hz: f64, x: &[f64]) -> Result<f64, hound::Error> {
-    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz))?;
-    let full_scale = wav_full_scale(x.iter().fold(0.0f64, |m, v| m.max(v.abs())));
-    for v in x {
-        w.write_sample(to_i16(*v, full_scale))?;
+/// One sample in `format`: `scale` is the full scale (16-bit) or the unit
+/// factor (float).
+fn write_sample<W: Write + Seek>(w: &mut hound::WavWriter<W>, format: WavFormat, v: f64, scale: f64) -> Result<(), hound::Error> {
+    match format {
+        WavFormat::Pcm16 => w.write_sample(to_i16(v, scale)),
+        WavFormat::Float => w.write_sample((v * scale) as f32),
     }
-    w.finalize()?;
-    Ok(full_scale)
 }
 
-/// Writes the 16-bit WAV of samples stored as little-endian f64 in `raw`
-/// (the streamed run's scratch file), reading it in blocks so memory stays
+/// The `wav` entry of summary.json for a probe: the file, its format, and
+/// either the 16-bit full scale in the probe's unit or the float samples' unit.
+pub fn wav_entry(file: &str, format: WavFormat, unit: &str, peak_abs: f64) -> serde_json::Value {
+    match format {
+        WavFormat::Pcm16 => serde_json::json!({"file": file, "format": "pcm16", "full_scale": wav_full_scale(peak_abs), "unit": unit}),
+        WavFormat::Float => {
+            let (factor, sample_unit) = float_wav_scale(unit);
+            serde_json::json!({"file": file, "format": "float32", "unit": unit, "sample_unit": sample_unit, "samples_per_unit": factor})
+        }
+    }
+}
+
+/// The scale [`write_sample`] takes for a probe of `unit` with peak `peak_abs`.
+pub fn sample_scale(format: WavFormat, unit: &str, peak_abs: f64) -> f64 {
+    match format {
+        WavFormat::Pcm16 => wav_full_scale(peak_abs),
+        WavFormat::Float => float_wav_scale(unit).0,
+    }
+}
+
+/// Writes a mono WAV of `x` (a probe of `unit`) in `format`; returns its
+/// summary.json entry ([`wav_entry`]).
+pub fn write_wav<W: Write + Seek>(w: W, sample_rate_hz: f64, x: &[f64], format: WavFormat, file: &str, unit: &str) -> Result<serde_json::Value, hound::Error> {
+    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz, format))?;
+    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = sample_scale(format, unit, peak);
+    for v in x {
+        write_sample(&mut w, format, *v, scale)?;
+    }
+    w.finalize()?;
+    Ok(wav_entry(file, format, unit, peak))
+}
+
+/// Writes the WAV of samples stored as little-endian f64 in `raw` (the
+/// streamed run's scratch file), reading it in blocks so memory stays
 /// bounded; hound patches the header's lengths when it finalizes.
-pub fn write_wav_from_raw<W: Write + Seek>(w: W, sample_rate_hz: f64, raw: &mut dyn Read, full_scale: f64) -> Result<(), hound::Error> {
-    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz))?;
+pub fn write_wav_from_raw<W: Write + Seek>(w: W, sample_rate_hz: f64, raw: &mut dyn Read, format: WavFormat, scale: f64) -> Result<(), hound::Error> {
+    let mut w = hound::WavWriter::new(w, wav_spec(sample_rate_hz, format))?;
     let mut block = vec![0u8; 8 << 13];
     loop {
         let n = read_full(raw, &mut block)?;
         for s in block[..n - n % 8].chunks_exact(8) {
-            w.write_sample(to_i16(f64::from_le_bytes(s.try_into().expect("8 bytes")), full_scale))?;
+            write_sample(&mut w, format, f64::from_le_bytes(s.try_into().expect("8 bytes")), scale)?;
         }
         if n < block.len() {
             break;

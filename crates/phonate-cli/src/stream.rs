@@ -1,7 +1,8 @@
 //! Streamed run outputs: each step's probe values go to signals.csv as the run
 //! goes, and each audio probe's samples to a scratch file that becomes its
-//! 16-bit WAV at the end (the normalization needs the peak, known only then),
-//! so memory does not grow with the duration.
+//! WAV at the end (a 16-bit WAV's normalization needs the peak, known only
+//! then; a float WAV is converted the same way), so memory does not grow with
+//! the duration.
 
 use std::io::{BufWriter, Write};
 
@@ -24,6 +25,7 @@ pub struct Streams {
     audio: Vec<Audio>,
     dt_s: f64,
     sample_rate_hz: f64,
+    wav_format: output::WavFormat,
     ryu: ryu::Buffer,
     line: Vec<u8>,
 }
@@ -33,7 +35,7 @@ pub type ProbeColumns<'a> = &'a [(String, String, bool)];
 
 impl Streams {
     /// Opens signals.csv (header written) and one scratch file per audio probe.
-    pub fn open(od: &OutDir, probes: ProbeColumns, sample_rate_hz: f64) -> Result<Streams, CliError> {
+    pub fn open(od: &OutDir, probes: ProbeColumns, sample_rate_hz: f64, wav_format: output::WavFormat) -> Result<Streams, CliError> {
         let mut csv = od.create("signals.csv")?;
         let names: Vec<String> = probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
         csv.write_all(output::csv_header(&names).as_bytes()).map_err(|e| od.failed(&format!("cannot write signals.csv: {e}")))?;
@@ -44,7 +46,7 @@ impl Streams {
                 audio.push(Audio { probe_idx: i, name: name.clone(), unit: unit.clone(), raw, peak_abs: 0.0 });
             }
         }
-        Ok(Streams { csv, audio, dt_s: 1.0 / sample_rate_hz, sample_rate_hz, ryu: ryu::Buffer::new(), line: Vec::with_capacity(32 * (probes.len() + 1)) })
+        Ok(Streams { csv, audio, dt_s: 1.0 / sample_rate_hz, sample_rate_hz, wav_format, ryu: ryu::Buffer::new(), line: Vec::with_capacity(32 * (probes.len() + 1)) })
     }
 
     /// Writes step `k`'s row (t = k·dt) and audio samples.
@@ -79,10 +81,10 @@ impl Streams {
             drop(raw);
             let raw_path = od.path().join(&raw_file);
             let mut reader = std::io::BufReader::new(std::fs::File::open(&raw_path).map_err(|e| fail(&e))?);
-            let full_scale = output::wav_full_scale(a.peak_abs);
-            output::write_wav_from_raw(od.create(&file)?, self.sample_rate_hz, &mut reader, full_scale).map_err(|e| fail(&e))?;
+            let scale = output::sample_scale(self.wav_format, &a.unit, a.peak_abs);
+            output::write_wav_from_raw(od.create(&file)?, self.sample_rate_hz, &mut reader, self.wav_format, scale).map_err(|e| fail(&e))?;
             std::fs::remove_file(&raw_path).map_err(|e| fail(&e))?;
-            wavs.insert(a.name.clone(), serde_json::json!({"file": file, "full_scale": full_scale, "unit": a.unit}));
+            wavs.insert(a.name.clone(), output::wav_entry(&file, self.wav_format, &a.unit, a.peak_abs));
         }
         Ok(wavs)
     }

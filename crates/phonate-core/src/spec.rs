@@ -57,6 +57,13 @@ impl<'a> BuildCtx<'a> {
             None => crate::graph::paths::read_file(path),
         }
     }
+    /// The bytes of a file (a WAV), read once per load like [`Self::read_text`].
+    pub fn read_bytes(&self, path: &Path) -> Result<Arc<[u8]>, String> {
+        match self.files {
+            Some(files) => files.read_bytes(path),
+            None => crate::graph::read_input_bytes(path).map(Arc::from),
+        }
+    }
 }
 
 /// A problem with one field (or the node as a whole when `field` is None).

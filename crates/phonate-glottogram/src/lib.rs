@@ -10,6 +10,7 @@
 //! - [`fit`]: fitting the ribbon model to measured area and EGG waveforms by
 //!   simulated annealing (A10.8, Fig. A10.31; Wu 1996).
 //! - [`f0`]: a robust autocorrelation F0 estimate, for checking synthesized flows.
+//! - [`wav`]: WAV input (16/24/32-bit PCM, 32-bit float, one chosen channel) for measured waveforms.
 //!
 //! **Architecture Invariant:** this crate knows nothing of the solver (no
 //! phonate-core, no faer); nodes and commands call it, and so can parameter
@@ -21,6 +22,7 @@ pub mod fit;
 pub mod glottogram;
 pub mod kinematics;
 pub mod mass_panels;
+pub mod wav;
 
 pub use glottogram::{areas_at, glottograms, minimum_area_cm2, projected_and_contact_cm2, AreasAt, ContactCorrection, EggParams, Glottograms, Sampling};
 pub use kinematics::{displacement_grid_cm, FoldDisplacement, FoldKinematics, Grid, ParamProblem, RibbonParams, TitzeParams, DEFAULT_PHI_M_RAD};

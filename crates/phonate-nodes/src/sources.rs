@@ -142,8 +142,10 @@ pub enum Waveform {
     PulseTrain { f0_hz: f64, amplitude_cm3_s: f64, open_quotient: f64, speed_quotient: f64 },
     /// U = amplitude·sin(2πft + phase).
     Sinusoid { f_hz: f64, amplitude_cm3_s: f64, phase_rad: f64 },
-    /// Samples from a CSV `t_s,flow_cm3_s` (header line, `#` comments), linearly
-    /// interpolated, zero outside the samples.
+    /// Samples from a CSV `t_s,flow_cm3_s` (header line, `#` comments) or a
+    /// WAV file (`FILE.wav#N` picks channel N from 1; a mono WAV needs no `#N`;
+    /// sample i at t = i / rate, float samples as written, integer PCM as a
+    /// fraction of full scale), in cm³/s, linearly interpolated, zero outside.
     Samples { file: String },
 }
 
@@ -164,6 +166,23 @@ pub struct FlowSourceSpec {
     /// raised-cosine fade-in
     #[param(unit = "s", range = non_negative, default = 0.0)]
     pub onset_s: f64,
+}
+
+/// The samples of a `Samples` file: a WAV (told by its RIFF header) or a CSV.
+fn read_samples(path: &std::path::Path, bytes: &[u8], channel: Option<usize>) -> Result<(Vec<f64>, Vec<f64>), String> {
+    use phonate_glottogram::wav;
+    if wav::is_wav(bytes) {
+        let w = wav::read_wav_channel(bytes, channel).map_err(|m| format!("{}: {m}", path.display()))?;
+        if w.samples.len() < 2 {
+            return Err(format!("{}: fewer than two samples", path.display()));
+        }
+        let t = (0..w.samples.len()).map(|i| i as f64 / w.sample_rate_hz).collect();
+        return Ok((t, w.samples));
+    }
+    if let Some(n) = channel {
+        return Err(format!("{}: `#{n}` picks a WAV channel, but this file is not a WAV (no RIFF/WAVE header)", path.display()));
+    }
+    parse_samples(path, &phonate_core::graph::input_text(path, bytes.to_vec())?)
 }
 
 fn parse_samples(path: &std::path::Path, text: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
@@ -225,8 +244,9 @@ impl BuildElement for FlowSourceSpec {
                 }
             }
             Waveform::Samples { file } => {
-                let path = ctx.resolve("waveform", file);
-                match ctx.read_text(&path).and_then(|text| parse_samples(&path, &text)) {
+                let (name, channel) = phonate_glottogram::wav::split_channel(file);
+                let path = ctx.resolve("waveform", name);
+                match ctx.read_bytes(&path).and_then(|bytes| read_samples(&path, &bytes, channel)) {
                     Ok(s) => samples = Some(s),
                     Err(m) => c.push("waveform", m),
                 }

@@ -5,8 +5,11 @@
 //!
 //! Inputs: CSV files with a time column (s) and a value column (area in cm²;
 //! EGG in arbitrary units proportional to the tissue impedance, i.e. higher
-//! with less contact); further columns are ignored; a first line that does not
-//! start with a number is a header; `#` lines are comments. The two files may
+//! with less contact); a first line that does not start with a number is a
+//! header; `#` lines are comments. Or WAV files (16/24/32-bit PCM or 32-bit
+//! float; `FILE.wav#N` picks channel N, from 1): float samples as written,
+//! integer PCM as a fraction of full scale, so an area WAV in PCM is read in
+//! cm² of its full scale. The two files may
 //! have different sample rates: both are resampled to 128 samples per cycle of
 //! the area's F0 over their common whole cycles.
 //!
@@ -45,10 +48,12 @@ pub enum AreaKind {
 
 #[derive(Args, Debug)]
 pub struct FitArgs {
-    /// Measured glottal area: CSV of time (s) and area (cm²).
+    /// Measured glottal area: CSV of time (s) and area (cm²), or a WAV of
+    /// area in cm² (`FILE.wav#N` picks channel N, from 1).
     #[arg(long)]
     pub area: PathBuf,
-    /// Measured EGG: CSV of time (s) and EGG (arbitrary units, higher = less contact).
+    /// Measured EGG: CSV of time (s) and EGG (arbitrary units, higher = less
+    /// contact), or a WAV (`FILE.wav#N` picks channel N, from 1).
     #[arg(long)]
     pub egg: Option<PathBuf>,
     /// Output directory.
@@ -80,10 +85,31 @@ pub struct FitArgs {
     pub thickness_cm: f64,
 }
 
-/// Reads a two-column CSV; errors name the file and the line.
-pub fn read_waveform_csv(path: &Path) -> Result<Waveform, CliError> {
+/// Reads a measured waveform: a WAV (told by its RIFF header; `FILE.wav#N`
+/// picks channel N from 1, a mono file needs no `#N`; sample i at t = i / rate;
+/// float samples as written, integer PCM as a fraction of full scale) or a
+/// two-column CSV. Errors name the file and the line, or what is wrong with the WAV.
+pub fn read_waveform(arg: &Path) -> Result<Waveform, CliError> {
+    let given = arg.to_string_lossy();
+    let (name, channel) = phonate_glottogram::wav::split_channel(&given);
+    let path = Path::new(name);
     let f = path.display();
-    let text = phonate_core::graph::read_input_text(path).map_err(|e| CliError::BadInput(format!("{f}: {e}")))?;
+    let bytes = phonate_core::graph::read_input_bytes(path).map_err(|e| CliError::BadInput(format!("{f}: {e}")))?;
+    if phonate_glottogram::wav::is_wav(&bytes) {
+        let w = phonate_glottogram::wav::read_wav_channel(&bytes, channel).map_err(|m| CliError::BadInput(format!("{f}: {m}")))?;
+        let t_s = (0..w.samples.len()).map(|i| i as f64 / w.sample_rate_hz).collect();
+        return Ok(Waveform { t_s, values: w.samples });
+    }
+    if let Some(n) = channel {
+        return Err(CliError::BadInput(format!("{f}: `#{n}` picks a WAV channel, but this file is not a WAV (no RIFF/WAVE header)")));
+    }
+    read_waveform_csv(path, bytes)
+}
+
+/// Reads a two-column CSV; errors name the file and the line.
+fn read_waveform_csv(path: &Path, bytes: Vec<u8>) -> Result<Waveform, CliError> {
+    let f = path.display();
+    let text = phonate_core::graph::input_text(path, bytes).map_err(|e| CliError::BadInput(format!("{f}: {e}")))?;
     let mut w = Waveform::default();
     let mut first_data = true;
     for (idx, line) in text.lines().enumerate() {
@@ -219,8 +245,8 @@ fn plot(path: &Path, r: &FitResult) -> Result<(), CliError> {
 }
 
 pub fn run(a: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let area = read_waveform_csv(&a.area)?;
-    let egg = a.egg.as_deref().map(read_waveform_csv).transpose()?;
+    let area = read_waveform(&a.area)?;
+    let egg = a.egg.as_deref().map(read_waveform).transpose()?;
     let cfg = FitConfig {
         length_cm: a.length_cm,
         thickness_cm: a.thickness_cm,

@@ -21,6 +21,9 @@ pub struct PlotArgs {
     /// Length of the waveform panels, ms, ending at the end of the run.
     #[arg(long, default_value_t = 50.0)]
     pub window_ms: f64,
+    /// WAV format, as for `run`: pcm16 (normalized) or float (32-bit, pressure in Pa).
+    #[arg(long, value_enum, default_value_t = crate::output::WavFormat::Pcm16)]
+    pub wav: crate::output::WavFormat,
 }
 
 /// The probe of `output` on the glottis node, or on any node for `speech`.
@@ -57,7 +60,7 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     }
     let od = OutDir::begin(&a.out)?;
     let r = run::simulate(&g, true)?;
-    run::write_outputs(&r, &od, run::summary_extra(&g, &r))?;
+    run::write_outputs(&r, &od, run::summary_extra(&g, &r), a.wav)?;
     let fs = r.sample_rate_hz;
     let flow = probe(&g, &r, glottis, "flow").ok_or_else(|| missing("`glottis.flow`"))?;
     let speech = probe(&g, &r, None, "radiated_pressure").ok_or_else(|| missing("`radiated_pressure`"))?;

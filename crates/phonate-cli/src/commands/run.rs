@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// WAV format: pcm16 (normalized, for listening) or float (32-bit, pressure in Pa).
+    #[arg(long, value_enum, default_value_t = output::WavFormat::Pcm16)]
+    pub wav: output::WavFormat,
 }
 
 /// The sampled probes of one run.
@@ -94,7 +97,7 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
 
 /// Builds and runs a loaded graph, writing signals.csv and the WAVs into `od`
 /// as it goes; memory is bounded by [`VOICE_WINDOW_STEPS`] whatever the duration.
-pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -> Result<(RunOutput, Map<String, Value>), CliError> {
+pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir, wav: output::WavFormat) -> Result<(RunOutput, Map<String, Value>), CliError> {
     let steps = (g.solver.duration_s * g.solver.sample_rate_hz).round() as u64;
     let first_kept = steps.saturating_sub(VOICE_WINDOW_STEPS);
     let keep: Vec<bool> = g.probes.iter().map(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).collect();
@@ -103,7 +106,7 @@ pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -
     let mut r = step_all(g, progress, |k, values, probes| {
         let streams = match &mut streams {
             Some(s) => s,
-            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz)?),
+            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz, wav)?),
         };
         streams.push(k, values).map_err(|e| od.failed(&format!("cannot write signals.csv or a WAV: {e}")))?;
         if k >= first_kept {
@@ -248,7 +251,7 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
 
 /// Writes signals.csv, one WAV per audio probe and summary.json of an
 /// in-memory run into `od`.
-pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> Result<Value, CliError> {
+pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>, wav: output::WavFormat) -> Result<Value, CliError> {
     let names: Vec<String> = r.probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
     let cols: Vec<Vec<f64>> = r.probes.iter().map(|p| p.3.clone()).collect();
     let mut csv = od.create("signals.csv")?;
@@ -257,8 +260,8 @@ pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> R
     for (name, unit, audio, x) in &r.probes {
         if *audio {
             let file = format!("{name}.wav");
-            let fs = output::write_wav(od.create(&file)?, r.sample_rate_hz, x).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
-            wavs.insert(name.clone(), json!({"file": file, "full_scale": fs, "unit": unit}));
+            let entry = output::write_wav(od.create(&file)?, r.sample_rate_hz, x, wav, &file, unit).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
+            wavs.insert(name.clone(), entry);
         }
     }
     write_summary(r, od, extra, wavs)
@@ -341,7 +344,7 @@ pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(),
     // Before the run, so a bad --out does not cost a long simulation.
     let od = OutDir::begin(&a.out)?;
     let (r, s) = od.finish(|od| {
-        let (r, wavs) = simulate_streamed(&g, true, od)?;
+        let (r, wavs) = simulate_streamed(&g, true, od, a.wav)?;
         let s = write_summary(&r, od, summary_extra(&g, &r), wavs)?;
         Ok((r, s))
     })?;

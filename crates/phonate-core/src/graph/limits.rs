@@ -10,9 +10,9 @@ use std::path::Path;
 /// million rows is a few tens of MB, so anything larger is a mistake.
 pub const MAX_INPUT_BYTES: u64 = 64 << 20;
 
-/// The text of `path`, refused unless it is a regular file of at most
+/// The bytes of `path`, refused unless it is a regular file of at most
 /// [`MAX_INPUT_BYTES`]; the message names the path as given.
-pub fn read_input_text(path: &Path) -> Result<String, String> {
+pub fn read_input_bytes(path: &Path) -> Result<Vec<u8>, String> {
     let shown = path.display();
     // `metadata` follows symlinks and never opens the file, so a FIFO cannot block here.
     let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
@@ -30,8 +30,18 @@ pub fn read_input_text(path: &Path) -> Result<String, String> {
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(format!("cannot read {shown}: it grew past the {MAX_INPUT_BYTES} bytes (64 MiB) phonate reads"));
     }
-    let mut text = String::from_utf8(bytes).map_err(|e| format!("cannot read {shown}: not UTF-8 text ({e})"))?;
-    // A byte-order mark is how some editors start UTF-8 files; it is not content.
+    Ok(bytes)
+}
+
+/// The text of `path` ([`read_input_bytes`], then UTF-8 without a byte-order mark).
+pub fn read_input_text(path: &Path) -> Result<String, String> {
+    input_text(path, read_input_bytes(path)?)
+}
+
+/// `bytes` of `path` as UTF-8 text; a byte-order mark is how some editors
+/// start UTF-8 files, not content.
+pub fn input_text(path: &Path, bytes: Vec<u8>) -> Result<String, String> {
+    let mut text = String::from_utf8(bytes).map_err(|e| format!("cannot read {}: not UTF-8 text ({e})", path.display()))?;
     if text.starts_with('\u{feff}') {
         text.drain(..'\u{feff}'.len_utf8());
     }

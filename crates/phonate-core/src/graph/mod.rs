@@ -38,7 +38,7 @@ use build::{Built, LoadEnv};
 use diagnostics::Src;
 
 pub use controls::ControlInput;
-pub use limits::{read_input_text, MAX_INPUT_BYTES};
+pub use limits::{input_text, read_input_bytes, read_input_text, MAX_INPUT_BYTES};
 pub use paths::{FileCache, FileUse};
 pub use ron_text::field_offset;
 pub use set::{set_field, swap_node_kind};

@@ -37,7 +37,8 @@ pub(crate) fn read_file(path: &Path) -> Result<Arc<str>, String> {
 }
 
 struct Entry {
-    text: Result<Arc<str>, String>,
+    /// The file's bytes (text is decoded on request: a WAV is not text).
+    bytes: Result<Arc<[u8]>, String>,
     /// Reads from disk (1: the entry is made by the read).
     reads: usize,
     /// Times a node asked for the file.
@@ -61,11 +62,15 @@ pub struct FileCache {
 
 impl FileCache {
     pub fn read_text(&self, path: &Path) -> Result<Arc<str>, String> {
+        let bytes = self.read_bytes(path)?;
+        super::limits::input_text(path, bytes.to_vec()).map(Arc::from)
+    }
+    pub fn read_bytes(&self, path: &Path) -> Result<Arc<[u8]>, String> {
         // A poisoned lock only means another build panicked; the map is still whole.
         let mut files = self.files.lock().unwrap_or_else(|p| p.into_inner());
-        let e = files.entry(path.to_path_buf()).or_insert_with(|| Entry { text: read_file(path), reads: 1, requests: 0 });
+        let e = files.entry(path.to_path_buf()).or_insert_with(|| Entry { bytes: super::limits::read_input_bytes(path).map(Arc::from), reads: 1, requests: 0 });
         e.requests += 1;
-        e.text.clone()
+        e.bytes.clone()
     }
     /// Every file asked for, by path.
     pub fn uses(&self) -> Vec<FileUse> {
