@@ -108,7 +108,9 @@ impl Element for PressureSource {
     fn output(&self, idx: usize, v: &View) -> f64 {
         match idx {
             0 => v.x(self.i),
-            _ => v.x(self.out),
+            // The value the source promises (its branch row makes p_out equal
+            // it), so the testkit can hold what it injects to it.
+            _ => self.value(v.t_s()),
         }
     }
     fn ac_output(&self, idx: usize, ctx: &mut AcOutput) -> bool {

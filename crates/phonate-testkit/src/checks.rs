@@ -279,6 +279,18 @@ pub fn check_no_allocation(info: &NodeInfo, cfg: &Config, allocations: &dyn Fn()
     }))
 }
 
+/// The time-domain check: a source injects what its parameters promise
+/// ([`crate::source`]), and a linear element's impulse response matches its
+/// AC transfer ([`impulse_against_ac`]).
+pub fn check_frequency_response(info: &NodeInfo, cfg: &Config) -> CheckResult {
+    let source = crate::source::check_source_waveform(info, cfg)?;
+    let response = impulse_against_ac(info, cfg)?;
+    Ok(match (source, response) {
+        (Outcome::Passed(s), Outcome::Passed(r) | Outcome::Skipped(r)) => Outcome::Passed(format!("{s}; {r}")),
+        (Outcome::Skipped(_), r) => r,
+    })
+}
+
 /// For linear, transient-capable elements: the response to a one-sample
 /// volume-velocity impulse of 1 cm³ at port 0 (the difference of a run with the
 /// impulse and one without, so sources inside the node cancel) has a DFT that
@@ -288,7 +300,7 @@ pub fn check_no_allocation(info: &NodeInfo, cfg: &Config, allocations: &dyn Fn()
 /// Compared for every probe with a linear AC form up to fs/4, relative to the
 /// probe's peak |H|. Nonlinear kinds are skipped; AC-only kinds only need a
 /// finite AC response.
-pub fn check_frequency_response(info: &NodeInfo, cfg: &Config) -> CheckResult {
+pub fn impulse_against_ac(info: &NodeInfo, cfg: &Config) -> CheckResult {
     let quiet = Drive { pressure_cmh2o: 0.0, impulse_volume_cm3: 0.0 };
     let impulse = Drive { pressure_cmh2o: 0.0, impulse_volume_cm3: 1.0 };
     let h0 = harness(info, cfg, quiet)?;

@@ -13,8 +13,10 @@
 //!   build, give bit-identical probe samples;
 //! - [`check_no_allocation`]: stepping, loading and stamping allocate nothing
 //!   (needs a counting allocator installed by the test binary, see [`counting`]);
-//! - [`check_frequency_response`]: for linear elements, the trapezoidal impulse
-//!   response's DFT against the AC transfer at bilinear-warped frequencies.
+//! - [`check_frequency_response`], the time-domain check: a source injects
+//!   the waveform its parameters promise, sign and scale ([`source`]), and for
+//!   linear elements the trapezoidal impulse response's DFT matches the AC
+//!   transfer at bilinear-warped frequencies.
 //!
 //! [`check_all`] runs every check; a custom node crate calls it from its tests:
 //!
@@ -33,6 +35,7 @@
 pub mod checks;
 pub mod counting;
 pub mod harness;
+pub mod source;
 
 use std::fmt;
 use std::path::PathBuf;

@@ -1,9 +1,10 @@
 //! Each check can fail: deliberately broken node kinds (a wrong Jacobian, an
 //! allocating load, a field lost on serialization, state kept across reset, an
-//! AC stamp the time domain does not have) fail exactly their check, and a
-//! correct nonlinear node of the same family passes every check.
+//! AC stamp the time domain does not have, a source that injects −3 times the
+//! flow it reports) fail exactly their check, and correct nodes of the same
+//! families pass every check.
 
-use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, LinearStamp, Load, OutputInfo, Pair, Setup, Unknown, View};
+use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, Excite, LinearStamp, Load, OutputInfo, Pair, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, FieldProblem};
 use phonate_core::{NodeInfo, NodeKind, NodeSpec, ParamInfo, PortInfo};
 use phonate_testkit::counting::allocations_on_this_thread;
@@ -272,5 +273,90 @@ fn when_example_takes_its_area_from_an_adjacent_tube_expect_harness_adds_tubes_a
         let report = check_all(&info, &Config::default(), Some(&allocations_on_this_thread));
         println!("{report}");
         assert!(report.passed(), "{report}");
+    }
+}
+
+/// A flow source U(t) = 100·sin(2π·200 t) cm³/s into `out` that reports U
+/// as its `flow` output; `gain` is what `excite` really adds (1 when correct).
+struct TestSource {
+    gain: f64,
+    out: Unknown,
+}
+
+impl TestSource {
+    fn promise(t_s: f64) -> f64 {
+        100.0 * (2.0 * std::f64::consts::PI * 200.0 * t_s).sin()
+    }
+}
+
+impl Element for TestSource {
+    fn setup(&mut self, s: &mut Setup) {
+        self.out = s.port(0);
+    }
+    fn excite(&self, ctx: &mut Excite) {
+        let v = Self::promise(ctx.t_s());
+        ctx.add(self.out, self.gain * v);
+    }
+    fn outputs(&self) -> Vec<OutputInfo> {
+        vec![OutputInfo::instant("flow", "cm3_s")]
+    }
+    fn output(&self, _idx: usize, v: &View) -> f64 {
+        Self::promise(v.t_s())
+    }
+}
+
+const SOURCE_PORTS: &[PortInfo] = &[PortInfo { name: "out", doc: "volume velocity U(t) injected here", grounded: false }];
+
+fn source_info(kind: &'static str, example: &'static str) -> NodeInfo {
+    NodeInfo { ports: SOURCE_PORTS, ports_conduct: false, ..info(kind, example) }
+}
+
+macro_rules! source_kind {
+    ($spec:ident, $tag:literal, $example:literal, $gain:expr) => {
+        #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+        #[serde(deny_unknown_fields)]
+        struct $spec {
+            k: f64,
+        }
+        phonate_core::inventory::submit! { NodeKind { info: || source_info($tag, $example) } }
+        #[typetag::serde(name = $tag)]
+        impl NodeSpec for $spec {
+            fn info(&self) -> NodeInfo {
+                source_info($tag, $example)
+            }
+            fn build(&self, _ctx: &BuildCtx) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+                Ok(Box::new(TestSource { gain: $gain, out: Unknown::GROUND }))
+            }
+        }
+    };
+}
+
+source_kind!(SourceSpec, "testkit_source", r#"{"testkit_source": (k: 1.0)}"#, 1.0);
+// The issue's example: `ctx.add(self.out, -3.0 * v)`.
+source_kind!(FlippedSourceSpec, "testkit_flipped_source", r#"{"testkit_flipped_source": (k: 1.0)}"#, -3.0);
+
+#[test]
+fn when_source_injects_what_it_reports_expect_every_check_passes() {
+    assert_eq!(failed_checks("testkit_source"), vec![]);
+    let r = phonate_testkit::check_frequency_response(&lookup("testkit_source"), &Config::default()).unwrap();
+    assert!(matches!(&r, Outcome::Passed(m) if m.starts_with("source: `flow`")), "{r:?}");
+}
+
+#[test]
+fn when_source_sign_is_flipped_expect_only_the_time_domain_check_fails() {
+    // −3·U injected against U reported: every other check passes (it is
+    // linear, deterministic and allocation-free), this one must not.
+    assert_eq!(failed_checks("testkit_flipped_source"), vec![Check::FrequencyResponse]);
+    let e = phonate_testkit::check_frequency_response(&lookup("testkit_flipped_source"), &Config::default()).unwrap_err();
+    assert!(e.detail.contains("ratio -3.0000"), "{e}");
+}
+
+#[test]
+fn when_builtin_sources_expect_their_injection_checked_not_skipped() {
+    // The stock flow and pressure sources report what they promise (`flow`,
+    // `pressure`), so the source check runs on them.
+    for kind in ["flow_source", "pressure_source"] {
+        let r = phonate_testkit::source::check_source_waveform(&lookup(kind), &Config::default()).unwrap();
+        assert!(matches!(&r, Outcome::Passed(_)), "{kind}: {r:?}");
     }
 }
