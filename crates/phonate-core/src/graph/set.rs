@@ -160,7 +160,7 @@ pub fn swap_node_kind(text: &str, node: &str, new_kind: &str) -> Result<String, 
     };
     if params::lookup(new_kind).is_none() {
         let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
-        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}{}", known.join(", "), hint(new_kind, known.iter().copied())));
+        return Err(format!("unknown node kind `{new_kind}`; known kinds: {}{}. {}", known.join(", "), hint(new_kind, known.iter().copied()), super::validate::CUSTOM_KIND_HINT));
     }
     let kind = n.kind.get_ron();
     let base = text.as_ptr() as usize;

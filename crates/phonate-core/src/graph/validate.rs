@@ -92,6 +92,12 @@ pub(crate) fn specs(src: &Src, nodes: &[RawNode], texts: &[NodeText], sets: &[(S
     nodes.iter().zip(texts).map(|(n, t)| spec(src, n, &t.text, sets, diags)).collect()
 }
 
+
+/// How a kind outside this binary gets in: kinds register at link time, so a
+/// custom kind needs a binary that links its crate (no run-time plugins).
+pub const CUSTOM_KIND_HINT: &str = "A custom kind is linked, not loaded: build a binary that depends on its crate \
+and calls phonate_cli::main_with (examples/custom-node, docs/writing-a-node.md), and run the graph with that binary";
+
 fn spec(src: &Src, n: &RawNode, text: &str, sets: &[(String, String)], diags: &mut Vec<Diagnostic>) -> LoadedSpec {
     let orig = n.kind.get_ron();
     let off = src.offset_of(orig);
@@ -101,7 +107,7 @@ fn spec(src: &Src, n: &RawNode, text: &str, sets: &[(String, String)], diags: &m
     };
     let Some(info) = params::lookup(&tag) else {
         let known: Vec<&str> = params::registered().iter().map(|k| k.kind).collect();
-        diags.push(src.diag(off, Some(&n.name), None, format!("unknown node kind `{tag}`; known kinds: {}{}", known.join(", "), super::suggest::hint(&tag, known.iter().copied()))));
+        diags.push(src.diag(off, Some(&n.name), None, format!("unknown node kind `{tag}`; known kinds: {}{}. {}", known.join(", "), super::suggest::hint(&tag, known.iter().copied()), CUSTOM_KIND_HINT)));
         return None;
     };
     match ron_options().from_str::<Box<dyn NodeSpec>>(text) {
