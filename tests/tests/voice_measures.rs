@@ -43,25 +43,16 @@ fn when_two_mass_a_runs_at_16_to_96_khz_expect_the_same_voice_measures() {
 }
 
 #[test]
-fn when_two_mass_a_runs_at_16_to_96_khz_expect_f0_to_follow_the_simulation_drift_only() {
-    // The simulated F0 itself moves with the time step: the mass glottis takes
-    // its areas one step late (IF72 eq. 18, two_mass.rs "Lagging decision"), a
-    // first-order error, 146.8 Hz at 16 kHz to 150.0 Hz at 96 kHz. The issue's
-    // 1% across 16–96 kHz needs that fixed in the node; the measure must add
-    // nothing on top: F0 is linear in Δt to 0.2% (the simulation's own drift
-    // has higher-order terms, measured up to 0.12%; a measurement jitter of
-    // one sample at 16 kHz would be 0.9%).
+fn when_two_mass_a_runs_at_16_to_96_khz_expect_f0_within_1_percent() {
+    // The tolerance, against the finest rate. The simulated F0 itself
+    // moves with the time step: with IF72's previous-sample contact flags and
+    // areas it went from 146.8 Hz at 16 kHz to 150.0 Hz at 96 kHz (2.2%); the
+    // glottis now takes them at the step's predicted midpoint (two_mass.rs
+    // "Explicit decision"), measured 149.0 to 150.1 Hz.
     let f0: Vec<f64> = RATES_HZ.iter().map(|&fs| num(&voice_at(fs, "f0"), "f0_hz")).collect();
-    let dt: Vec<f64> = RATES_HZ.iter().map(|fs| 1.0 / fs).collect();
-    let n = dt.len() as f64;
-    let (mx, my) = (dt.iter().sum::<f64>() / n, f0.iter().sum::<f64>() / n);
-    let slope = dt.iter().zip(&f0).map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / dt.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
-    let f0_limit = my - slope * mx;
-    eprintln!("F0 {f0:?}: {f0_limit:.3} Hz at Δt → 0, {:.3} Hz per µs of step", slope * 1e-6);
-    for (x, y) in dt.iter().zip(&f0) {
-        let fit = f0_limit + slope * x;
-        assert!((y / fit - 1.0).abs() < 2e-3, "F0 {y} vs the linear drift {fit}");
+    eprintln!("F0 {f0:?}");
+    let reference = f0[RATES_HZ.len() - 1];
+    for (fs, y) in RATES_HZ.iter().zip(&f0) {
+        assert!((y / reference - 1.0).abs() < 0.01, "{fs} Hz: F0 {y} vs {reference} at 96 kHz");
     }
-    // Between 44.1 and 96 kHz the drift is within the 1%.
-    assert!((f0[3] / f0[4] - 1.0).abs() < 0.01, "{f0:?}");
 }

@@ -145,15 +145,25 @@ pub struct LocalLoad {
 pub struct MassGlottis {
     pub params: FoldParams,
     pub geometry: OrificeGeometry,
-    /// Contact flags of the previous accepted step (lagged, see the module docs).
+    /// Contact flags of the last accepted step (x_j ≤ x_jmin): the
+    /// `contact1`/`contact2` probes.
     pub contact: [bool; 2],
-    /// Raw areas (A_g1, A_g2) of the previous accepted step, cm².
-    pub area_prev_cm2: [f64; 2],
-    /// Whether the glottal elements use the previous step's areas (IF72 eq. 18).
+    /// Contact flags of the step being solved, at its predicted midpoint:
+    /// they set the damping switch and the closure table (see
+    /// [`super::two_mass`], "Explicit decision").
+    pub step_contact: [bool; 2],
+    /// Raw areas (A_g1, A_g2) the glottal elements use in the step being
+    /// solved, at its predicted midpoint, cm².
+    pub area_step_cm2: [f64; 2],
+    /// Whether the glottal elements use `area_step_cm2` (true) or the areas of
+    /// the current iterate (false).
     pub lag_areas: bool,
-    /// The orifice's area-dependent parts at the lagged areas (as the air
-    /// sees them, max(A, 0)), refreshed with `area_prev_cm2`.
-    lagged: OrificeAreas,
+    /// x_j of the last accepted step and of the one before, cm.
+    x_accepted: [f64; 2],
+    x_before: [f64; 2],
+    /// The orifice's area-dependent parts at `area_step_cm2` (as the air
+    /// sees them, max(A, 0)).
+    step_orifice: OrificeAreas,
     unknowns: [Unknown; N_LOCAL],
     /// Local (row, col) and handle of each nonlinear entry.
     entries: Vec<(usize, usize, Entry)>,
@@ -182,9 +192,12 @@ impl MassGlottis {
             params,
             geometry,
             contact: [false; 2],
-            area_prev_cm2: [0.0; 2],
+            step_contact: [false; 2],
+            area_step_cm2: [0.0; 2],
             lag_areas: true,
-            lagged: OrificeAreas::default(),
+            x_accepted: [0.0; 2],
+            x_before: [0.0; 2],
+            step_orifice: OrificeAreas::default(),
             unknowns: [Unknown::GROUND; N_LOCAL],
             entries: Vec::new(),
             linear_entries: Vec::new(),
@@ -210,16 +223,24 @@ impl MassGlottis {
 
     fn reset_contact(&mut self) {
         // At rest x = 0: a rest area ≤ 0 means the folds start pressed together.
-        for j in 0..2 {
-            self.contact[j] = self.params.rest_area_cm2[j] <= 0.0;
-        }
-        self.area_prev_cm2 = if self.params.n_masses == 2 { self.params.rest_area_cm2 } else { [self.params.rest_area_cm2[0]; 2] };
-        self.refresh_lagged();
+        let j2 = if self.params.n_masses == 2 { 1 } else { 0 };
+        self.contact = [self.params.rest_area_cm2[0] <= 0.0, self.params.rest_area_cm2[j2] <= 0.0];
+        self.x_accepted = [0.0; 2];
+        self.x_before = [0.0; 2];
+        self.predict_step();
     }
 
-    fn refresh_lagged(&mut self) {
-        let [a1, a2] = self.area_prev_cm2.map(|a| if a > 0.0 { a } else { 0.0 });
-        self.lagged = orifice_areas(&self.geometry, a1, a2);
+    /// The step's areas and contact flags at its midpoint, from the linear
+    /// prediction x_j,n+½ = x_j,n + ½ (x_j,n − x_j,n−1): constant over the
+    /// step, a coefficient taken at the midpoint is second-order accurate.
+    fn predict_step(&mut self) {
+        let x_mid = [0, 1].map(|j| self.x_accepted[j] + 0.5 * (self.x_accepted[j] - self.x_before[j]));
+        let (a1, a2) = self.areas(x_mid[0], x_mid[1]);
+        self.area_step_cm2 = [a1, a2];
+        let j2 = if self.params.n_masses == 2 { 1 } else { 0 };
+        self.step_contact = [x_mid[0] <= self.params.x_min_cm(0), x_mid[1] <= self.params.x_min_cm(j2)];
+        let [a1, a2] = self.area_step_cm2.map(|a| if a > 0.0 { a } else { 0.0 });
+        self.step_orifice = orifice_areas(&self.geometry, a1, a2);
     }
 
     /// Number of local unknowns (5 for one mass, 7 for two).
@@ -266,8 +287,8 @@ impl MassGlottis {
         let (ps, p1, u) = (s[IN], s[OUT], s[U]);
         let x1 = s[X1];
         let x2 = if two { s[X2] } else { x1 };
-        let (a1_raw, a2_raw) = if self.lag_areas { (self.area_prev_cm2[0], self.area_prev_cm2[1]) } else { self.areas(x1, x2) };
-        // Lagged areas do not depend on this step's displacements.
+        let (a1_raw, a2_raw) = if self.lag_areas { (self.area_step_cm2[0], self.area_step_cm2[1]) } else { self.areas(x1, x2) };
+        // Predicted areas do not depend on this step's displacements.
         let slope = if self.lag_areas { 0.0 } else { 2.0 * p.length_cm };
         // The air sees max(A, 0): beyond contact the flow law stays at its closed
         // value A⁺(0) = ε/2 instead of following A⁺(A) → ε²/(4|A|), whose 1/A⁺³
@@ -286,10 +307,10 @@ impl MassGlottis {
         }
 
         // Flow row: Δp(U, A) + d/dt(L(A)·U) − (P_s − P_1) = 0.
-        // With lagged areas the area-dependent parts were computed at accept.
+        // With predicted areas the area-dependent parts were computed at accept.
         let fresh;
-        let ar = if self.lagged.a1 == a1 && self.lagged.a2 == a2 {
-            &self.lagged
+        let ar = if self.step_orifice.a1 == a1 && self.step_orifice.a2 == a2 {
+            &self.step_orifice
         } else {
             fresh = orifice_areas(&self.geometry, a1, a2);
             &fresh
@@ -311,16 +332,17 @@ impl MassGlottis {
         // Coefficients (c1, c2) of L_g1 and L_g2 per mass.
         let inertive = [(0.5, 0.0), (1.0, 0.5)];
 
-        // Driving pressures with the (lagged) closure table.
+        // Driving pressures with the step's closure table.
         let (pm1, pm2) = mass_pressures_for(&self.geometry, ar, ps, u);
         let sub = PressureTerm { value: ps, d_ps: 1.0, ..Default::default() };
         let zero = PressureTerm::default();
-        let open = !self.contact[0] && (!two || !self.contact[1]);
+        let contact = self.step_contact;
+        let open = !contact[0] && (!two || !contact[1]);
         let (f1, f2) = if !two {
             // One mass: the single mass plays the lower mass (its closed row is P_s).
-            (if self.contact[0] { sub } else { pm1 }, zero)
+            (if contact[0] { sub } else { pm1 }, zero)
         } else {
-            match (self.contact[0], self.contact[1]) {
+            match (contact[0], contact[1]) {
                 (false, false) => (pm1, pm2),
                 (true, _) => (sub, zero),
                 (false, true) => (sub, sub),
@@ -333,7 +355,7 @@ impl MassGlottis {
             let v = s[vr];
             // Momentum: m dv/dt + r v + s(x) + kc (x − x_other) − l_g d P = 0.
             let m = p.mass_g[j];
-            let zeta = if self.contact[j] { p.zeta_closed[j] } else { p.zeta_open[j] };
+            let zeta = if contact[j] { p.zeta_closed[j] } else { p.zeta_open[j] };
             let r = 2.0 * zeta * (m * p.k_dyn_cm[j]).sqrt();
             let (sp, dsp) = self.spring(j, x);
             let force_area = p.length_cm * p.thickness_cm[j];
@@ -391,10 +413,10 @@ impl Element for MassGlottis {
         if !source.set(u.field(), u.scalar()) {
             return Err(format!("`{}` cannot follow a contour", u.field()));
         }
-        // Masses, thicknesses and stiffnesses follow at once; the contact
-        // flags and lagged areas are state and keep their accepted values.
+        // Masses, thicknesses and stiffnesses follow at once; the accepted
+        // displacements are state, and the step's areas follow from them.
         (self.params, self.geometry) = source.fold(&self.geometry);
-        self.refresh_lagged();
+        self.predict_step();
         Ok(ParamEffect::Local)
     }
 
@@ -448,9 +470,9 @@ impl Element for MassGlottis {
         let s = self.state(view);
         let x2 = if self.params.n_masses == 2 { s[X2] } else { s[X1] };
         self.contact = [s[X1] <= self.params.x_min_cm(0), x2 <= self.params.x_min_cm(if self.params.n_masses == 2 { 1 } else { 0 })];
-        let (a1, a2) = self.areas(s[X1], x2);
-        self.area_prev_cm2 = [a1, a2];
-        self.refresh_lagged();
+        self.x_before = self.x_accepted;
+        self.x_accepted = [s[X1], x2];
+        self.predict_step();
     }
     fn reset(&mut self) {
         self.reset_contact();
@@ -506,7 +528,7 @@ impl Element for MassGlottis {
             ("scaled_k_dyn_cm", format!("{:?}", &p.k_dyn_cm[..p.n_masses])),
             ("scaled_kc_dyn_cm", format!("{}", p.kc_dyn_cm)),
             ("tract_inlet_area_cm2", format!("{}", self.geometry.tract_area_cm2)),
-            ("lagged", "contact flags, damping switch and closure pressure table use the previous accepted step (IF72 eq. 18)".into()),
+            ("explicit", "contact flags, damping switch, closure table and glottal-element areas at the step's midpoint, predicted from the last two accepted steps".into()),
         ]
     }
 }

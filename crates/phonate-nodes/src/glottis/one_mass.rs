@@ -33,9 +33,10 @@
 //! kc → ∞ limit of the two-mass forces l_g(d1 P_m1 + d2 P_m2) exactly (the viscous
 //! and inertive drops are linear in depth). When closed, the single mass takes
 //! the lower mass's row of IF72's closure table (force P_s·l_g·d); the strict
-//! limit would use d1 instead of d, 5/6 of it. The contact flag, the damping
-//! switch and the closure force are lagged one accepted step, as in the two-mass
-//! node. Q scales m and d by 1/Q and k, h by Q.
+//! limit would use d1 instead of d, 5/6 of it. The contact flag (with the damping
+//! switch and the closure force) and the areas of the glottal elements are
+//! taken at the step's predicted midpoint, as in the two-mass node
+//! ("Explicit decision"). Q scales m and d by 1/Q and k, h by Q.
 //!
 //! # Ports
 //!
@@ -162,8 +163,8 @@ mod tests {
         let mut g = spec.build_glottis(&ctx_with_tract(&k, &[None, Some(5.0)]), spec.param_checks()).unwrap();
         for (lag, contact) in [(false, false), (false, true), (true, false), (true, true)] {
             g.lag_areas = lag;
-            g.area_prev_cm2 = [0.04; 2];
-            g.contact = [contact; 2];
+            g.area_step_cm2 = [0.04; 2];
+            g.step_contact = [contact; 2];
             for s in [[7845.0, 300.0, 250.0, 0.02, 15.0, 0.0, 0.0], [7845.0, -50.0, -3.0, -0.03, -4.0, 0.0, 0.0]] {
                 check_jacobian(&g, &s);
             }

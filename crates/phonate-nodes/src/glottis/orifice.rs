@@ -73,7 +73,7 @@ pub struct OrificeTerms {
 }
 
 /// The parts of the orifice law that depend on the areas alone: with areas
-/// lagged by a step (IF72 eq. 18) they are constant over a step's Newton
+/// fixed before the step (predicted, see two_mass "Explicit decision") they are constant over a step's Newton
 /// iterations, so a glottis computes them once per step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct OrificeAreas {

@@ -47,25 +47,32 @@
 //! trapezoidal rule, carries an undamped (−1)ⁿ mode that L_g ∝ 1/A amplifies into
 //! a divergence at the first closure (observed: p_out → 1e19 dyn/cm² at 17.5 ms).
 //!
-//! **Lagging decision.** Two things are evaluated at the previous accepted
-//! step, as IF72 themselves do (glottal elements from previous-sample areas,
-//! eq. 18, p.1247):
+//! **Explicit decision.** Two things are fixed before each step's Newton
+//! solve, at the step's midpoint as predicted from the last two accepted
+//! steps, x_j,n+½ = x_j,n + ½(x_j,n − x_j,n−1) (IF72 take them at the previous
+//! sample, eq. 18, p.1247):
 //! 1. the contact flags (x_j ≤ x_jmin), and with them the damping-ratio switch
 //!    and the closure table of the driving pressures;
 //! 2. the areas inside the glottal elements (R_c, R_v, R_12, R_e, L_g and the
 //!    coefficients of P_m1, P_m2).
 //!
 //! U, x_j, v_j and the tract pressures remain unknowns of one Newton solve, so
-//! the flow responds within the step to the pressures and the masses to the flow;
-//! only the area-dependence of the coefficients is one sample (22.7 µs at
-//! 44.1 kHz) late. Reason for 2: with current areas, the step in which an edge
-//! closes extrapolates R_v ∝ 1/A³ across A = 0; the Newton iterate of U
-//! overshoots, R_v·U in P_m becomes ~1e17 dyn/cm² and Newton cycles (observed on
-//! `two_mass_a.ron` at 33.7 ms). On `two_mass_schwa.ron`, where both variants
-//! run, F0 differs by 0.2% (166.4 vs 166.0 Hz) and the duty ratio by 0.003.
-//! The current-area variant stays available as [`MassGlottis::lag_areas`](super::mass_model::MassGlottis::lag_areas) = false
-//! (its Jacobian is tested too). The contact *spring* is not lagged: its force is
-//! continuous at x_jmin (only its slope jumps, by h_j ≪ m_j/Δt²), so it is
+//! the flow responds within the step to the pressures and the masses to the flow.
+//! A coefficient held constant over a step is second-order accurate at the
+//! step's midpoint; IF72's previous-sample value is half a step late, a
+//! first-order error that moved F0 of `two_mass_a.ron` by 2.2% between 16 and
+//! 96 kHz (146.8 to 150.0 Hz). With the midpoint the spread is 0.71% (149.0 to
+//! 150.1 Hz, tests/tests/voice_measures.rs). Why not the current iterate: with
+//! current areas, the step in which an edge closes extrapolates R_v ∝ 1/A³
+//! across A = 0; the Newton iterate of U overshoots, R_v·U in P_m becomes
+//! ~1e17 dyn/cm² and Newton cycles (observed on `two_mass_a.ron` at 33.7 ms).
+//! Why flags and not the fraction of the step in contact (tried): the
+//! crossing time has a gain of 1/|Δx| at a grazing contact, which turned
+//! 1e-12 Newton differences into 1e-8 of the peak on `two_mass_schwa.ron`.
+//! The current-area variant stays available as
+//! [`MassGlottis::lag_areas`](super::mass_model::MassGlottis::lag_areas) = false
+//! (its Jacobian is tested too). The contact *spring* is not predicted: its force
+//! is continuous at x_jmin (only its slope jumps, by h_j ≪ m_j/Δt²), so it is
 //! evaluated at the current iterate.
 //!
 //! # Tension parameter Q (IF72 p.1259–1260, REFERENCE §2.9)
@@ -244,9 +251,9 @@ pub(crate) mod tests {
         let states = [[7845.0, 300.0, 250.0, 0.02, 15.0, -0.005, -8.0], [7000.0, 900.0, -30.0, 0.01, -20.0, 0.03, 5.0], [7845.0, -200.0, 5.0, -0.025, -3.0, 0.004, 12.0]];
         for lag in [false, true] {
             g.lag_areas = lag;
-            g.area_prev_cm2 = [0.07, 0.03];
+            g.area_step_cm2 = [0.07, 0.03];
             for contact in [[false, false], [true, false], [false, true], [true, true]] {
-                g.contact = contact;
+                g.step_contact = contact;
                 for s in &states {
                     check_jacobian(&g, s);
                 }
