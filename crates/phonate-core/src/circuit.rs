@@ -34,6 +34,8 @@ pub struct Circuit {
     pub(crate) unknowns: Vec<UnknownInfo>,
     /// SPICE-safe names of the pressure unknowns (index = unknown).
     pub(crate) node_names: Vec<String>,
+    /// "the junction of `a.x` and `b.y`" per junction pressure unknown, for messages.
+    junction_phrases: Vec<String>,
     /// Number of junction pressures (unknowns 1..=n_junctions).
     pub n_junctions: usize,
     /// Entry handle → position in the value arrays; `nnz` is the trash slot.
@@ -94,6 +96,10 @@ impl Circuit {
         }
         nonlinear_element_rows.sort_unstable();
         nonlinear_element_rows.dedup();
+        let junction_of = junction_of(&junction_unknown, unknowns.len());
+        crate::graph::structure::check(graph, &unknowns, &entries, &junction_of)?;
+        let phrases = crate::graph::structure::junction_phrases(graph);
+        let junction_phrases = junction_of.iter().map(|j| j.map_or_else(String::new, |j| phrases[j].clone())).collect();
         let Pattern { value_rc, col_ptr, row_idx, pos } = Pattern::freeze(&entries, unknowns.len());
         let nnz = row_idx.len();
         let mut nonlinear_positions: Vec<u32> = nonlinear_entries.iter().map(|&e| pos[e as usize]).filter(|&p| p as usize != nnz).collect();
@@ -120,6 +126,7 @@ impl Circuit {
             element_port_names: graph.nodes.iter().map(|n| n.info.ports.iter().map(|p| p.name).collect()).collect(),
             unknowns,
             node_names,
+            junction_phrases,
             n_junctions,
             pos,
             col_ptr,
@@ -175,14 +182,15 @@ impl Circuit {
     pub fn element_ports(&self, i: usize) -> &[Unknown] {
         &self.element_ports[i]
     }
-    /// (node, unknown) names of an unknown, for error messages.
+    /// (node, unknown) names of an unknown, for error messages; a junction's
+    /// pressure is ("the junction of `a.x` and `b.y`", "pressure"), in the
+    /// user's names (see [`crate::error::SimError`]).
     pub fn describe(&self, u: usize) -> (String, String) {
         let info = &self.unknowns[u];
-        let node = match info.element {
-            Some(e) => self.element_names[e].clone(),
-            None => "junction".to_string(),
-        };
-        (node, info.name.clone())
+        match info.element {
+            Some(e) => (self.element_names[e].clone(), info.name.clone()),
+            None => (self.junction_phrases[u].clone(), "pressure".to_string()),
+        }
     }
     pub(crate) fn scale(&self, u: usize) -> f64 {
         self.unknowns[u].quantity.scale()
@@ -221,6 +229,15 @@ impl Junctions {
         }
         Junctions { unknowns, node_names, junction_unknown }
     }
+}
+
+/// For each unknown, the junction whose pressure it is (ground excluded).
+fn junction_of(junction_unknown: &[Unknown], n: usize) -> Vec<Option<usize>> {
+    let mut of = vec![None; n];
+    for (j, u) in junction_unknown.iter().enumerate().filter(|(_, u)| !u.is_ground()) {
+        of[u.index()] = Some(j);
+    }
+    of
 }
 
 /// The graph's elements (taken from its load, or built anew) and the unknown

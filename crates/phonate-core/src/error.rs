@@ -63,15 +63,29 @@ impl fmt::Display for LoadError {
 
 impl std::error::Error for LoadError {}
 
+/// Where an unknown is, in the user's names: "unknown `u` of node `n`", or
+/// for a junction's pressure (whose `node` is "the junction of `a.x` and
+/// `b.y`") "the pressure at the junction of `a.x` and `b.y`".
+fn place(node: &str, unknown: &str) -> String {
+    if node.starts_with("the junction of") || node == "a junction" {
+        format!("the {unknown} at {node}")
+    } else {
+        format!("unknown `{unknown}` of node `{node}`")
+    }
+}
+
 /// A failure while running a simulation (exit code 1), or, for
 /// [`SimError::Unsupported`] alone, a request the circuit cannot serve.
+/// `node` names the element, or for a junction's pressure the ports that
+/// meet there ("the junction of `lungs.out` and `glottis.in`"); never an
+/// internal name.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
-    #[error("non-finite value {value} in unknown `{unknown}` of node `{node}` at t = {t_s:.6} s")]
+    #[error("non-finite value {value} in {} at t = {t_s:.6} s", place(node, unknown))]
     NonFinite { t_s: f64, node: String, unknown: String, value: f64 },
-    #[error("diverged: unknown `{unknown}` of node `{node}` reached {value:e} at t = {t_s:.6} s")]
+    #[error("diverged: {} reached {value:e} at t = {t_s:.6} s", place(node, unknown))]
     Diverged { t_s: f64, node: String, unknown: String, value: f64 },
-    #[error("Newton did not converge in {iterations} iterations at t = {t_s:.6} s; worst unknown `{unknown}` of node `{node}` (value {value:e}, last change {change:e})")]
+    #[error("Newton did not converge in {iterations} iterations at t = {t_s:.6} s; worst: {} (value {value:e}, last change {change:e})", place(node, unknown))]
     NewtonFailed { t_s: f64, iterations: usize, node: String, unknown: String, value: f64, change: f64 },
     /// The factorization failed; faer does not say at which pivot.
     #[error("the system matrix could not be factored at t = {t_s:.6} s: {detail}")]

@@ -21,6 +21,7 @@ pub(crate) mod paths;
 mod probes;
 mod ron_text;
 mod set;
+pub(crate) mod structure;
 mod suggest;
 mod topology;
 mod validate;
@@ -126,6 +127,10 @@ pub struct GraphNode {
     /// Fields given by `--set`; their relative paths resolve against
     /// [`Graph::set_base_dir`].
     pub set_fields: Vec<String>,
+    /// Where the node's kind starts in the graph file (1-based; 0 when
+    /// not in a file), for problems found after loading.
+    pub line: usize,
+    pub col: usize,
 }
 
 /// A loaded, validated graph, with the elements its load built.
@@ -228,7 +233,8 @@ impl Graph {
             .zip(adjacent)
             .map(|(((n, s), t), adjacent_area_cm2)| {
                 let (spec, info) = s.expect("no diagnostics means every spec loaded");
-                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields }
+                let (line, col) = src.line_col(src.offset_of(n.kind.get_ron()));
+                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields, line, col }
             })
             .collect();
         let junctions = junctions.junctions;
