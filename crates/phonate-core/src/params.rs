@@ -15,6 +15,9 @@ pub struct ParamInfo {
     pub doc: &'static str,
     /// Whether the field may follow a time contour (`controls:` in a graph).
     pub varies: bool,
+    /// The physiological range (lo, hi) the kind declares: a value outside
+    /// it is accepted with a warning, never refused (`typical = between(lo, hi)`).
+    pub typical: Option<(f64, f64)>,
 }
 
 /// One port of a node kind.

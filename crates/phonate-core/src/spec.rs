@@ -126,6 +126,59 @@ impl Checks {
     }
 }
 
+/// The numbers of a field that a `typical` range applies to: a number, each
+/// element of a list, an `Option`'s value when set.
+pub trait TypicalValues {
+    fn each_value(&self, f: &mut dyn FnMut(usize, f64));
+}
+
+impl TypicalValues for f64 {
+    fn each_value(&self, f: &mut dyn FnMut(usize, f64)) {
+        f(0, *self)
+    }
+}
+
+impl TypicalValues for Vec<f64> {
+    fn each_value(&self, f: &mut dyn FnMut(usize, f64)) {
+        for (i, &v) in self.iter().enumerate() {
+            f(i, v)
+        }
+    }
+}
+
+impl<T: TypicalValues> TypicalValues for Option<T> {
+    fn each_value(&self, f: &mut dyn FnMut(usize, f64)) {
+        if let Some(v) = self {
+            v.each_value(f)
+        }
+    }
+}
+
+/// A warning for `field` when any of its numbers lies outside the typical
+/// `lo`..=`hi` (`unit` for the message). A list names how many and the
+/// first; non-finite values are the range check's to refuse, not this one's.
+pub fn typical_check(warnings: &mut Vec<FieldProblem>, field: &str, value: &dyn TypicalValues, lo: f64, hi: f64, unit: &str) {
+    let (mut outside, mut first, mut count, mut list) = (0usize, None, 0usize, false);
+    value.each_value(&mut |i, v| {
+        count += 1;
+        list |= i > 0;
+        if v.is_finite() && !(lo..=hi).contains(&v) {
+            outside += 1;
+            first.get_or_insert((i, v));
+        }
+    });
+    let Some((i, v)) = first else { return };
+    let unit = if unit == "-" { String::new() } else { format!(" {unit}") };
+    let (v, lo_t, hi_t) = (crate::error::fmt_value(v), crate::error::fmt_value(lo), crate::error::fmt_value(hi));
+    let message = if list || count > 1 {
+        let verb = if outside == 1 { "is" } else { "are" };
+        format!("{outside} of {count} values {verb} outside the typical range {lo_t} to {hi_t}{unit} (the first: element {i}, {v}{unit}); accepted, but check the units")
+    } else {
+        format!("{v}{unit} is outside the typical range {lo_t} to {hi_t}{unit}; accepted, but check the units")
+    };
+    warnings.push(FieldProblem::field(field, message));
+}
+
 /// A node kind as written in a `.ron` graph.
 ///
 /// Implementations use `#[typetag::serde(name = "stable_tag")]`,
@@ -146,6 +199,11 @@ pub trait NodeSpec: Send + Sync + std::fmt::Debug {
     /// The problems of the declared field ranges alone, without building
     /// (a contour's points are checked this way, one spec per point).
     fn declared_problems(&self) -> Vec<FieldProblem> {
+        Vec::new()
+    }
+    /// Fields whose values lie outside the physiological range the kind
+    /// declares (`typical`): warnings, never refusals.
+    fn typical_warnings(&self) -> Vec<FieldProblem> {
         Vec::new()
     }
 }

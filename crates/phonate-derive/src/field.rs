@@ -51,6 +51,9 @@ pub struct Param {
     /// `varies`: the field may follow a time contour (`controls:`); the
     /// element's `set_param` applies it.
     pub varies: bool,
+    /// `typical = between(LO, HI)`: the physiological range; a value outside
+    /// it loads with a warning (the kind's doc cites where the range comes from).
+    pub typical: Option<(f64, f64)>,
     /// The other attributes of the field, kept as written.
     pub attrs: Vec<Attribute>,
     pub vis: syn::Visibility,
@@ -145,6 +148,7 @@ impl Param {
         let ident = f.ident.clone().ok_or_else(|| syn::Error::new_spanned(f, "node kinds have named fields"))?;
         let (mut unit, mut range, mut default, mut default_text) = (None, None, None, None);
         let mut varies = false;
+        let mut typical = None;
         let mut found = false;
         let mut attrs = Vec::new();
         for a in &f.attrs {
@@ -165,8 +169,14 @@ impl Param {
                     default_text = Some(m.value()?.parse::<LitStr>()?.value());
                 } else if m.path.is_ident("varies") {
                     varies = true;
+                } else if m.path.is_ident("typical") {
+                    let e = m.value()?.parse::<Expr>()?;
+                    match parse_range(&e)? {
+                        Range::Between(lo, hi) if lo < hi => typical = Some((lo, hi)),
+                        _ => return Err(syn::Error::new_spanned(&e, "typical = between(LO, HI), LO < HI: the physiological range")),
+                    }
                 } else {
-                    return Err(m.error("unknown key; #[param] takes unit, range, default, default_text, varies"));
+                    return Err(m.error("unknown key; #[param] takes unit, range, default, default_text, varies, typical"));
                 }
                 Ok(())
             })?;
@@ -193,7 +203,7 @@ impl Param {
         if doc.is_empty() {
             return Err(syn::Error::new_spanned(&ident, "document the field with a `///` line (it is the table's description)"));
         }
-        Ok(Param { ident, ty: f.ty.clone(), unit, range, default, default_text, doc, varies, attrs, vis: f.vis.clone() })
+        Ok(Param { ident, ty: f.ty.clone(), unit, range, default, default_text, doc, varies, typical, attrs, vis: f.vis.clone() })
     }
 
     pub fn name(&self) -> String {
@@ -243,13 +253,36 @@ impl Param {
     pub fn info(&self) -> TokenStream {
         let (name, unit, range, default, doc) = (self.name(), &self.unit, self.range.text(), &self.default_text, &self.doc);
         let varies = self.varies;
-        quote! { ::phonate_core::ParamInfo { name: #name, unit: #unit, range: #range, default: #default, doc: #doc, varies: #varies } }
+        let typical = match self.typical {
+            Some((lo, hi)) => {
+                let (lo, hi) = (f64_tokens(lo), f64_tokens(hi));
+                quote!(::core::option::Option::Some((#lo, #hi)))
+            }
+            None => quote!(::core::option::Option::None),
+        };
+        quote! { ::phonate_core::ParamInfo { name: #name, unit: #unit, range: #range, default: #default, doc: #doc, varies: #varies, typical: #typical } }
+    }
+
+    /// The range cell: the declared range, and the typical one when declared.
+    fn range_cell(&self) -> String {
+        match self.typical {
+            Some((lo, hi)) => format!("{} (typical {lo} to {hi})", self.range.text()),
+            None => self.range.text(),
+        }
+    }
+
+    /// The typical-range warning of this field, pushing into `warnings`.
+    pub fn typical_check(&self) -> TokenStream {
+        let Some((lo, hi)) = self.typical else { return quote!() };
+        let (ident, name, unit) = (&self.ident, self.name(), &self.unit);
+        let (lo, hi) = (f64_tokens(lo), f64_tokens(hi));
+        quote! { ::phonate_core::spec::typical_check(&mut warnings, #name, &self.#ident, #lo, #hi, #unit); }
     }
 
     /// One row of the rustdoc table.
     pub fn doc_row(&self) -> String {
         let cell = |s: &str| s.replace('|', "\\|");
-        format!("| `{}` | {} | {} | {} | {} |", self.name(), cell(&self.unit), cell(&self.range.text()), cell(&self.default_text), cell(&self.doc))
+        format!("| `{}` | {} | {} | {} | {} |", self.name(), cell(&self.unit), cell(&self.range_cell()), cell(&self.default_text), cell(&self.doc))
     }
 
     /// The declared range check, pushing into `checks` (Option fields when Some).

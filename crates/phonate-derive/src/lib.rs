@@ -3,7 +3,8 @@
 //! From a struct whose fields carry `#[param(...)]` and a `///` line it writes
 //! the serde derives (`deny_unknown_fields`, a default per field), `Default`
 //! (when no field is required), the parameter table and `NodeInfo`, its
-//! `inventory` registration, the declared range checks (`param_checks`) and the
+//! `inventory` registration, the declared range checks (`param_checks`), the
+//! warnings of the declared typical ranges (`param_typical`) and the
 //! `#[typetag::serde(name = ...)]` impl of `NodeSpec`, which calls the
 //! hand-written `BuildElement` impl. Use it as `#[phonate_core::node(...)]`;
 //! `docs/writing-a-node.md` shows every key.
@@ -93,6 +94,7 @@ fn expand(args: NodeArgs, item: ItemStruct) -> syn::Result<Tokens> {
     let default_items = params.iter().map(Param::default_item);
     let infos = params.iter().map(Param::info);
     let checks = params.iter().map(Param::check);
+    let typical_checks = params.iter().map(Param::typical_check);
     let docs = rustdoc(&params, &example.value());
 
     // `Default` only when every field has one (a required field has no neutral value).
@@ -139,6 +141,14 @@ fn expand(args: NodeArgs, item: ItemStruct) -> syn::Result<Tokens> {
                 #(#checks)*
                 checks
             }
+
+            /// Warnings for values outside the declared typical ranges.
+            pub fn param_typical(&self) -> ::std::vec::Vec<::phonate_core::spec::FieldProblem> {
+                #[allow(unused_mut)]
+                let mut warnings = ::std::vec::Vec::new();
+                #(#typical_checks)*
+                warnings
+            }
         }
 
         #default_impl
@@ -158,6 +168,9 @@ fn expand(args: NodeArgs, item: ItemStruct) -> syn::Result<Tokens> {
             }
             fn declared_problems(&self) -> ::std::vec::Vec<::phonate_core::spec::FieldProblem> {
                 self.param_checks().problems
+            }
+            fn typical_warnings(&self) -> ::std::vec::Vec<::phonate_core::spec::FieldProblem> {
+                self.param_typical()
             }
         }
     })

@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq)]
 pub struct PressureSourceSpec {
     /// steady lung pressure
-    #[param(unit = "cm H2O", range = non_negative, varies)]
+    #[param(unit = "cm H2O", range = non_negative, varies, typical = between(0.0, 40.0))] // IF72 Figs. 11-13 span 2-32 cm H2O (REFERENCE.md §2.10)
     pub pressure_cmh2o: f64,
     /// raised-cosine rise time (0 = step)
     #[param(unit = "s", range = non_negative, default = 0.01)]

@@ -186,7 +186,7 @@ pub struct TubeSectionSpec {
     #[param(unit = "cm", range = positive)]
     pub length_cm: f64,
     /// cross-sectional area
-    #[param(unit = "cm^2", range = positive)]
+    #[param(unit = "cm^2", range = positive, typical = between(0.0, 20.0))] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
     pub area_cm2: f64,
     /// symmetric section form
     #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
@@ -248,7 +248,7 @@ impl BuildElement for TubeSectionSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub struct AreaFunctionSpec {
     /// areas glottis → lips (with section_length_cm)
-    #[param(unit = "cm^2", range = "each > 0")]
+    #[param(unit = "cm^2", range = "each > 0", typical = between(0.0, 20.0))] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
     pub areas_cm2: Option<Vec<f64>>,
     /// length of every section
     #[param(unit = "cm", range = "> 0", default_text = "None (0.396825 for tables)")]

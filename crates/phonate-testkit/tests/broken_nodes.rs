@@ -24,7 +24,7 @@ fn info(kind: &'static str, example: &'static str) -> NodeInfo {
         citation: "-",
         ports: PORTS,
         ports_conduct: true,
-        params: &[ParamInfo { name: "k", unit: "-", range: "> 0", default: "required", doc: "coefficient", varies: false }],
+        params: &[ParamInfo { name: "k", unit: "-", range: "> 0", default: "required", doc: "coefficient", varies: false, typical: None }],
         example,
         set_replaces: &[],
     }

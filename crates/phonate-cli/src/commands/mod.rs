@@ -77,7 +77,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
     match cli.command {
         Command::Run(a) => run::run(&a, out, err),
         Command::Ac(a) => ac::run(&a, out),
-        Command::Check(a) => check::run(&a, out),
+        Command::Check(a) => check::run(&a, out, err),
         Command::Netlist(a) => netlist::run(&a, out),
         Command::Nodes(a) => nodes::run(&a, out),
         Command::Animate(a) => animate::run(&a, out),

@@ -64,7 +64,7 @@ pub fn nodes_json() -> serde_json::Value {
                 "summary": k.summary,
                 "citation": k.citation,
                 "ports": k.ports.iter().map(|p| json!({"name": p.name, "doc": p.doc, "grounded": p.grounded})).collect::<Vec<_>>(),
-                "fields": k.params.iter().map(|p| json!({"name": p.name, "unit": p.unit, "range": p.range, "default": p.default, "doc": p.doc, "varies": p.varies})).collect::<Vec<_>>(),
+                "fields": k.params.iter().map(|p| json!({"name": p.name, "unit": p.unit, "range": p.range, "default": p.default, "doc": p.doc, "varies": p.varies, "typical": p.typical.map(|(lo, hi)| json!([lo, hi]))})).collect::<Vec<_>>(),
                 "outputs": facts.as_ref().map(|f| f.outputs.iter().map(|o| json!({"name": o.name, "unit": o.unit, "audio": o.audio})).collect::<Vec<_>>()),
                 "nonlinear": facts.as_ref().map(|f| f.nonlinear),
                 "transient_capable": facts.as_ref().map(|f| f.transient_capable),
@@ -73,6 +73,11 @@ pub fn nodes_json() -> serde_json::Value {
         })
         .collect();
     json!({ "nodes": kinds })
+}
+
+/// The typical range as text (empty when the kind declares none).
+fn typical(p: &phonate_core::ParamInfo) -> String {
+    p.typical.map_or(String::new(), |(lo, hi)| format!("{lo} to {hi}"))
 }
 
 fn cell(s: &str) -> String {
@@ -109,10 +114,10 @@ pub fn markdown() -> String {
         if k.params.is_empty() {
             s.push_str("\nNo fields.\n");
         } else {
-            s.push_str("\n| field | unit | range | default | contour | description |\n|---|---|---|---|---|---|\n");
+            s.push_str("\n| field | unit | range | typical | default | contour | description |\n|---|---|---|---|---|---|---|\n");
             for p in k.params {
                 let varies = if p.varies { "yes" } else { "" };
-                s.push_str(&format!("| `{}` | {} | {} | {} | {} | {} |\n", p.name, cell(p.unit), cell(p.range), cell(p.default), varies, cell(p.doc)));
+                s.push_str(&format!("| `{}` | {} | {} | {} | {} | {} | {} |\n", p.name, cell(p.unit), cell(p.range), typical(p), cell(p.default), varies, cell(p.doc)));
             }
         }
         s.push_str(&format!("\nExample:\n\n```ron\n{}\n```\n", k.example.trim()));
@@ -141,7 +146,8 @@ pub fn run(a: &NodesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
         for p in k.params {
             let varies = if p.varies { " (may follow a contour)" } else { "" };
-            let _ = writeln!(out, "  {:<22} {:<12} {:<14} default {:<10} {}{varies}", p.name, p.unit, p.range, p.default, p.doc);
+            let typical = p.typical.map_or(String::new(), |_| format!(" (typical {}; outside it loads with a warning)", typical(p)));
+            let _ = writeln!(out, "  {:<22} {:<12} {:<14} default {:<10} {}{varies}{typical}", p.name, p.unit, p.range, p.default, p.doc);
         }
         let _ = writeln!(out, "  example: {}", k.example);
         let _ = writeln!(out);

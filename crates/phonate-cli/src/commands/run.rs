@@ -336,13 +336,16 @@ pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Valu
     m
 }
 
-pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
+pub fn run(a: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
+    super::check::print_warnings(&g, err);
     // Before the run, so a bad --out does not cost a long simulation.
     let od = OutDir::begin(&a.out)?;
     let (r, s) = od.finish(|od| {
         let (r, wavs) = simulate_streamed(&g, true, od)?;
-        let s = write_summary(&r, od, summary_extra(&g, &r), wavs)?;
+        let mut extra = summary_extra(&g, &r);
+        extra.insert("warnings".into(), json!(g.warnings().iter().map(ToString::to_string).collect::<Vec<_>>()));
+        let s = write_summary(&r, od, extra, wavs)?;
         Ok((r, s))
     })?;
     let _ = writeln!(

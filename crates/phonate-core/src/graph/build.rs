@@ -75,6 +75,28 @@ impl std::fmt::Debug for Built {
     }
 }
 
+/// Values outside the typical ranges the kinds declare, located at their
+/// field, or at the `--set` that gave them.
+pub(crate) fn typical_warnings(src: &Src, nodes: &[RawNode], specs: &[LoadedSpec], sets: &[(String, String)]) -> Vec<Diagnostic> {
+    let mut w = Vec::new();
+    for (n, s) in nodes.iter().zip(specs) {
+        let Some((spec, _)) = s else { continue };
+        let off = src.offset_of(n.kind.get_ron());
+        for p in spec.typical_warnings() {
+            let field = p.field.as_deref().unwrap_or_default();
+            let set = sets.iter().rev().find(|(path, _)| path.split_once('.') == Some((n.name.as_str(), field)));
+            w.push(match set {
+                Some((path, value)) => super::diagnostics::set_diag(path, value, Some(&n.name), p.field.as_deref(), p.message),
+                None => {
+                    let o = field_offset(n.kind.get_ron(), field).map_or(off, |x| off + x);
+                    src.diag(o, Some(&n.name), p.field.as_deref(), p.message)
+                }
+            });
+        }
+    }
+    w
+}
+
 /// Builds every node that loaded; problems are located at their field.
 #[allow(clippy::too_many_arguments)] // the load's parts, each owned by an earlier phase
 pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[NodeText], specs: &[LoadedSpec], junctions: &[Vec<PortRef>], adjacent: &[Vec<Option<f64>>], diags: &mut Vec<Diagnostic>) -> Built {

@@ -148,6 +148,9 @@ pub struct Graph {
     pub probes: Vec<ProbeSpec>,
     /// Fields that follow contours (`controls:` and the load's inputs).
     pub controls: Vec<crate::controls::Control>,
+    /// Values accepted but outside what the kinds or the solver consider
+    /// typical ([`Graph::warnings`]).
+    warnings: Vec<Diagnostic>,
     /// The files the load read; a node built again reads from here.
     files: FileCache,
     built: Built,
@@ -225,6 +228,8 @@ impl Graph {
             diags.sort_by_key(|d| (d.file != file, d.line, d.col));
             return Err(LoadError { diagnostics: diags });
         }
+        let mut warnings = validate::solver_warnings(&src, raw.solver, opts, &solver);
+        warnings.extend(build::typical_warnings(&src, &raw.nodes, &specs, &opts.sets));
         let nodes = raw
             .nodes
             .iter()
@@ -238,7 +243,16 @@ impl Graph {
             })
             .collect();
         let junctions = junctions.junctions;
-        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, controls, files, built })
+        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, controls, warnings, files, built })
+    }
+
+    /// Values the load accepted although they lie outside the range a kind
+    /// declares typical (`#[param(typical = …)]`) or are unlikely solver
+    /// settings (a sample rate below 8 kHz, fewer than 100 steps), each
+    /// located like a problem. Commands print them as `warning: …` and `run`
+    /// lists them in summary.json's `warnings`.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
     }
 
     pub fn node_index(&self, name: &str) -> Option<usize> {

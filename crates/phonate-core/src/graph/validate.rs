@@ -65,6 +65,44 @@ pub(crate) fn solver(src: &Src, raw: Option<&RawValue>, opts: &LoadOptions, diag
     solver
 }
 
+/// The lowest sample rate that does not warn: 8 kHz keeps F1-F3 of an adult
+/// vowel (below 3.5 kHz, Fant 1960; REFERENCE.md §8) under the Nyquist limit.
+pub(crate) const LOW_SAMPLE_RATE_HZ: f64 = 8000.0;
+
+/// Runs of fewer steps warn: one cycle of a 100 Hz voice at 8 kHz is 80
+/// steps, so a shorter run holds no cycle to measure.
+pub(crate) const FEW_STEPS: f64 = 100.0;
+
+/// Solver settings that are accepted but unlikely to be meant: a sample
+/// rate below 8 kHz, a run of fewer than 100 steps. Located at the field, or
+/// at the command-line option that set it.
+pub(crate) fn solver_warnings(src: &Src, raw: Option<&RawValue>, opts: &LoadOptions, solver: &SolverSettings) -> Vec<Diagnostic> {
+    let solver_off = raw.map_or(0, |s| src.offset_of(s.get_ron()));
+    let at = |f: &str, option: Option<f64>, flag: &str, m: String| match option {
+        Some(_) => Diagnostic { file: flag.to_string(), line: 0, col: 0, node: None, field: None, message: m },
+        None => {
+            let o = raw.and_then(|s| field_offset(s.get_ron(), f)).map_or(solver_off, |o| solver_off + o);
+            src.diag(o, Some("solver"), Some(f), m)
+        }
+    };
+    let mut w = Vec::new();
+    let fs = solver.sample_rate_hz;
+    if fs < LOW_SAMPLE_RATE_HZ {
+        w.push(at("sample_rate_hz", opts.sample_rate_hz, "--sample-rate-hz", format!(
+            "{} Hz is below {} Hz: the tract's resonances above {} Hz alias (accepted)",
+            fmt_value(fs), fmt_value(LOW_SAMPLE_RATE_HZ), fmt_value(fs / 2.0)
+        )));
+    }
+    let steps = (solver.duration_s * fs).round();
+    if steps < FEW_STEPS {
+        w.push(at("duration_s", opts.duration_s, "--duration-s", format!(
+            "{} s at {} Hz is {} steps, fewer than {}: too short to hold a voice cycle or measure a resonance (accepted)",
+            fmt_value(solver.duration_s), fmt_value(fs), steps, FEW_STEPS
+        )));
+    }
+    w
+}
+
 /// The physical constants, defaults where the graph gives none.
 pub(crate) fn constants(src: &Src, raw: Option<&RawValue>, diags: &mut Vec<Diagnostic>) -> PhysicalConstants {
     let Some(c) = raw else { return PhysicalConstants::default() };

@@ -64,7 +64,7 @@ use super::orifice::OrificeGeometry;
 #[derive(Clone, Debug, PartialEq)]
 pub struct OneMassSpec {
     /// fold mass (m1 + m2 of IF72)
-    #[param(unit = "g", range = positive, default = 0.15, varies)]
+    #[param(unit = "g", range = positive, default = 0.15, varies, typical = between(0.005, 1.0))] // fold masses 0.01 g (Story-Titze 1995, §5) to 0.15 g (IF72, REFERENCE.md §2.8)
     pub mass_g: f64,
     /// fold thickness (d1 + d2)
     #[param(unit = "cm", range = positive, default = 0.3)]
@@ -94,7 +94,7 @@ pub struct OneMassSpec {
     #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05, varies)]
     pub rest_area_cm2: f64,
     /// tension Q: m, d divided by Q; k, h multiplied by Q
-    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies)]
+    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies, typical = between(0.5, 2.5))] // IF72 Fig. 15 spans Q = 0.75-1.5 (REFERENCE.md §2.10)
     pub tension_q: f64,
     /// A_1 for the pressure recovery (default: tube at `out`)
     #[param(unit = "cm^2", range = "> 0")]

@@ -106,10 +106,10 @@ use super::orifice::OrificeGeometry;
 #[derive(Clone, Debug, PartialEq)]
 pub struct TwoMassSpec {
     /// lower mass m1 (before Q scaling)
-    #[param(unit = "g", range = positive, default = 0.125, varies)]
+    #[param(unit = "g", range = positive, default = 0.125, varies, typical = between(0.005, 1.0))] // fold masses 0.01 g (Story-Titze 1995, §5) to 0.125 g (IF72, REFERENCE.md §2.8)
     pub mass1_g: f64,
     /// upper mass m2
-    #[param(unit = "g", range = positive, default = 0.025, varies)]
+    #[param(unit = "g", range = positive, default = 0.025, varies, typical = between(0.005, 1.0))] // as m1 (REFERENCE.md §2.8, §5)
     pub mass2_g: f64,
     /// lower-mass thickness d1
     #[param(unit = "cm", range = positive, default = 0.25)]
@@ -166,7 +166,7 @@ pub struct TwoMassSpec {
     #[param(unit = "cm^2", range = between(-1.0, 1.0), varies)]
     pub rest_area2_cm2: Option<f64>,
     /// tension Q: m, d divided by Q; k, h multiplied by Q
-    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies)]
+    #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies, typical = between(0.5, 2.5))] // IF72 Fig. 15 spans Q = 0.75-1.5 (REFERENCE.md §2.10)
     pub tension_q: f64,
     /// kc scales as Q^e (1: IF72 p.1259; 2: p.1260)
     #[param(unit = "-", range = between(0.0, 3.0), default = 1.0)]

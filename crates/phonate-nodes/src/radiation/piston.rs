@@ -66,7 +66,7 @@ pub struct PistonRadiationSpec {
     #[param(unit = "cm^2", range = "> 0", default_text = "area of the connected tube end")]
     pub area_cm2: Option<f64>,
     /// microphone distance r for the radiated pressure
-    #[param(unit = "cm", range = positive, default = 25.0)]
+    #[param(unit = "cm", range = positive, default = 25.0, typical = between(1.0, 1000.0))] // the far-field pressure formula (REFERENCE.md §7) needs r beyond the mouth radius (1.3 cm at 5 cm²)
     pub mic_distance_cm: f64,
 }
 
