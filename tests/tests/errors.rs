@@ -252,3 +252,34 @@ fn when_graph_has_no_nodes_expect_exit_two_located_for_check_and_run() {
     expect_exit(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 2, "the graph has no nodes");
     assert!(!out.join("signals.csv").exists());
 }
+
+/// Messages speak the graph's language: the kind's tag, never the Rust type
+/// behind it (`FlanaganRadiationSpec`), the field a type error falls in, and
+/// no advice meant for developers (`ron::Options::recursion_limit`). Each
+/// case printed those before (issue 19 item 8).
+#[test]
+fn when_a_node_body_is_malformed_expect_the_kind_tag_and_field_not_rust_names() {
+    let lips = r#"{"flanagan_radiation": ()}"#;
+    for (name, kind, pieces) in [
+        ("not_a_struct", r#"{"flanagan_radiation": 5.0}"#, &["node `lips`", "Expected opening `(` for `flanagan_radiation`"][..]),
+        ("not_a_number", r#"{"flanagan_radiation": (mic_distance_cm: "far")}"#, &["node `lips`: field `mic_distance_cm`: Expected a number"][..]),
+        ("missing_field", r#"{"tube_section": (length_cm: 1.0)}"#, &["missing field `area_cm2` in `tube_section`"][..]),
+        ("not_a_variant", r#"{"flow_source": (waveform: 3)}"#, &["field `waveform`: expected a name here"][..]),
+    ] {
+        let text = GOOD.replace(lips, kind);
+        assert_ne!(text, GOOD);
+        let (code, err) = check_text(&format!("vocabulary_{name}"), &text);
+        assert_eq!(code, 2, "{name}: {err}");
+        for p in pieces {
+            assert!(err.contains(p), "{name}: expected `{p}` in:\n{err}");
+        }
+        for internal in ["Spec`", "ron::", "r#"] {
+            assert!(!err.contains(internal), "{name}: `{internal}` in:\n{err}");
+        }
+    }
+    // 200 nested lists pass ron's limit of 128 levels.
+    let deep = GOOD.replace("areas_cm2: [1.0, 2.0, 3.0]", &format!("areas_cm2: {}{}", "[".repeat(200), "]".repeat(200)));
+    let (code, err) = check_text("vocabulary_deep", &deep);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nested too deeply") && !err.contains("recursion_limit") && !err.contains("serde_stacker"), "{err}");
+}

@@ -300,14 +300,24 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         (Some(a), Some(b)) => Some((a.as_slice(), b.as_slice())),
         _ => None,
     };
+    let has_edges = edges.is_some();
     let signals = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: area.as_deref(), edges_cm2: edges };
     let m = voice::measure(&signals, &voice::VoiceConfig::default());
     let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
-    let reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    let mut reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    if !has_edges {
+        reasons.entry("phase_lag_deg").or_insert(json!(format!("no `ag1` and `ag2` probes of node `{GLOTTIS_NODE}`: the phase lag is that of a mass model's upper edge behind its lower one")));
+    }
     // The F0 contour over the whole run (onsets and glides included), on the
     // folds' area where the glottis reports one.
     let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
     let f0_track: Vec<Value> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    // A measure that came out non-finite (a zero-length closing phase) is null with that reason.
+    let measures = [("f0_hz", m.f0_hz), ("open_quotient", m.open_quotient), ("speed_quotient", m.speed_quotient), ("peak_flow_cm3_s", m.peak_flow_cm3_s), ("min_flow_cm3_s", m.min_flow_cm3_s), ("max_flow_declination", m.max_flow_declination), ("phase_lag_deg", m.phase_lag_deg)];
+    for (k, v) in measures.iter().filter(|(_, v)| num(*v).is_null()) {
+        let why = v.map_or("the analysis could not define it on this run".to_string(), |x| format!("it came out non-finite ({})", phonate_core::error::fmt_value(x)));
+        reasons.entry(k.to_string()).or_insert(json!(why));
+    }
     Some(json!({
         "f0_hz": num(m.f0_hz),
         "open_quotient": num(m.open_quotient),

@@ -53,8 +53,9 @@ impl<'a> Src<'a> {
         let base = self.offset_of(within);
         let off = base + offset_in(within, e.span.start.line, e.span.start.col);
         let msg = e.code.to_string();
-        let field = field_of_ron_error(&msg);
-        self.diag(off, node, field.as_deref(), msg + &super::suggest::ron_hint(&e.code.to_string()))
+        // The field the error falls in, when the message does not name one ("Expected float").
+        let field = field_of_ron_error(&msg).or_else(|| super::ron_text::field_at(within, off - base));
+        self.diag(off, node, field.as_deref(), super::suggest::user_words(&msg) + &super::suggest::ron_hint(&msg))
     }
 }
 

@@ -40,7 +40,7 @@ pub(crate) fn parse<'a>(src: &Src<'a>) -> Result<RawGraph<'a>, LoadError> {
     ron_options().from_str(src.text).map_err(|e| {
         let message = e.code.to_string();
         let field = field_of_ron_error(&message);
-        let message = message + &super::suggest::ron_hint(&e.code.to_string());
+        let message = super::suggest::user_words(&message) + &super::suggest::ron_hint(&message);
         LoadError { diagnostics: vec![Diagnostic { file: src.file.to_string(), line: e.span.start.line, col: e.span.start.col, node: None, field, message }] }
     })
 }

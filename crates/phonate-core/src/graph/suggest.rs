@@ -67,6 +67,58 @@ pub(crate) fn ron_hint(message: &str) -> String {
     hint(found, candidates)
 }
 
+/// The user's words for a ron or serde message: the node kind's tag for
+/// the Rust type behind it (`PressureSourceSpec` is `pressure_source`),
+/// no other Rust type names, and no advice meant for developers (ron's
+/// `recursion_limit`, raw identifiers). Variant names (`Impulse`) stay: the
+/// user writes them.
+pub(crate) fn user_words(message: &str) -> String {
+    if message.contains("recursion limit") {
+        return "nested too deeply: a graph needs a few levels of `(`, `[` and `{`, and the loader stops at 128".to_string();
+    }
+    if let Some(rest) = message.strip_prefix("Found invalid std identifier \"") {
+        let found = rest.split('"').next().unwrap_or_default();
+        return format!("expected a name here (such as a variant, `Impulse(…)`), found `{found}`");
+    }
+    let mut out = message.replace("Unexpected missing field named", "missing field").replace("Expected float", "Expected a number").replace("Expected integer", "Expected a whole number");
+    // Each phrase that names a Rust type (" for struct `T`", " in enum `T`",
+    // " in `T`", "struct `T`"): a spec type becomes its kind's tag, any other
+    // type is dropped. A lower-case name is the user's (a field, a tag).
+    for (lead, keep) in [(" for struct `", " for"), (" in enum `", ""), (" in `", " in"), ("struct `", "")] {
+        let mut from = 0;
+        while let Some(i) = out[from..].find(lead).map(|i| i + from) {
+            let start = i + lead.len();
+            let Some(len) = out[start..].find('`') else { break };
+            let ty = out[start..start + len].to_string();
+            from = start;
+            if !ty.starts_with(|c: char| c.is_ascii_uppercase()) {
+                continue;
+            }
+            let word = match (kind_of_type(&ty), keep) {
+                (Some(tag), "") => format!("`{tag}`"),
+                (Some(tag), k) => format!("{k} `{tag}`"),
+                (None, _) => String::new(),
+            };
+            out.replace_range(i..start + len + 1, &word);
+            from = i + word.len();
+        }
+    }
+    out
+}
+
+/// The registered kind whose spec type is `ty` (`TwoMassSpec` → `two_mass`), by the naming rule of the node crates.
+fn kind_of_type(ty: &str) -> Option<&'static str> {
+    let base = ty.strip_suffix("Spec")?;
+    let mut snake = String::new();
+    for (i, c) in base.chars().enumerate() {
+        if c.is_ascii_uppercase() && i > 0 {
+            snake.push('_');
+        }
+        snake.push(c.to_ascii_lowercase());
+    }
+    crate::params::registered().into_iter().find(|k| k.kind == snake).map(|k| k.kind)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -92,5 +144,16 @@ mod tests {
         assert_eq!(ron_hint(m), "; did you mean `mic_distance_cm`?");
         assert_eq!(ron_hint("unknown variant `Impuls`, expected one of `Impulse`, `PulseTrain`"), "; did you mean `Impulse`?");
         assert_eq!(ron_hint("Expected float"), "");
+    }
+
+    /// ron's own texts (ron 0.10) and the rewording a user sees.
+    #[test]
+    fn when_a_message_names_rust_types_expect_the_users_words() {
+        assert_eq!(user_words("Expected opening `(` for struct `NoSuchTypeSpec`"), "Expected opening `(`");
+        assert_eq!(user_words("Unexpected missing field named `x` in `Wall`"), "missing field `x`");
+        assert_eq!(user_words("Expected float"), "Expected a number");
+        assert!(user_words("Exceeded recursion limit, try increasing `ron::Options::recursion_limit` and using `serde_stacker`").starts_with("nested too deeply"));
+        assert_eq!(user_words("Found invalid std identifier \"3\", try the raw identifier `r#3` instead"), "expected a name here (such as a variant, `Impulse(…)`), found `3`");
+        assert_eq!(user_words("unknown variant `Impuls`, expected one of `Impulse`, `PulseTrain`"), "unknown variant `Impuls`, expected one of `Impulse`, `PulseTrain`");
     }
 }

@@ -150,7 +150,7 @@ fn spec(src: &Src, n: &RawNode, text: &str, sets: &[(String, String)], diags: &m
             let msg = e.code.to_string();
             let at = offset_in(text, e.span.start.line, e.span.start.col);
             let field = field_of_ron_error(&msg).or_else(|| field_at(text, at));
-            let msg = msg + &super::suggest::ron_hint(&e.code.to_string());
+            let msg = super::suggest::user_words(&msg) + &super::suggest::ron_hint(&msg);
             let mine: Vec<String> = sets.iter().filter(|(p, _)| p.split('.').next() == Some(n.name.as_str())).map(|(p, v)| format!("{p}={v}")).collect();
             diags.push(src.diag(off, Some(&n.name), field.as_deref(), format!("{msg} (after --set {})", mine.join(" --set "))));
             None
