@@ -82,3 +82,33 @@ fn when_name_is_near_nothing_expect_no_suggestion() {
 fn when_variant_misspelled_in_a_node_body_expect_the_variant_suggested() {
     expect_hint("variant", "PulseTrain(", "PulseTrian(", &[], &["PulseTrian", "; did you mean `PulseTrain`?"]);
 }
+
+/// f0_glide.ron with its tension contour's path replaced.
+fn check_control_path(name: &str, path: &str) -> (i32, String) {
+    let text = std::fs::read_to_string(graph_path("f0_glide.ron")).unwrap();
+    let from = "(path: \"glottis.tension_q\"";
+    assert!(text.contains(from));
+    let text = text.replacen(from, &format!("(path: \"{path}\""), 1).replace("../data/", &format!("{}/data/", repo_root().display()));
+    let p = scratch(&format!("suggest_control_{name}")).join("g.ron");
+    std::fs::write(&p, text).unwrap();
+    let (code, _, err) = cli(&["check", p.to_str().unwrap()]);
+    (code, err)
+}
+
+/// A `controls:` path gets the same hints as `--set`: the nearest node and
+/// field, and for a field that cannot follow a contour the fields that can
+/// (two_mass declares `varies` on its masses, rest areas and tension Q).
+#[test]
+fn when_a_control_path_is_misspelled_or_fixed_expect_the_hint_or_the_fields_that_can_vary() {
+    for (name, path, pieces) in [
+        ("node", "glotis.tension_q", &["no node `glotis`", "; did you mean `glottis`?"][..]),
+        ("field", "glottis.tension", &["has no field `tension`", "; did you mean `tension_q`?"][..]),
+        ("fixed", "glottis.length_cm", &["`length_cm` cannot follow a contour", "fields of `two_mass` that can: ", "tension_q"][..]),
+    ] {
+        let (code, err) = check_control_path(name, path);
+        assert_eq!(code, 2, "{name}: {err}");
+        for p in pieces {
+            assert!(err.contains(p), "{name}: expected `{p}` in:\n{err}");
+        }
+    }
+}
