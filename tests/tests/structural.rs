@@ -41,8 +41,8 @@ fn check(name: &str, text: &str) -> (i32, String, std::path::PathBuf) {
 #[test]
 fn when_two_ideal_constraints_hold_one_junction_expect_exit_two_naming_both_nodes() {
     for (case, partner, port, other_eq) in [
-        ("two_sources", r#"{"pressure_source": (pressure_cmh2o: 6.0)}"#, "out", "`u_source` of `other`"),
-        ("source_open_end", r#"{"open_end": ()}"#, "in", "`u` of `other`"),
+        ("two_sources", r#"{"pressure_source": (pressure_cmh2o: 6.0)}"#, "out", "the `u_source` equation of `other`"),
+        ("source_open_end", r#"{"open_end": ()}"#, "in", "the `u` equation of `other`"),
     ] {
         let text = GRAPH.replace("PARTNER", partner).replace("PORT", port);
         let (code, err, g) = check(case, &text);
@@ -50,7 +50,7 @@ fn when_two_ideal_constraints_hold_one_junction_expect_exit_two_naming_both_node
         for piece in [
             "2 equations",
             other_eq,
-            "`u_source` of `lungs`",
+            "the `u_source` equation of `lungs`",
             "determine only 1 unknown",
             &format!("the pressure at the junction of `lungs.out`, `other.{port}` and `r.a`"),
         ] {
@@ -78,7 +78,7 @@ fn when_a_pressure_source_is_grounded_expect_exit_two_naming_it() {
     );
     let (code, err, _) = check("grounded", &text);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("g.ron:4:31: node `lungs`") && err.contains("`u_source` of `lungs` involves no unknown"), "{err}");
+    assert!(err.contains("g.ron:4:31: node `lungs`") && err.contains("the `u_source` equation of `lungs` involves no unknown"), "{err}");
 }
 
 /// Every bundled graph is structurally sound (they all run).

@@ -77,6 +77,12 @@ pub(crate) fn check(graph: &Graph, unknowns: &[UnknownInfo], entries: &[(Unknown
             Who::Junction(j) => format!("the pressure at {}", phrases[j]),
             Who::Other => format!("`{}`", unknowns[u].name),
         };
+        // Row u is the equation unknown u owns: an element's own, or the flow balance at a junction.
+        let equation = |u: usize| match who(u) {
+            Who::Node(e) => format!("the `{}` equation of `{}`", unknowns[u].name, graph.nodes[e].name),
+            Who::Junction(j) => format!("the flow balance at {}", phrases[j]),
+            Who::Other => format!("the `{}` equation", unknowns[u].name),
+        };
         let mut nodes: Vec<usize> = hall_rows.iter().filter_map(|&r| match who(r) {
             Who::Node(e) => Some(e),
             _ => None,
@@ -85,11 +91,11 @@ pub(crate) fn check(graph: &Graph, unknowns: &[UnknownInfo], entries: &[(Unknown
         let first = nodes.first().map(|&e| &graph.nodes[e]);
         let message = if hall_cols.is_empty() {
             format!(
-                "the equation of {} involves no unknown: every port it constrains is on ground, so the system has no solution (an ideal pressure source connected to `ground` or to an open end holds nothing)",
-                describe(r0)
+                "{} involves no unknown: every port it constrains is on ground, so the system has no solution (an ideal pressure source connected to `ground` holds nothing)",
+                equation(r0)
             )
         } else {
-            let eqs: Vec<String> = hall_rows.iter().map(|&r| describe(r)).collect();
+            let eqs: Vec<String> = hall_rows.iter().map(|&r| equation(r)).collect();
             let cols: Vec<String> = hall_cols.iter().map(|&c| describe(c)).collect();
             format!(
                 "the system is singular: {} equations ({}) determine only {} unknown{} ({}); two ideal constraints hold the same pressure (two pressure sources on one junction, or a pressure source into an open end); put an impedance between them or keep one",
