@@ -142,8 +142,10 @@ pub enum Waveform {
     PulseTrain { f0_hz: f64, amplitude_cm3_s: f64, open_quotient: f64, speed_quotient: f64 },
     /// U = amplitude·sin(2πft + phase).
     Sinusoid { f_hz: f64, amplitude_cm3_s: f64, phase_rad: f64 },
-    /// Samples from a CSV `t_s,flow_cm3_s` (header line, `#` comments), linearly
-    /// interpolated, zero outside the samples.
+    /// Samples from a CSV `t_s,flow_cm3_s` (header line, `#` comments) or a
+    /// WAV file (`FILE.wav#N` picks channel N from 1; a mono WAV needs no `#N`;
+    /// sample i at t = i / rate, float samples as written, integer PCM as a
+    /// fraction of full scale), in cm³/s, linearly interpolated, zero outside.
     Samples { file: String },
 }
 
@@ -164,6 +166,23 @@ pub struct FlowSourceSpec {
     /// raised-cosine fade-in
     #[param(unit = "s", range = non_negative, default = 0.0)]
     pub onset_s: f64,
+}
+
+/// The samples of a `Samples` file: a WAV (told by its RIFF header) or a CSV.
+fn read_samples(path: &std::path::Path, bytes: &[u8], channel: Option<usize>) -> Result<(Vec<f64>, Vec<f64>), String> {
+    use phonate_glottogram::wav;
+    if wav::is_wav(bytes) {
+        let w = wav::read_wav_channel(bytes, channel).map_err(|m| format!("{}: {m}", path.display()))?;
+        if w.samples.len() < 2 {
+            return Err(format!("{}: fewer than two samples", path.display()));
+        }
+        let t = (0..w.samples.len()).map(|i| i as f64 / w.sample_rate_hz).collect();
+        return Ok((t, w.samples));
+    }
+    if let Some(n) = channel {
+        return Err(format!("{}: `#{n}` picks a WAV channel, but this file is not a WAV (no RIFF/WAVE header)", path.display()));
+    }
+    parse_samples(path, &phonate_core::graph::input_text(path, bytes.to_vec())?)
 }
 
 fn parse_samples(path: &std::path::Path, text: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
@@ -225,8 +244,9 @@ impl BuildElement for FlowSourceSpec {
                 }
             }
             Waveform::Samples { file } => {
-                let path = ctx.resolve("waveform", file);
-                match ctx.read_text(&path).and_then(|text| parse_samples(&path, &text)) {
+                let (name, channel) = phonate_glottogram::wav::split_channel(file);
+                let path = ctx.resolve("waveform", name);
+                match ctx.read_bytes(&path).and_then(|bytes| read_samples(&path, &bytes, channel)) {
                     Ok(s) => samples = Some(s),
                     Err(m) => c.push("waveform", m),
                 }
@@ -305,6 +325,26 @@ impl FlowSource {
     }
 }
 
+impl FlowSource {
+    /// The source sampled at the solver step over the whole `.tran` run (one
+    /// point past its end), the piecewise-linear input the trapezoid sees.
+    /// A point equal to both neighbours is left out (the same function), so
+    /// ngspice's step is not cut at every sample of a closed phase.
+    fn spice_pwl(&self, duration_s: f64) -> String {
+        let dt = self.dt_s;
+        let n = (duration_s / dt).ceil() as usize + 1;
+        let u: Vec<f64> = (0..=n).map(|k| self.value(k as f64 * dt, dt)).collect();
+        let mut s = String::new();
+        for k in 0..=n {
+            if k > 0 && k < n && u[k - 1] == u[k] && u[k] == u[k + 1] {
+                continue;
+            }
+            s.push_str(&format!("{:.17e} {:.17e} ", k as f64 * dt, u[k]));
+        }
+        s.trim_end().to_string()
+    }
+}
+
 impl Element for FlowSource {
     fn setup(&mut self, s: &mut Setup) {
         self.out = s.port(0);
@@ -325,18 +365,13 @@ impl Element for FlowSource {
             Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } if self.onset_s == 0.0 => {
                 format!("SIN(0 {amplitude_cm3_s:.17e} {f_hz:.17e} 0 0 {:.17e}) AC 1", phase_rad.to_degrees())
             }
-            _ => {
-                // Sampled at the solver step: the same piecewise-linear input the trapezoid sees.
-                let dt = self.dt_s;
-                let n = (0.2 / dt) as usize;
-                let mut s = String::from("PWL(");
-                for k in 0..=n {
-                    let t = k as f64 * dt;
-                    s.push_str(&format!("{t:.17e} {:.17e} ", self.value(t, dt)));
-                }
-                s.push_str(") AC 1");
-                s
+            // phonate starts from rest at t = −dt, so the sample V/dt at t = 0
+            // delivers V over [−dt, dt]; ngspice starts at t = 0, so the same
+            // volume V is a triangle on [0, dt] (responses agree up to dt/2).
+            Waveform::Impulse { volume_cm3 } if self.onset_s == 0.0 => {
+                format!("PWL(0 {:.17e} {:.17e} 0) AC 1", 2.0 * volume_cm3 / self.dt_s, self.dt_s)
             }
+            _ => format!("PWL({}) AC 1", self.spice_pwl(w.duration_s())),
         };
         w.current_source("0", &out, &spec);
         true
