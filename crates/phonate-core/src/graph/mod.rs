@@ -21,6 +21,7 @@ pub(crate) mod paths;
 mod probes;
 mod ron_text;
 mod set;
+pub(crate) mod structure;
 mod suggest;
 mod topology;
 mod validate;
@@ -126,6 +127,10 @@ pub struct GraphNode {
     /// Fields given by `--set`; their relative paths resolve against
     /// [`Graph::set_base_dir`].
     pub set_fields: Vec<String>,
+    /// Where the node's kind starts in the graph file (1-based; 0 when
+    /// not in a file), for problems found after loading.
+    pub line: usize,
+    pub col: usize,
 }
 
 /// A loaded, validated graph, with the elements its load built.
@@ -143,6 +148,9 @@ pub struct Graph {
     pub probes: Vec<ProbeSpec>,
     /// Fields that follow contours (`controls:` and the load's inputs).
     pub controls: Vec<crate::controls::Control>,
+    /// Values accepted but outside what the kinds or the solver consider
+    /// typical ([`Graph::warnings`]).
+    warnings: Vec<Diagnostic>,
     /// The files the load read; a node built again reads from here.
     files: FileCache,
     built: Built,
@@ -220,6 +228,8 @@ impl Graph {
             diags.sort_by_key(|d| (d.file != file, d.line, d.col));
             return Err(LoadError { diagnostics: diags });
         }
+        let mut warnings = validate::solver_warnings(&src, raw.solver, opts, &solver);
+        warnings.extend(build::typical_warnings(&src, &raw.nodes, &specs, &opts.sets));
         let nodes = raw
             .nodes
             .iter()
@@ -228,11 +238,21 @@ impl Graph {
             .zip(adjacent)
             .map(|(((n, s), t), adjacent_area_cm2)| {
                 let (spec, info) = s.expect("no diagnostics means every spec loaded");
-                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields }
+                let (line, col) = src.line_col(src.offset_of(n.kind.get_ron()));
+                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields, line, col }
             })
             .collect();
         let junctions = junctions.junctions;
-        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, controls, files, built })
+        Ok(Graph { file: file.to_string(), base_dir: base_dir.to_path_buf(), set_base_dir, solver, constants, nodes, junctions, probes, controls, warnings, files, built })
+    }
+
+    /// Values the load accepted although they lie outside the range a kind
+    /// declares typical (`#[param(typical = …)]`) or are unlikely solver
+    /// settings (a sample rate below 8 kHz, fewer than 100 steps), each
+    /// located like a problem. Commands print them as `warning: …` and `run`
+    /// lists them in summary.json's `warnings`.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
     }
 
     pub fn node_index(&self, name: &str) -> Option<usize> {
