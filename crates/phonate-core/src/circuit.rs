@@ -4,7 +4,7 @@
 //! stamped.
 
 use crate::constants::PhysicalConstants;
-use crate::element::{Element, LinearStamp, OutputInfo, Quantity, Setup, Unknown, UnknownInfo};
+use crate::element::{Element, LinearStamp, ParamEffect, OutputInfo, Quantity, Setup, Unknown, UnknownInfo};
 use crate::error::{Diagnostic, LoadError};
 use crate::graph::{Graph, PortRef, SolverSettings};
 
@@ -51,6 +51,10 @@ pub struct Circuit {
     /// included (sorted): where the fast path checks its residual.
     pub(crate) nonlinear_element_rows: Vec<usize>,
     pub probes: Vec<Probe>,
+    /// (tube, its port) → (neighbour, its port): the neighbour took its area
+    /// at that port from the tube at build (`graph/adjacency.rs`), so it
+    /// follows the tube's end area when a contour moves it.
+    pub(crate) area_links: Vec<((usize, usize), (usize, usize))>,
     /// Fields that follow contours (the transient's parameter phase applies them).
     pub controls: Vec<crate::controls::Control>,
     pub constants: PhysicalConstants,
@@ -106,6 +110,7 @@ impl Circuit {
         }
         g[nnz] = 0.0;
         c[nnz] = 0.0;
+        let area_links = area_links(graph, &elements);
         let mut probes = Vec::new();
         for p in &graph.probes {
             let e = graph.node_index(&p.node).expect("validated probe node");
@@ -131,6 +136,7 @@ impl Circuit {
             nonlinear_elements,
             nonlinear_element_rows,
             probes,
+            area_links,
             controls: graph.controls.clone(),
             constants: graph.constants.clone(),
             settings: graph.solver.clone(),
@@ -141,13 +147,52 @@ impl Circuit {
     /// Sets every contour's value at `t_s` on its element, as the transient's
     /// parameter phase does at that time, so an AC analysis sees that
     /// instant (`phonate ac --at`).
-    pub fn freeze_controls_at(&mut self, t_s: f64) -> Result<(), crate::error::SimError> {
-        for c in &self.controls {
+    /// A change of the linear stamps is stamped into G and C here, and the
+    /// result is `Linear`.
+    pub fn freeze_controls_at(&mut self, t_s: f64) -> Result<ParamEffect, crate::error::SimError> {
+        let mut effect = ParamEffect::Local;
+        for k in 0..self.controls.len() {
+            let c = &self.controls[k];
             let mut v = vec![0.0; c.contour.width()];
             c.contour.eval_into(t_s, &mut v);
-            apply_control(c, &v, self.elements[c.node].as_mut(), &self.element_names[c.node])?;
+            let e = apply_control(c, &v, self.elements[c.node].as_mut(), &self.element_names[c.node])?;
+            if e == ParamEffect::Linear {
+                effect = ParamEffect::Linear.and(self.hand_off_areas(self.controls[k].node));
+            }
         }
-        Ok(())
+        if effect == ParamEffect::Linear {
+            self.restamp_linear();
+        }
+        Ok(effect)
+    }
+
+    /// Hands the end areas of `tube` (whose stamps changed) to the elements
+    /// that took theirs from it; allocates nothing.
+    pub(crate) fn hand_off_areas(&mut self, tube: usize) -> ParamEffect {
+        let mut effect = ParamEffect::Local;
+        for &((from, port), (to, to_port)) in &self.area_links {
+            if from != tube {
+                continue;
+            }
+            if let Some(a) = self.elements[from].port_area_cm2(port) {
+                effect = effect.and(self.elements[to].set_adjacent_area(to_port, a));
+            }
+        }
+        effect
+    }
+
+    /// G and C stamped again from every element, in the build's order, so
+    /// the values equal those of a build of the same configuration bit for
+    /// bit; the pattern is the frozen one. Allocates nothing.
+    pub(crate) fn restamp_linear(&mut self) {
+        self.g.iter_mut().for_each(|v| *v = 0.0);
+        self.c.iter_mut().for_each(|v| *v = 0.0);
+        for el in &self.elements {
+            el.stamp_linear(&mut LinearStamp { pos: &self.pos, g: &mut self.g, c: &mut self.c });
+        }
+        let nnz = self.nnz();
+        self.g[nnz] = 0.0;
+        self.c[nnz] = 0.0;
     }
 
     /// Number of unknowns, ground excluded.
@@ -295,10 +340,29 @@ impl Pattern {
     }
 }
 
+/// For each port, the tube across its junction it takes its area from: the
+/// first other port there whose element offers an area, in the junction's
+/// order (the rule of `graph/adjacency.rs`, on the built elements).
+fn area_links(graph: &Graph, elements: &[Box<dyn Element>]) -> Vec<((usize, usize), (usize, usize))> {
+    let mut links = Vec::new();
+    for junction in &graph.junctions {
+        for p in junction {
+            let PortRef::Port { node, port } = *p else { continue };
+            let from = junction.iter().find_map(|q| match *q {
+                PortRef::Port { node: qn, port: qp } if qn != node && elements[qn].port_area_cm2(qp).is_some() => Some((qn, qp)),
+                _ => None,
+            });
+            if let Some(from) = from {
+                links.push((from, (node, port)));
+            }
+        }
+    }
+    links
+}
+
 /// Hands one contour's value to its element; a refusal names the node and the control.
-pub(crate) fn apply_control(c: &crate::controls::Control, value: &[f64], element: &mut dyn Element, node: &str) -> Result<(), crate::error::SimError> {
+pub(crate) fn apply_control(c: &crate::controls::Control, value: &[f64], element: &mut dyn Element, node: &str) -> Result<ParamEffect, crate::error::SimError> {
     element
         .set_param(&crate::element::ParamUpdate::new(&c.field, value))
-        .map(|_| ())
         .map_err(|m| crate::error::SimError::Unsupported(format!("node `{node}`: control `{}`: {m}", c.path)))
 }

@@ -405,6 +405,53 @@ pub enum ParamEffect {
     /// Only what the element computes at each step (its sources, its
     /// nonlinear load, its derived constants): the matrix is unchanged.
     Local,
+    /// The values [`Element::stamp_linear`] writes (a section's R, L, C, G,
+    /// a radiation load's R and L): the solver stamps G and C again and
+    /// refactors numerically on the same pattern. An element returns it
+    /// only from a field whose change can reach its linear stamps.
+    Linear,
+}
+
+impl ParamEffect {
+    /// The effect of two changes together.
+    pub fn and(self, other: ParamEffect) -> ParamEffect {
+        if self == ParamEffect::Linear || other == ParamEffect::Linear {
+            ParamEffect::Linear
+        } else {
+            ParamEffect::Local
+        }
+    }
+}
+
+/// One point of a contour, as [`Element::contour_point`] receives it at load.
+pub enum ContourPoint<'a> {
+    /// A number or an array of numbers, finite and inside the field's declared range.
+    Numbers(&'a [f64]),
+    /// Any other RON value (an area table's path as a string, a wall's
+    /// struct), with the node's build context to resolve and read the files
+    /// it names.
+    Text(TextPoint<'a>),
+}
+
+/// A contour point written as RON text other than numbers.
+pub struct TextPoint<'a> {
+    pub(crate) text: &'a str,
+    pub(crate) ctx: &'a crate::spec::BuildCtx<'a>,
+}
+
+impl<'a> TextPoint<'a> {
+    pub fn text(&self) -> &str {
+        self.text
+    }
+    /// The node's build context (paths resolve against the graph file).
+    pub fn ctx(&self) -> &crate::spec::BuildCtx<'a> {
+        self.ctx
+    }
+    /// The text as a value of the field's type, read as the graph file is
+    /// (implicit `Some`).
+    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
+        crate::graph::ron_options().from_str(self.text).map_err(|e| format!("`{}`: {}", self.text, e.code))
+    }
 }
 
 /// A runtime node: built from a [`crate::NodeSpec`], never serialized.
@@ -430,6 +477,30 @@ pub trait Element: Send {
     /// field. The value was checked against the field's range at load.
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
         Err(format!("`{}` cannot follow a contour", u.field))
+    }
+    /// The numbers one contour point of `field` stands for, as
+    /// [`Element::set_param`] will receive them, checked against the built
+    /// element at load (an area array's length against the section count; an
+    /// area table read and resampled onto the sections). The default takes
+    /// numbers as they are and nothing else.
+    fn contour_point(&self, field: &str, point: ContourPoint) -> Result<Vec<f64>, String> {
+        match point {
+            ContourPoint::Numbers(v) => Ok(v.to_vec()),
+            ContourPoint::Text(t) => Err(format!("`{}` is not a number or an array of numbers, which is what `{field}` takes", t.text)),
+        }
+    }
+    /// The cross-sectional area this element offers at `port` now, cm²
+    /// (tubes only): after a change of its linear stamps the solver hands it
+    /// to the element across the junction ([`Element::set_adjacent_area`]).
+    fn port_area_cm2(&self, _port: usize) -> Option<f64> {
+        None
+    }
+    /// The tube across the junction of `port` now offers `area_cm2` (the
+    /// lip area a radiation load takes, the inlet area of a glottis). An
+    /// element that took that area from its own field, or never reads one,
+    /// keeps what it has.
+    fn set_adjacent_area(&mut self, _port: usize, _area_cm2: f64) -> ParamEffect {
+        ParamEffect::Local
     }
     /// Nonlinear terms and their Jacobians at the current iterate. F and Q go
     /// only to rows that hold an entry declared with [`Setup::entry`]; terms

@@ -21,7 +21,7 @@
 
 use std::path::Path;
 
-use phonate_core::element::{AcOutput, Element, OutputInfo, Setup, LinearStamp, SpiceWriter, View};
+use phonate_core::element::{AcOutput, ContourPoint, Element, LinearStamp, OutputInfo, ParamEffect, ParamUpdate, Setup, SpiceWriter, TextPoint, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::{PhysicalConstants, PortInfo};
 use serde::{Deserialize, Serialize};
@@ -109,57 +109,71 @@ fn wall_branch(w: &WallSpec, wall_area_cm2: f64) -> WallBranch {
 
 /// Expands sections into a ladder of the chosen topology.
 pub fn build_ladder(k: &PhysicalConstants, losses: &Losses, topology: SectionTopology, lengths_cm: &[f64], areas_cm2: &[f64]) -> LadderSpec {
-    let vals: Vec<SectionValues> = lengths_cm.iter().zip(areas_cm2).map(|(&l, &a)| section_values(k, losses, l, a)).collect();
-    let n = vals.len();
-    let merge = |parts: &[(f64, &SectionValues)]| -> Shunt {
-        let mut sh = Shunt::default();
-        let mut wall_area = 0.0;
-        for (w, v) in parts {
-            sh.c += w * v.c;
-            sh.g += w * v.g;
-            wall_area += w * v.wall_area_cm2;
-        }
-        // Walls of equal specific impedance in parallel are one wall of the summed area.
-        sh.wall = losses.wall.as_ref().map(|w| wall_branch(w, wall_area));
-        sh
+    let n = lengths_cm.len();
+    let walled = || Shunt { wall: losses.wall.as_ref().map(|_| WallBranch { r: 0.0, l: 0.0, elastance: 0.0 }), ..Shunt::default() };
+    let mut spec = match topology {
+        SectionTopology::Pi => LadderSpec {
+            n_nodes: n + 1,
+            series: (0..n).map(|i| SeriesBranch { from: i, to: i + 1, r: 0.0, l: 0.0 }).collect(),
+            shunts: (0..=n).map(|_| walled()).collect(),
+        },
+        // Nodes: 0 = in, 1..=n = section midpoints, n+1 = out.
+        SectionTopology::T => LadderSpec {
+            n_nodes: n + 2,
+            series: (0..=n).map(|j| SeriesBranch { from: j, to: j + 1, r: 0.0, l: 0.0 }).collect(),
+            shunts: std::iter::once(Shunt::default()).chain((0..n).map(|_| walled())).chain(std::iter::once(Shunt::default())).collect(),
+        },
     };
+    fill_ladder(&mut spec, k, losses, topology, lengths_cm, areas_cm2);
+    spec
+}
+
+/// Writes the element values of the sections into a ladder that
+/// [`build_ladder`] expanded for the same topology, section count and wall
+/// presence: the build and the parameter phase (a contour on the areas or
+/// the wall) share it, so a moved tract has the values of a tract built in
+/// that shape, bit for bit. Allocates nothing.
+pub fn fill_ladder(spec: &mut LadderSpec, k: &PhysicalConstants, losses: &Losses, topology: SectionTopology, lengths_cm: &[f64], areas_cm2: &[f64]) {
+    let n = lengths_cm.len();
+    let section = |i: usize| (i < n).then(|| section_values(k, losses, lengths_cm[i], areas_cm2[i]));
+    // Walls of equal specific impedance in parallel are one wall of the summed area.
+    let wall = |wall_area: f64| losses.wall.as_ref().map(|w| wall_branch(w, wall_area));
+    let mut prev: Option<SectionValues> = None;
     match topology {
         SectionTopology::Pi => {
-            let series = vals.iter().enumerate().map(|(i, v)| SeriesBranch { from: i, to: i + 1, r: v.r, l: v.l }).collect();
-            let shunts = (0..=n)
-                .map(|j| {
-                    let mut parts = Vec::new();
-                    if j > 0 {
-                        parts.push((0.5, &vals[j - 1]));
-                    }
-                    if j < n {
-                        parts.push((0.5, &vals[j]));
-                    }
-                    merge(&parts)
-                })
-                .collect();
-            LadderSpec { n_nodes: n + 1, series, shunts }
+            for j in 0..=n {
+                let cur = section(j);
+                if let Some(v) = &cur {
+                    spec.series[j].r = v.r;
+                    spec.series[j].l = v.l;
+                }
+                let (mut c, mut g, mut wall_area) = (0.0, 0.0, 0.0);
+                for v in prev.iter().chain(cur.iter()) {
+                    c += 0.5 * v.c;
+                    g += 0.5 * v.g;
+                    wall_area += 0.5 * v.wall_area_cm2;
+                }
+                let sh = &mut spec.shunts[j];
+                (sh.c, sh.g, sh.wall) = (c, g, wall(wall_area));
+                prev = cur;
+            }
         }
         SectionTopology::T => {
-            // Nodes: 0 = in, 1..=n = section midpoints, n+1 = out.
-            let mut series = Vec::new();
             for j in 0..=n {
-                let mut r = 0.0;
-                let mut l = 0.0;
-                if j > 0 {
-                    r += 0.5 * vals[j - 1].r;
-                    l += 0.5 * vals[j - 1].l;
+                let cur = section(j);
+                let (mut r, mut l) = (0.0, 0.0);
+                for v in prev.iter().chain(cur.iter()) {
+                    r += 0.5 * v.r;
+                    l += 0.5 * v.l;
                 }
-                if j < n {
-                    r += 0.5 * vals[j].r;
-                    l += 0.5 * vals[j].l;
+                (spec.series[j].r, spec.series[j].l) = (r, l);
+                if let Some(v) = &cur {
+                    let sh = &mut spec.shunts[j + 1];
+                    // A whole section's shunt (weight 1, exact).
+                    (sh.c, sh.g, sh.wall) = (v.c, v.g, wall(v.wall_area_cm2));
                 }
-                series.push(SeriesBranch { from: j, to: j + 1, r, l });
+                prev = cur;
             }
-            let mut shunts = vec![Shunt::default()];
-            shunts.extend(vals.iter().map(|v| merge(&[(1.0, v)])));
-            shunts.push(Shunt::default());
-            LadderSpec { n_nodes: n + 2, series, shunts }
         }
     }
 }
@@ -186,7 +200,7 @@ pub struct TubeSectionSpec {
     #[param(unit = "cm", range = positive)]
     pub length_cm: f64,
     /// cross-sectional area
-    #[param(unit = "cm^2", range = positive)]
+    #[param(unit = "cm^2", range = positive, varies)]
     pub area_cm2: f64,
     /// symmetric section form
     #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
@@ -198,13 +212,13 @@ pub struct TubeSectionSpec {
     #[param(unit = "bool", range = "true | false", default = true)]
     pub thermal_loss: bool,
     /// yielding wall per unit area (None = hard walls)
-    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)")]
+    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)", varies)]
     pub wall: Option<WallSpec>,
     /// frequency at which R and G are evaluated
-    #[param(unit = "Hz", range = positive, default = 1000.0)]
+    #[param(unit = "Hz", range = positive, default = 1000.0, varies)]
     pub loss_frequency_hz: f64,
     /// perimeter factor S_A (1 circular, 2 elliptic)
-    #[param(unit = "-", range = positive, default = 1.0)]
+    #[param(unit = "-", range = positive, default = 1.0, varies)]
     pub shape_factor: f64,
 }
 
@@ -222,8 +236,8 @@ impl BuildElement for TubeSectionSpec {
         let losses = self.losses();
         losses.check(&mut c);
         c.into_result()?;
-        let spec = build_ladder(ctx.constants, &losses, self.topology, &[self.length_cm], &[self.area_cm2]);
-        Ok(Box::new(Tract { ladder: Ladder::new(spec), source: "inline".into(), n_sections: 1, length_cm: self.length_cm }))
+        let geometry = Geometry { lengths_cm: vec![self.length_cm], areas_cm2: vec![self.area_cm2], area_field: "area_cm2", section_length_cm: None };
+        Ok(Box::new(Tract::new(ctx, losses, self.topology, geometry, "inline".into())))
     }
 }
 
@@ -248,13 +262,13 @@ impl BuildElement for TubeSectionSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub struct AreaFunctionSpec {
     /// areas glottis → lips (with section_length_cm)
-    #[param(unit = "cm^2", range = "each > 0")]
+    #[param(unit = "cm^2", range = "each > 0", varies)]
     pub areas_cm2: Option<Vec<f64>>,
     /// length of every section
     #[param(unit = "cm", range = "> 0", default_text = "None (0.396825 for tables)")]
     pub section_length_cm: Option<f64>,
     /// geometry file (replaces areas_cm2 when set)
-    #[param(unit = "path", range = "CSV `length_cm,area_cm2`, or TABLE.csv#column")]
+    #[param(unit = "path", range = "CSV `length_cm,area_cm2`, or TABLE.csv#column", varies)]
     pub areas_file: Option<String>,
     /// symmetric section form
     #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
@@ -266,13 +280,13 @@ pub struct AreaFunctionSpec {
     #[param(unit = "bool", range = "true | false", default = true)]
     pub thermal_loss: bool,
     /// yielding wall per unit area (None = hard walls)
-    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)")]
+    #[param(unit = "-", range = "None | (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3)", varies)]
     pub wall: Option<WallSpec>,
     /// frequency at which R and G are evaluated
-    #[param(unit = "Hz", range = positive, default = 1000.0)]
+    #[param(unit = "Hz", range = positive, default = 1000.0, varies)]
     pub loss_frequency_hz: f64,
     /// perimeter factor S_A (1 circular, 2 elliptic)
-    #[param(unit = "-", range = positive, default = 1.0)]
+    #[param(unit = "-", range = positive, default = 1.0, varies)]
     pub shape_factor: f64,
 }
 
@@ -397,23 +411,154 @@ impl BuildElement for AreaFunctionSpec {
             c.problems.extend(p.iter().cloned());
         }
         c.into_result()?;
-        let (lengths, areas, source) = geometry.unwrap();
-        let spec = build_ladder(ctx.constants, &losses, self.topology, &lengths, &areas);
-        Ok(Box::new(Tract { ladder: Ladder::new(spec), source, n_sections: areas.len(), length_cm: lengths.iter().sum() }))
+        let (lengths_cm, areas_cm2, source) = geometry.unwrap();
+        let geometry = Geometry { lengths_cm, areas_cm2, area_field: "areas_cm2", section_length_cm: self.section_length_cm };
+        Ok(Box::new(Tract::new(ctx, losses, self.topology, geometry, source)))
     }
 }
 
-/// A ladder plus a record of where its geometry came from.
+/// A tract's sections, glottis first, and how its area field is named.
+struct Geometry {
+    lengths_cm: Vec<f64>,
+    areas_cm2: Vec<f64>,
+    /// `area_cm2` (one tube section) or `areas_cm2` (an area function).
+    area_field: &'static str,
+    /// The section length a table column takes (`areas_file` points).
+    section_length_cm: Option<f64>,
+}
+
+/// A ladder, the values it was expanded from (a contour changes them and
+/// the ladder is filled again), and a record of where its geometry came from.
 struct Tract {
     ladder: Ladder,
     source: String,
-    n_sections: usize,
     length_cm: f64,
+    constants: PhysicalConstants,
+    losses: Losses,
+    topology: SectionTopology,
+    geometry: Geometry,
+}
+
+impl Tract {
+    fn new(ctx: &BuildCtx, losses: Losses, topology: SectionTopology, geometry: Geometry, source: String) -> Tract {
+        let spec = build_ladder(ctx.constants, &losses, topology, &geometry.lengths_cm, &geometry.areas_cm2);
+        let length_cm = geometry.lengths_cm.iter().sum();
+        Tract { ladder: Ladder::new(spec), source, length_cm, constants: ctx.constants.clone(), losses, topology, geometry }
+    }
+
+    fn n_sections(&self) -> usize {
+        self.geometry.areas_cm2.len()
+    }
+
+    /// An area array for this tract: one positive area per section (the
+    /// section count is fixed for the run: it sets the unknowns).
+    fn check_areas(&self, field: &str, v: &[f64]) -> Result<(), String> {
+        if v.len() != self.n_sections() {
+            return Err(format!("{} areas, but the tract has {} sections (a section count shapes the system and is fixed for the run)", v.len(), self.n_sections()));
+        }
+        match v.iter().position(|a| !(a.is_finite() && *a > 0.0)) {
+            Some(i) => Err(format!("`{field}` section {i}: area must be > 0, got {}", v[i])),
+            None => Ok(()),
+        }
+    }
+
+    /// An area table point: the file read (relative to the graph file) and
+    /// resampled onto this tract's sections.
+    fn table_point(&self, t: &TextPoint) -> Result<Vec<f64>, String> {
+        let f: String = t.parse()?;
+        let (file, column) = match f.rsplit_once('#') {
+            Some((p, col)) => (p, Some(col)),
+            None => (f.as_str(), None),
+        };
+        let path = t.ctx().resolve("areas_file", file);
+        let text = t.ctx().read_text(&path)?;
+        let (lengths, areas) = parse_area_file(&path, &text, column, self.geometry.section_length_cm)?;
+        Ok(resample_areas(&lengths, &areas, &self.geometry.lengths_cm))
+    }
+
+    /// A wall point: the wall struct as the node writes it; the tract must
+    /// have been built with a wall (its unknowns exist only then).
+    fn wall_point(&self, t: &TextPoint) -> Result<Vec<f64>, String> {
+        if self.losses.wall.is_none() {
+            return Err("the tract was built with hard walls (`wall: None`); a wall branch's unknowns exist only when the node gives a wall, so give `wall` a value in the node for it to follow a contour".into());
+        }
+        let w: Option<WallSpec> = t.parse()?;
+        let Some(w) = w else { return Err("`None` would remove the wall branch, which shapes the system; give every point a wall".into()) };
+        let v = [w.mass_g_cm2, w.resistance_dyn_s_cm3, w.stiffness_dyn_cm3];
+        if !v.iter().all(|x| x.is_finite()) || w.mass_g_cm2 <= 0.0 || w.resistance_dyn_s_cm3 < 0.0 || w.stiffness_dyn_cm3 < 0.0 {
+            return Err(format!("a wall needs mass_g_cm2 > 0, resistance_dyn_s_cm3 >= 0 and stiffness_dyn_cm3 >= 0, got {v:?}"));
+        }
+        Ok(v.to_vec())
+    }
+}
+
+/// Resamples a table's areas (sections `lengths`, glottis first) onto
+/// sections of lengths `target`: with equal counts, section i takes the
+/// table's section i; otherwise both are laid along their own total length
+/// from glottis (0) to lips (1) and each target section takes the
+/// length-weighted mean of the table areas it overlaps, which keeps the
+/// tract's volume (the table is stretched or shrunk to the node's length).
+pub fn resample_areas(lengths: &[f64], areas: &[f64], target: &[f64]) -> Vec<f64> {
+    if lengths.len() == target.len() {
+        return areas.to_vec();
+    }
+    let (total, target_total): (f64, f64) = (lengths.iter().sum(), target.iter().sum());
+    let mut out = Vec::with_capacity(target.len());
+    let (mut x0, mut j, mut s0) = (0.0, 0, 0.0);
+    for &l in target {
+        let x1 = x0 + l / target_total;
+        let mut acc = 0.0;
+        // Table sections j.. overlapping [x0, x1] (positions as fractions of the length).
+        while j < lengths.len() {
+            let s1 = s0 + lengths[j] / total;
+            acc += areas[j] * (s1.min(x1) - s0.max(x0)).max(0.0);
+            if s1 > x1 || j + 1 == lengths.len() {
+                break;
+            }
+            s0 = s1;
+            j += 1;
+        }
+        out.push(acc / (x1 - x0));
+        x0 = x1;
+    }
+    out
 }
 
 impl Element for Tract {
     fn setup(&mut self, s: &mut Setup) {
         self.ladder.setup(s)
+    }
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        let v = u.value();
+        match u.field() {
+            f if f == self.geometry.area_field || f == "areas_file" => {
+                self.check_areas(f, v)?;
+                self.geometry.areas_cm2.copy_from_slice(v);
+            }
+            "wall" => match (self.losses.wall.as_mut(), v) {
+                (Some(w), &[m, r, k]) => (w.mass_g_cm2, w.resistance_dyn_s_cm3, w.stiffness_dyn_cm3) = (m, r, k),
+                _ => return Err("a wall value is (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3) on a tract built with a wall".into()),
+            },
+            "loss_frequency_hz" => self.losses.loss_frequency_hz = u.scalar(),
+            "shape_factor" => self.losses.shape_factor = u.scalar(),
+            f => return Err(format!("`{f}` cannot follow a contour")),
+        }
+        fill_ladder(&mut self.ladder.spec, &self.constants, &self.losses, self.topology, &self.geometry.lengths_cm, &self.geometry.areas_cm2);
+        Ok(ParamEffect::Linear)
+    }
+    fn contour_point(&self, field: &str, point: ContourPoint) -> Result<Vec<f64>, String> {
+        match (field, point) {
+            (f, ContourPoint::Numbers(v)) if f == self.geometry.area_field => self.check_areas(f, v).map(|_| v.to_vec()),
+            ("areas_file", ContourPoint::Text(t)) => self.table_point(&t),
+            ("wall", ContourPoint::Text(t)) => self.wall_point(&t),
+            ("wall" | "areas_file", _) => Err(format!("`{field}` takes the value the node writes for it, not numbers")),
+            (_, ContourPoint::Numbers(v)) => Ok(v.to_vec()),
+            (_, ContourPoint::Text(t)) => Err(format!("`{}` is not a number", t.text())),
+        }
+    }
+    fn port_area_cm2(&self, port: usize) -> Option<f64> {
+        let a = &self.geometry.areas_cm2;
+        if port == 0 { a.first() } else { a.last() }.copied()
     }
     fn stamp_linear(&self, s: &mut LinearStamp) {
         self.ladder.stamp_linear(s)
@@ -434,6 +579,6 @@ impl Element for Tract {
         self.ladder.netlist(w)
     }
     fn metadata(&self) -> Vec<(&'static str, String)> {
-        vec![("geometry_source", self.source.clone()), ("n_sections", self.n_sections.to_string()), ("length_cm", format!("{:.6}", self.length_cm))]
+        vec![("geometry_source", self.source.clone()), ("n_sections", self.n_sections().to_string()), ("length_cm", format!("{:.6}", self.length_cm))]
     }
 }

@@ -62,6 +62,10 @@ impl Built {
     pub fn builds(&self, i: usize) -> usize {
         self.builds[i].load(Ordering::Relaxed)
     }
+    /// `f` of node `i`'s element, if it built (a contour's points are checked on it).
+    pub fn with_element<R>(&self, i: usize, f: impl FnOnce(&dyn Element) -> R) -> Option<R> {
+        self.elements()[i].as_deref().map(f)
+    }
     /// The outputs of node `i`'s element, if it built.
     pub fn outputs(&self, i: usize) -> Option<Vec<crate::element::OutputInfo>> {
         self.elements()[i].as_ref().map(|el| el.outputs())

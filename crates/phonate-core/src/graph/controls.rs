@@ -13,7 +13,9 @@ use serde::Deserialize;
 use super::diagnostics::{ron_options, Src};
 use super::parse::RawNode;
 use super::set::{set_field, target, NodeText};
+use super::build::{Built as BuiltElements, LoadEnv};
 use crate::controls::{check_times, Contour, Control, Interpolation};
+use crate::element::{ContourPoint, TextPoint};
 use crate::error::Diagnostic;
 use crate::params::NodeInfo;
 use crate::spec::NodeSpec;
@@ -54,8 +56,13 @@ impl Place<'_, '_> {
     }
 }
 
+/// What the points are checked against beyond the spec: the load's build
+/// environment, each node's adjacent areas and the built elements.
+pub(crate) type Built<'e, 'a> = (&'e LoadEnv<'a>, &'e [Vec<Option<f64>>], &'e BuiltElements);
+
 /// Every control of the file and of the load, checked; problems go to `diags`.
-pub(crate) fn controls(src: &Src, raw: &[&RawValue], inputs: &[ControlInput], nodes: &[RawNode], names: &HashMap<String, usize>, texts: &[NodeText], diags: &mut Vec<Diagnostic>) -> Vec<Control> {
+#[allow(clippy::too_many_arguments)] // the load's parts, each owned by an earlier phase
+pub(crate) fn controls(src: &Src, raw: &[&RawValue], inputs: &[ControlInput], nodes: &[RawNode], names: &HashMap<String, usize>, texts: &[NodeText], built: Built, diags: &mut Vec<Diagnostic>) -> Vec<Control> {
     let mut out: Vec<Control> = Vec::new();
     let mut seen: HashMap<String, ()> = HashMap::new();
     let mut add = |c: Control, place: &Place, diags: &mut Vec<Diagnostic>| {
@@ -76,14 +83,14 @@ pub(crate) fn controls(src: &Src, raw: &[&RawValue], inputs: &[ControlInput], no
             }
         };
         let points: Vec<(f64, String, Place)> = rc.points.iter().map(|(t, v)| (*t, v.get_ron().trim().to_string(), Place::File(src, src.offset_of(v.get_ron())))).collect();
-        if let Some(c) = control(&rc.path, &points, rc.interpolation, &place, names, nodes, texts, diags) {
+        if let Some(c) = control(&rc.path, &points, rc.interpolation, &place, names, nodes, texts, built, diags) {
             add(c, &place, diags);
         }
     }
     for input in inputs {
         let place = Place::Label(&input.label);
         let points: Vec<(f64, String, Place)> = input.times_s.iter().zip(&input.values).map(|(&t, &v)| (t, format!("{v:?}"), Place::Label(&input.label))).collect();
-        if let Some(c) = control(&input.path, &points, input.interpolation, &place, names, nodes, texts, diags) {
+        if let Some(c) = control(&input.path, &points, input.interpolation, &place, names, nodes, texts, built, diags) {
             add(c, &place, diags);
         }
     }
@@ -92,7 +99,7 @@ pub(crate) fn controls(src: &Src, raw: &[&RawValue], inputs: &[ControlInput], no
 
 /// One control: the field, the times, each point's value; None after a problem.
 #[allow(clippy::too_many_arguments)]
-fn control(path: &str, points: &[(f64, String, Place)], interpolation: Interpolation, place: &Place, names: &HashMap<String, usize>, nodes: &[RawNode], texts: &[NodeText], diags: &mut Vec<Diagnostic>) -> Option<Control> {
+fn control(path: &str, points: &[(f64, String, Place)], interpolation: Interpolation, place: &Place, names: &HashMap<String, usize>, nodes: &[RawNode], texts: &[NodeText], built: Built, diags: &mut Vec<Diagnostic>) -> Option<Control> {
     let (idx, info, field) = match target(path, names, texts) {
         Ok(t) => t,
         Err((node, field, message)) => {
@@ -114,8 +121,19 @@ fn control(path: &str, points: &[(f64, String, Place)], interpolation: Interpola
     let mut values: Vec<f64> = Vec::new();
     let mut width = None;
     let mut ok = true;
+    let (env, adjacent, elements) = built;
+    // Relative paths in a point resolve against the graph file (a point is never a `--set`).
+    let ctx = env.ctx(node, &[], &adjacent[idx]);
     for (i, (_, text, at)) in points.iter().enumerate() {
-        match point_value(text, &texts[idx].text, &info, field) {
+        let value = point_value(text, &texts[idx].text, &info, field).and_then(|v| {
+            let point = match &v {
+                Some(numbers) => ContourPoint::Numbers(numbers),
+                None => ContourPoint::Text(TextPoint { text, ctx: &ctx }),
+            };
+            // A node that failed to build has its own problems reported.
+            elements.with_element(idx, |el| el.contour_point(field, point)).unwrap_or_else(|| Ok(v.unwrap_or_default()))
+        });
+        match value {
             Ok(v) if width.is_none_or(|w| w == v.len()) => {
                 width = Some(v.len());
                 values.extend(v);
@@ -141,23 +159,27 @@ fn not_varying(info: &NodeInfo, field: &str) -> String {
     format!("`{field}` cannot follow a contour: a field that shapes the system (a section count, a port, a choice of form) is fixed for the run, and `{}` declares no contour for this one ({which})", info.kind)
 }
 
-/// A point's value as numbers: a number or an array of numbers, finite, and
-/// inside the field's declared range (the node's spec with the value set must
-/// raise no problem on this field).
-fn point_value(text: &str, node_text: &str, info: &NodeInfo, field: &str) -> Result<Vec<f64>, String> {
+/// A point's value: a number or an array of numbers (finite), or None for
+/// any other value of the field's type (a string, a struct), which the
+/// element reads ([`crate::element::Element::contour_point`]). Either way it
+/// is inside the field's declared range (the node's spec with the value set
+/// must raise no problem on this field).
+fn point_value(text: &str, node_text: &str, info: &NodeInfo, field: &str) -> Result<Option<Vec<f64>>, String> {
     let opts = ron_options();
-    let v: Vec<f64> = if let Ok(x) = opts.from_str::<f64>(text) {
-        vec![x]
+    let v: Option<Vec<f64>> = if let Ok(x) = opts.from_str::<f64>(text) {
+        Some(vec![x])
     } else if let Ok(xs) = opts.from_str::<Vec<f64>>(text) {
-        xs
+        Some(xs)
     } else {
-        return Err(format!("`{text}` is not a number or an array of numbers"));
+        None
     };
-    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-        return Err(format!("values must be finite, got {bad}"));
-    }
-    if v.is_empty() {
-        return Err("an empty array".into());
+    if let Some(v) = &v {
+        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+            return Err(format!("values must be finite, got {bad}"));
+        }
+        if v.is_empty() {
+            return Err("an empty array".into());
+        }
     }
     let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
     let edited = set_field(node_text, field, text, replaces)?;

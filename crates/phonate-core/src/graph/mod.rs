@@ -36,6 +36,7 @@ use crate::params::NodeInfo;
 use crate::spec::{BuildCtx, FieldProblem, NodeSpec};
 use build::{Built, LoadEnv};
 use diagnostics::Src;
+pub(crate) use diagnostics::ron_options;
 
 pub use controls::ControlInput;
 pub use limits::{read_input_text, MAX_INPUT_BYTES};
@@ -215,7 +216,7 @@ impl Graph {
             topology::check_paths_to_ground(&src, &raw.nodes, &raw.connections, &infos, &junctions, &mut diags);
         }
         let probes = probes::check_probes(&src, &raw.probes, &names, &built, &mut diags);
-        let controls = controls::controls(&src, &raw.controls, &opts.controls, &raw.nodes, &names, &texts, &mut diags);
+        let controls = controls::controls(&src, &raw.controls, &opts.controls, &raw.nodes, &names, &texts, (&env, &adjacent, &built), &mut diags);
         if !diags.is_empty() {
             diags.sort_by_key(|d| (d.file != file, d.line, d.col));
             return Err(LoadError { diagnostics: diags });

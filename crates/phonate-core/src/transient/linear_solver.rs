@@ -128,6 +128,44 @@ impl LinearSolver {
         self.lu.factor(&mut self.numeric, &circuit.col_ptr, &circuit.row_idx, jac)
     }
 
+    /// Refactors the main matrix for new values `jac` on the compiled
+    /// kernel's structure and orders (O(stored entries of the factors), no
+    /// dense work, no faer call, no allocation): true when the kernel holds
+    /// the main factorization and every pivot survived. faer's main factors
+    /// are then stale; every later use of them follows a `factor_main`.
+    /// The kernel was checked against faer when it was compiled, and the
+    /// tests hold the refactor to a fresh faer factorization on every graph.
+    pub(crate) fn refactor_main(&mut self, jac: &[f64]) -> bool {
+        let Some(k) = self.compiled.as_mut().filter(|_| self.compiled_valid) else { return false };
+        self.compiled_valid = k.refactor(jac);
+        self.compiled_valid
+    }
+
+    /// The numeric refactor of `jac` on the compiled kernel against a fresh
+    /// faer factorization of it (in the general path's factors, which hold
+    /// nothing between iterations): max |x_kernel − x_faer| / max |x_faer|
+    /// for a pseudo-random right-hand side from `seed`, or None when the
+    /// kernel does not hold the main factors. For tests.
+    pub(crate) fn refactor_against_faer(&mut self, circuit: &Circuit, jac: &[f64], seed: u64) -> Result<Option<f64>, LuError> {
+        if !self.refactor_main(jac) {
+            return Ok(None);
+        }
+        self.factor_general(circuit, jac)?;
+        let (a, b) = (&mut self.check_a, &mut self.check_b);
+        let mut rng = Xoshiro256::seed_from_u64(seed);
+        a[0] = 0.0;
+        for v in a.iter_mut().skip(1) {
+            *v = rng.symmetric();
+        }
+        b.copy_from_slice(a);
+        self.lu.solve(&self.numeric_general, &mut a[1..]);
+        let k = self.compiled.as_ref().expect("refactored above");
+        k.solve(&mut b[1..], &mut self.kernel_work);
+        let norm = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = a.iter().zip(b.iter()).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        Ok(Some(diff / norm))
+    }
+
     /// Factors `jac` into the general path's LU.
     pub(crate) fn factor_general(&mut self, circuit: &Circuit, jac: &[f64]) -> Result<(), LuError> {
         self.lu.factor(&mut self.numeric_general, &circuit.col_ptr, &circuit.row_idx, jac)

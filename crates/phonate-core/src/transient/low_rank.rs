@@ -94,6 +94,11 @@ impl LowRank {
     /// Largest k for which the dense k×k solve beats a refactorization.
     const MAX_RANK: usize = 64;
 
+    /// The α of the last A0.
+    pub(super) fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
     /// Whether A0 is factored for this α.
     pub(super) fn is_ready_at(&self, alpha: f64) -> bool {
         self.ready && self.alpha == alpha
@@ -226,12 +231,20 @@ impl Transient {
             lr.j0[i] = self.df_nl[p] + alpha * self.dq_nl[p];
             self.jac[p] += lr.j0[i];
         }
+        let same_alpha = lr.alpha == alpha;
         lr.alpha = alpha;
-        if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
-            return false;
+        // After a contour's change of G or C at the same α, the compiled
+        // kernel refactors on its structure with no faer call; otherwise
+        // faer factors and the kernel is rebuilt and checked against it
+        // (a rebuild with the same orders recomputes values only: the flops
+        // of the sparse elimination, no allocation).
+        let refactored = std::mem::take(&mut self.linear_changed) && same_alpha && self.solver.refactor_main(&self.jac[..self.nnz]);
+        if !refactored {
+            if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
+                return false;
+            }
+            self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
         }
-        // A rebuild with the same orders recomputes values only (the flops of the sparse elimination, no allocation).
-        self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
         let mut lr = self.low_rank.take().expect("checked above");
         let n = self.n;
         let (k, kr) = (lr.rows.len(), lr.check_rows.len());

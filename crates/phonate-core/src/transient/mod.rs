@@ -31,6 +31,22 @@ use linear_solver::LinearSolver;
 use low_rank::LowRank;
 use params::ParamPhase;
 
+use crate::element::ParamEffect;
+
+/// The linear storage C split into its diagonal (by unknown) and its other
+/// nonzero entries (row, col, value), in storage order.
+fn split_storage(circuit: &Circuit, c_diag: &mut [f64], c_off: &mut Vec<(u32, u32, f64)>) {
+    c_diag.iter_mut().for_each(|v| *v = 0.0);
+    c_off.clear();
+    for (k, &(r, c)) in circuit.value_rc.iter().enumerate().take(circuit.nnz()) {
+        match circuit.c[k] {
+            0.0 => {}
+            v if r == c => c_diag[r as usize] = v,
+            v => c_off.push((r, c, v)),
+        }
+    }
+}
+
 /// The time-stepping engine of one circuit. Allocation-free after construction.
 pub struct Transient {
     pub circuit: Circuit,
@@ -81,6 +97,11 @@ pub struct Transient {
     /// vectorized pass plus a short scatter.
     c_diag: Vec<f64>,
     c_off: Vec<(u32, u32, f64)>,
+    /// Whether a contour reaches the linear stamps (found at t = 0): then
+    /// the parameter phase stamps G and C again and the factors follow.
+    linear_controls: bool,
+    /// G and C changed since the main matrix was last factored.
+    linear_changed: bool,
     inv_scale: Vec<f64>,
     /// Typical magnitude of each unknown (the absolute part of the Newton tolerance).
     scale: Vec<f64>,
@@ -108,11 +129,11 @@ impl Transient {
         let n = circuit.unknowns.len();
         let nnz = circuit.nnz();
         let m = n - 1;
-        let solver = LinearSolver::new(&circuit)?;
         // Every element must take its contours' values: a field it cannot
         // vary is bad input, found here rather than at the first step (which
         // applies the t = 0 values again).
-        circuit.freeze_controls_at(0.0)?;
+        let linear_controls = circuit.freeze_controls_at(0.0)? == ParamEffect::Linear;
+        let solver = LinearSolver::new(&circuit)?;
         let params = ParamPhase::new(circuit.controls.clone(), circuit.settings.sample_rate_hz, circuit.settings.control_rate_hz);
         let dt = 1.0 / circuit.settings.sample_rate_hz;
         let n_probes = circuit.probes.len();
@@ -136,14 +157,9 @@ impl Transient {
             }
         }
         let mut c_diag = vec![0.0; n];
-        let mut c_off = Vec::new();
-        for (k, &(r, c)) in circuit.value_rc.iter().enumerate().take(nnz) {
-            match circuit.c[k] {
-                0.0 => {}
-                v if r == c => c_diag[r as usize] = v,
-                v => c_off.push((r, c, v)),
-            }
-        }
+        // Room for every off-diagonal entry, so a restamp never allocates.
+        let mut c_off = Vec::with_capacity(if linear_controls { nnz } else { 0 });
+        split_storage(&circuit, &mut c_diag, &mut c_off);
         Ok(Transient {
             dt,
             step_index: 0,
@@ -175,6 +191,8 @@ impl Transient {
             params,
             c_diag,
             c_off,
+            linear_controls,
+            linear_changed: false,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
             low_rank_refreshes: 0,
@@ -235,6 +253,34 @@ impl Transient {
     pub fn kernel_in_level_order(&self) -> bool {
         self.solver.kernel_in_level_order()
     }
+    /// For tests: with every contour frozen at `t_s` (G and C stamped
+    /// again), the main matrix of the last step's α (G + αC, plus the
+    /// nonlinear Jacobian at the last loaded point on a nonlinear graph)
+    /// refactored numerically on the compiled kernel, against a fresh faer
+    /// factorization of the same matrix: the relative difference of their
+    /// solves (`LinearSolver::refactor_against_faer`), or None when the
+    /// kernel does not hold the factors. Run at least one step first; the
+    /// next step factors again and re-applies every contour.
+    pub fn refactor_against_faer_at(&mut self, t_s: f64, seed: u64) -> Result<Option<f64>, SimError> {
+        self.circuit.freeze_controls_at(t_s)?;
+        let alpha = if self.circuit.is_linear() { self.factored_alpha } else { self.low_rank.as_ref().map_or(self.lin_alpha, |lr| lr.alpha()) };
+        for k in 0..self.nnz {
+            self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
+        }
+        if !self.circuit.is_linear() {
+            for &p in &self.circuit.nonlinear_positions {
+                let p = p as usize;
+                self.jac[p] += self.df_nl[p] + alpha * self.dq_nl[p];
+            }
+        }
+        let r = self.solver.refactor_against_faer(&self.circuit, &self.jac[..self.nnz], seed).map_err(|e| SimError::Singular { t_s, detail: format!("{e:?}") })?;
+        // The main factors now hold this matrix: factor again at the next step.
+        self.params.reset();
+        self.linear_values_changed();
+        self.factored_alpha = f64::NAN;
+        Ok(r)
+    }
+
     /// Energy stored in all elements at the last step, erg.
     pub fn stored_energy(&self) -> f64 {
         let view = View { x: &self.x, t_s: self.t_s() };
@@ -246,8 +292,8 @@ impl Transient {
     /// and the probes at the accepted point.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t_s = self.step_index as f64 * self.dt;
-        if !self.params.is_empty() {
-            self.params.apply(self.step_index, t_s, &mut self.circuit.elements, &self.circuit.element_names)?;
+        if !self.params.is_empty() && self.params.apply(self.step_index, t_s, &mut self.circuit)? == ParamEffect::Linear {
+            self.linear_values_changed();
         }
         let alpha = self.alpha_and_history();
         self.excite(t_s);
@@ -262,18 +308,37 @@ impl Transient {
         Ok(())
     }
 
+    /// The parameter phase changed G and C: stamp them again, split the new
+    /// storage, and make the next solve refactor (numerically, on the
+    /// compiled kernel's structure, when it holds the factors). Allocates nothing.
+    fn linear_values_changed(&mut self) {
+        self.circuit.restamp_linear();
+        split_storage(&self.circuit, &mut self.c_diag, &mut self.c_off);
+        self.linear_changed = true;
+        // The nonlinear paths: G + αC by rows again, and a new A0.
+        self.lin_alpha = f64::NAN;
+        if let Some(lr) = self.low_rank.as_mut() {
+            lr.restart();
+        }
+    }
+
     /// A linear graph's step: one solve, with G + αC factored (and the kernel
-    /// compiled) again only when α changed.
+    /// compiled) again only when α changed, or refactored in place when a
+    /// contour changed G or C.
     fn solve_linear(&mut self, t_s: f64, alpha: f64) -> Result<(), SimError> {
-        if alpha != self.factored_alpha {
+        if alpha != self.factored_alpha || self.linear_changed {
             for k in 0..self.nnz {
                 self.jac[k] = self.circuit.g[k] + alpha * self.circuit.c[k];
             }
-            self.solver
-                .factor_main(&self.circuit, &self.jac[..self.nnz])
-                .map_err(|e| SimError::Singular { t_s, detail: format!("{e:?}") })?;
-            self.solver.compile_kernel(&self.circuit, &self.jac[..self.nnz]);
+            let jac = &self.jac[..self.nnz];
+            // A new α compiles (and checks) again; a contour's change only refactors.
+            let refactored = alpha == self.factored_alpha && self.solver.refactor_main(jac);
+            if !refactored {
+                self.solver.factor_main(&self.circuit, jac).map_err(|e| SimError::Singular { t_s, detail: format!("{e:?}") })?;
+                self.solver.compile_kernel(&self.circuit, jac);
+            }
             self.factored_alpha = alpha;
+            self.linear_changed = false;
         }
         self.solver.solve_main_into(&self.base_rhs, &mut self.x);
         self.newton_iterations += 1;

@@ -5,9 +5,9 @@
 //! those of a build without it. `solver.control_rate_hz` evaluates the
 //! contours every k-th step instead (k = round(sample rate / control rate)).
 
-use crate::circuit::apply_control;
+use crate::circuit::{apply_control, Circuit};
 use crate::controls::Control;
-use crate::element::Element;
+use crate::element::ParamEffect;
 use crate::error::SimError;
 
 pub(crate) struct ParamPhase {
@@ -42,13 +42,16 @@ impl ParamPhase {
         self.last.iter_mut().for_each(|v| *v = f64::NAN);
     }
 
-    /// Evaluates the contours at `t_s` and hands changed values to their elements.
+    /// Evaluates the contours at `t_s` and hands changed values to their
+    /// elements, and a moved tube's end areas to its neighbours; Linear when
+    /// some linear stamp changed (the caller stamps G and C again).
     /// Allocates nothing unless an element refuses a value.
-    pub(crate) fn apply(&mut self, step_index: u64, t_s: f64, elements: &mut [Box<dyn Element>], names: &[String]) -> Result<(), SimError> {
+    pub(crate) fn apply(&mut self, step_index: u64, t_s: f64, circuit: &mut Circuit) -> Result<ParamEffect, SimError> {
+        let mut effect = ParamEffect::Local;
         // `is_multiple_of` is newer than the workspace's MSRV (1.86).
         #[allow(clippy::manual_is_multiple_of)]
         if step_index % self.every != 0 {
-            return Ok(());
+            return Ok(effect);
         }
         for (k, c) in self.controls.iter().enumerate() {
             let (a, b) = (self.offsets[k], self.offsets[k] + c.contour.width());
@@ -57,9 +60,12 @@ impl ParamPhase {
             if self.now[a..b].iter().zip(&self.last[a..b]).all(|(x, y)| x.to_bits() == y.to_bits()) {
                 continue;
             }
-            apply_control(c, &self.now[a..b], elements[c.node].as_mut(), &names[c.node])?;
+            let e = apply_control(c, &self.now[a..b], circuit.elements[c.node].as_mut(), &circuit.element_names[c.node])?;
+            if e == ParamEffect::Linear {
+                effect = ParamEffect::Linear.and(circuit.hand_off_areas(c.node));
+            }
             self.last[a..b].copy_from_slice(&self.now[a..b]);
         }
-        Ok(())
+        Ok(effect)
     }
 }

@@ -163,6 +163,9 @@ pub struct MassGlottis {
     /// The spec's fields, from which a contour's new value re-derives
     /// `params` and `geometry` (None: built without one; nothing varies).
     source: Option<Box<dyn FoldSource>>,
+    /// Whether A_1 is the tube's at `out` (so it follows a moving tract's
+    /// first area) rather than the node's `tract_inlet_area_cm2`.
+    inlet_from_tube: bool,
 }
 
 /// The spec side of a mass model: its fields, and the Q-scaled fold
@@ -190,6 +193,7 @@ impl MassGlottis {
             linear_entries: Vec::new(),
             kind,
             source: None,
+            inlet_from_tube: false,
         };
         g.reset_contact();
         g
@@ -205,6 +209,7 @@ impl MassGlottis {
         let (params, geometry) = source.fold(&air);
         let mut g = MassGlottis::new(kind, params, geometry);
         g.source = Some(source);
+        g.inlet_from_tube = tract_inlet_area_cm2.is_none();
         Ok(g)
     }
 
@@ -386,6 +391,14 @@ impl MassGlottis {
 }
 
 impl Element for MassGlottis {
+    fn set_adjacent_area(&mut self, port: usize, area_cm2: f64) -> ParamEffect {
+        // The pressure recovery follows the tract's first area (port `out`).
+        if port == 1 && self.inlet_from_tube {
+            self.geometry.tract_area_cm2 = area_cm2;
+            self.refresh_lagged();
+        }
+        ParamEffect::Local
+    }
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
         let Some(source) = self.source.as_mut() else { return Err(format!("`{}` cannot follow a contour", u.field())) };
         if !source.set(u.field(), u.scalar()) {

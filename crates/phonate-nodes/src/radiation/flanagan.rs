@@ -7,7 +7,7 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, ParamEffect, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::{PhysicalConstants, PortInfo};
 
@@ -48,7 +48,8 @@ impl BuildElement for FlanaganRadiationSpec {
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");
         let (r, l) = flanagan_values(ctx.constants, a);
-        Ok(Box::new(FlanaganRadiation { r, l, area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, u_l: Unknown::GROUND, e: [None; 5] }))
+        let follows_tube = self.area_cm2.is_none().then(|| ctx.constants.clone());
+        Ok(Box::new(FlanaganRadiation { r, l, area_cm2: a, pressure_scale: scale, follows_tube, p: Unknown::GROUND, u_l: Unknown::GROUND, e: [None; 5] }))
     }
 }
 
@@ -58,6 +59,9 @@ pub struct FlanaganRadiation {
     pub l: f64,
     pub area_cm2: f64,
     pressure_scale: f64,
+    /// The constants R_r and L_r are computed with, when the mouth area is
+    /// the connected tube's (None: the node's own `area_cm2`, which holds).
+    follows_tube: Option<PhysicalConstants>,
     p: Unknown,
     u_l: Unknown,
     e: [Option<Entry>; 5],
@@ -68,6 +72,13 @@ impl Element for FlanaganRadiation {
         self.p = s.port(0);
         self.u_l = s.unknown("u_inductor", Quantity::Flow);
         self.e = [Some(s.entry(self.p, self.p)), Some(s.entry(self.p, self.u_l)), Some(s.entry(self.u_l, self.p)), Some(s.entry(self.u_l, self.u_l)), None];
+    }
+    fn set_adjacent_area(&mut self, _port: usize, area_cm2: f64) -> ParamEffect {
+        // The load follows the lips (the tract's last area) as the build took it.
+        let Some(k) = &self.follows_tube else { return ParamEffect::Local };
+        (self.r, self.l) = flanagan_values(k, area_cm2);
+        self.area_cm2 = area_cm2;
+        ParamEffect::Linear
     }
     fn stamp_linear(&self, s: &mut LinearStamp) {
         let e = |i: usize| self.e[i].unwrap();

@@ -9,7 +9,7 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, OutputInfo, Setup, Unknown, View};
+use phonate_core::element::{AcOutput, AcStamp, Complex, Element, Entry, OutputInfo, ParamEffect, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::PhysicalConstants;
 
@@ -75,7 +75,7 @@ impl BuildElement for PistonRadiationSpec {
         let ends = super::mouth_and_pressure_scale(self.area_cm2, self.mic_distance_cm, ctx, &mut c);
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");
-        Ok(Box::new(PistonRadiation { constants: ctx.constants.clone(), area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, e: None }))
+        Ok(Box::new(PistonRadiation { constants: ctx.constants.clone(), area_cm2: a, follows_tube: self.area_cm2.is_none(), pressure_scale: scale, p: Unknown::GROUND, e: None }))
     }
 }
 
@@ -83,6 +83,8 @@ impl BuildElement for PistonRadiationSpec {
 pub struct PistonRadiation {
     constants: PhysicalConstants,
     pub area_cm2: f64,
+    /// Whether the mouth area is the connected tube's (else the node's own, which holds).
+    follows_tube: bool,
     pressure_scale: f64,
     p: Unknown,
     e: Option<Entry>,
@@ -105,6 +107,13 @@ impl Element for PistonRadiation {
     }
     fn transient_capable(&self) -> bool {
         false
+    }
+    fn set_adjacent_area(&mut self, _port: usize, area_cm2: f64) -> ParamEffect {
+        // Only AC stamps read the area, at each frequency: nothing to restamp.
+        if self.follows_tube {
+            self.area_cm2 = area_cm2;
+        }
+        ParamEffect::Local
     }
     fn stamp_ac(&self, s: &mut AcStamp) {
         if let Some(e) = self.e {

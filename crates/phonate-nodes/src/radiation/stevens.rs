@@ -29,7 +29,7 @@
 
 use std::f64::consts::PI;
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View};
+use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, OutputInfo, ParamEffect, Quantity, Setup, SpiceWriter, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::PhysicalConstants;
 
@@ -116,7 +116,8 @@ impl BuildElement for StevensRadiationSpec {
         c.into_result()?;
         let (a, scale) = ends.expect("checked above");
         let values = stevens_values(ctx.constants, a, self.c1_coefficient);
-        Ok(Box::new(StevensRadiation { values, area_cm2: a, pressure_scale: scale, p: Unknown::GROUND, u_m: Unknown::GROUND, p1: Unknown::GROUND, e: [None; 7] }))
+        let follows_tube = self.area_cm2.is_none().then(|| (ctx.constants.clone(), self.c1_coefficient));
+        Ok(Box::new(StevensRadiation { values, area_cm2: a, pressure_scale: scale, follows_tube, p: Unknown::GROUND, u_m: Unknown::GROUND, p1: Unknown::GROUND, e: [None; 7] }))
     }
 }
 
@@ -125,6 +126,9 @@ pub struct StevensRadiation {
     pub values: StevensValues,
     pub area_cm2: f64,
     pressure_scale: f64,
+    /// The constants and C1 coefficient the values are computed with, when
+    /// the mouth area is the connected tube's (None: the node's own, which holds).
+    follows_tube: Option<(PhysicalConstants, f64)>,
     p: Unknown,
     u_m: Unknown,
     p1: Unknown,
@@ -146,6 +150,13 @@ impl Element for StevensRadiation {
             Some(s.entry(p1, p)),
             Some(s.entry(p1, p1)),
         ];
+    }
+    fn set_adjacent_area(&mut self, _port: usize, area_cm2: f64) -> ParamEffect {
+        // The load follows the lips (the tract's last area) as the build took it.
+        let Some((k, c1)) = &self.follows_tube else { return ParamEffect::Local };
+        self.values = stevens_values(k, area_cm2, *c1);
+        self.area_cm2 = area_cm2;
+        ParamEffect::Linear
     }
     fn stamp_linear(&self, s: &mut LinearStamp) {
         let e = |i: usize| self.e[i].unwrap();
