@@ -56,3 +56,22 @@ fn when_stepping_linear_and_nonlinear_graphs_expect_no_allocation() {
         assert_eq!(allocations_in_steps(&g, true), 0, "{graph}");
     }
 }
+
+#[test]
+fn when_the_tract_moves_at_every_step_expect_no_allocation() {
+    // The area contour runs over the whole counted stretch (steps 10-4010 are
+    // 0.2-91 ms), so every step re-derives the sections, hands the end areas
+    // on, stamps G and C and refactors: a linear graph (diphthong_ai's
+    // tract) and a self-oscillating one (its morph in two_mass_a).
+    let table = "../data/story1996_letalker_44sections.csv";
+    let control = format!("    controls: [(path: \"tract.areas_file\", points: [(0.0, \"{table}#aa\"), (0.2, \"{table}#ii\")])],\n    probes: [");
+    let diphthong = std::fs::read_to_string(graph_path("diphthong_ai.ron")).unwrap();
+    let start = diphthong.find("    controls: [").unwrap();
+    let linear = graph_from_text(&format!("{}{}", &diphthong[..start], "\n)").replacen("    probes: [", &control, 1), &[]);
+    assert_eq!(allocations_in_steps(&linear, true), 0, "diphthong");
+    let two_mass = std::fs::read_to_string(graph_path("two_mass_a.ron")).unwrap().replacen("    probes: [", &control, 1);
+    let nonlinear = graph_from_text(&two_mass, &[]);
+    for fast in [true, false] {
+        assert_eq!(allocations_in_steps(&nonlinear, fast), 0, "two-mass with a moving tract, fast path {fast}");
+    }
+}

@@ -167,3 +167,33 @@ fn when_a_control_file_is_not_a_regular_file_expect_exit_2_before_any_read() {
         assert!(!out.exists(), "nothing is written for bad input");
     }
 }
+
+#[test]
+fn when_a_control_file_sets_a_tract_field_expect_the_static_run_of_that_value_bit_for_bit() {
+    // `--control tract.loss_frequency_hz=FILE.csv` holding 2000 Hz stamps the
+    // tract's R and G at the first step exactly as a build with
+    // `--set tract.loss_frequency_hz=2000` does (same derivation, same stamp
+    // order), and nothing changes after it: the samples are those of the
+    // static run, digit for digit; a control that steps to 2000 Hz later
+    // differs from both (the check can fail).
+    let dir = scratch("controls-tract-field");
+    let g = graph_path("vowel_a_tract.ron");
+    let (held, stepped) = (dir.join("held.csv"), dir.join("stepped.csv"));
+    std::fs::write(&held, "t_s,value\n0,2000\n").unwrap();
+    std::fs::write(&stepped, "t_s,value\n0,1000\n0.02,2000\n").unwrap();
+    let run = |extra: &[&str], out: &str| -> String {
+        let out = dir.join(out);
+        let mut args = vec!["run", g.to_str().unwrap(), "--duration-s", "0.05", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let (code, _, err) = cli(&args);
+        assert_eq!(code, 0, "{err}");
+        std::fs::read_to_string(out.join("signals.csv")).unwrap()
+    };
+    let control = format!("tract.loss_frequency_hz={}", held.display());
+    let with_control = run(&["--control", &control], "a");
+    let with_set = run(&["--set", "tract.loss_frequency_hz=2000.0"], "b");
+    assert_eq!(with_control, with_set);
+    let control = format!("tract.loss_frequency_hz={}", stepped.display());
+    let moved = run(&["--control", &control], "c");
+    assert_ne!(moved, with_set);
+}

@@ -252,3 +252,30 @@ fn when_graph_has_no_nodes_expect_exit_two_located_for_check_and_run() {
     expect_exit(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap()], 2, "the graph has no nodes");
     assert!(!out.join("signals.csv").exists());
 }
+
+/// GOOD with one control (the tract has 3 sections, hard walls).
+fn with_control(control: &str) -> String {
+    GOOD.replacen("    probes: [", &format!("    controls: [{control}],\n    probes: ["), 1)
+}
+
+#[test]
+fn when_a_tract_contour_value_is_bad_expect_exit_two_located_at_its_point() {
+    // Each bad point is reported at line 9 (the controls line) with the
+    // node, the field and what is wrong; nothing runs.
+    // The graph is written to a scratch directory: the table's path is absolute.
+    let table = repo_root().join("data/story1996_letalker_44sections.csv").display().to_string();
+    let cases: [(&str, String, &[&str]); 6] = [
+        ("wrong_length", r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, 2.0, 3.0]), (0.1, [1.0, 2.0])])"#.into(), &["g.ron:9:", "node `tract`", "field `areas_cm2`", "point 2: 2 areas, but the tract has 3 sections", "fixed for the run"]),
+        ("negative_area", r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, -2.0, 3.0])])"#.into(), &["g.ron:9:", "field `areas_cm2`", "point 1:", "section 1: area must be > 0, got -2"]),
+        ("missing_table", r#"(path: "tract.areas_file", points: [(0.0, "no_such_table.csv#aa")])"#.into(), &["g.ron:9:", "field `areas_file`", "point 1: cannot read", "no_such_table.csv"]),
+        ("missing_column", format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#zz")])"#), &["g.ron:9:", "field `areas_file`", "no column `zz`; columns:"]),
+        ("hard_walls", r#"(path: "tract.wall", points: [(0.0, (mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1000.0))])"#.into(), &["g.ron:9:", "field `wall`", "built with hard walls"]),
+        ("shapes_the_system", r#"(path: "tract.topology", points: [(0.0, T)])"#.into(), &["g.ron:9:", "field `topology`", "cannot follow a contour: a field that shapes the system"]),
+    ];
+    for (name, control, pieces) in cases {
+        expect_bad(&format!("contour_{name}"), &with_control(&control), pieces);
+    }
+    // A table of another section count is resampled, not refused.
+    let (code, err) = check_text("contour_resampled", &with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)));
+    assert_eq!(code, 0, "{err}");
+}
