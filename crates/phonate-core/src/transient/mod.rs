@@ -97,9 +97,6 @@ pub struct Transient {
     /// vectorized pass plus a short scatter.
     c_diag: Vec<f64>,
     c_off: Vec<(u32, u32, f64)>,
-    /// Whether a contour reaches the linear stamps (found at t = 0): then
-    /// the parameter phase stamps G and C again and the factors follow.
-    linear_controls: bool,
     /// G and C changed since the main matrix was last factored.
     linear_changed: bool,
     inv_scale: Vec<f64>,
@@ -157,7 +154,8 @@ impl Transient {
             }
         }
         let mut c_diag = vec![0.0; n];
-        // Room for every off-diagonal entry, so a restamp never allocates.
+        // Whether a contour reaches the linear stamps (found at t = 0): then
+        // every off-diagonal entry has room, so a restamp never allocates.
         let mut c_off = Vec::with_capacity(if linear_controls { nnz } else { 0 });
         split_storage(&circuit, &mut c_diag, &mut c_off);
         Ok(Transient {
@@ -191,7 +189,6 @@ impl Transient {
             params,
             c_diag,
             c_off,
-            linear_controls,
             linear_changed: false,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
