@@ -27,6 +27,8 @@
 //! k×k system is singular or does not converge), `solve_nonlinear` refreshes
 //! A0 at the last accepted point and retries once, then falls back to the
 //! general path. `Transient::low_rank_refreshes` counts the refreshes.
+//! A contour that changes G or C (a moving tract) also makes a new A0 at
+//! the next step, refactored on the compiled kernel's structure alone.
 
 use super::newton::Failure;
 use super::simd::y_minus_z_times;
