@@ -120,7 +120,7 @@ fn when_controls_are_bad_expect_exit_2_with_located_messages() {
         (r#"(path: "glottis.tension_q", points: [(0.0, NaN)])"#, "must be finite"),
         (r#"(path: "glottis.tension_q", points: [])"#, "at least one point"),
         (r#"(path: "glottis.length_cm", points: [(0.0, 1.2)])"#, "cannot follow a contour"),
-        (r#"(path: "tract.areas_file", points: [(0.0, "x.csv")])"#, "cannot follow a contour"),
+        (r#"(path: "tract.topology", points: [(0.0, T)])"#, "cannot follow a contour: a field that shapes the system"),
     ];
     for (i, (control, expected)) in cases.iter().enumerate() {
         let text = base.replacen("    probes: [", &format!("    controls: [{control}],\n    probes: ["), 1);

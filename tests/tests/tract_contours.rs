@@ -115,7 +115,7 @@ fn when_a_table_of_another_section_count_is_a_point_expect_it_resampled_along_th
     // covers exactly two of the table's): compared, frozen at the point,
     // with the static graph of those means (1e-9, as above).
     let ii = table_column("ii");
-    let pairs: Vec<f64> = ii.chunks(2).map(|p| (p[0] * 0.5 + p[1] * 0.5)).collect();
+    let pairs: Vec<f64> = ii.chunks(2).map(|p| p[0] * 0.5 + p[1] * 0.5).collect();
     let uniform = vec![2.0; 22];
     let list = |a: &[f64]| a.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ");
     // The files sit in a scratch directory, so the table's path is absolute.
@@ -207,4 +207,5 @@ fn when_refactoring_numerically_expect_a_fresh_faer_factorization_on_every_graph
     }
     assert!(checked >= 100, "{checked} checks");
 }
+
 

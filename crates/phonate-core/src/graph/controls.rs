@@ -168,10 +168,8 @@ fn point_value(text: &str, node_text: &str, info: &NodeInfo, field: &str) -> Res
     let opts = ron_options();
     let v: Option<Vec<f64>> = if let Ok(x) = opts.from_str::<f64>(text) {
         Some(vec![x])
-    } else if let Ok(xs) = opts.from_str::<Vec<f64>>(text) {
-        Some(xs)
     } else {
-        None
+        opts.from_str::<Vec<f64>>(text).ok()
     };
     if let Some(v) = &v {
         if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
@@ -183,7 +181,10 @@ fn point_value(text: &str, node_text: &str, info: &NodeInfo, field: &str) -> Res
     }
     let replaces: &[&str] = info.set_replaces.iter().find(|(f, _)| *f == field).map_or(&[], |(_, r)| r);
     let edited = set_field(node_text, field, text, replaces)?;
-    let spec: Box<dyn NodeSpec> = opts.from_str(&edited).map_err(|e| format!("`{text}` does not fit the field: {}", e.code))?;
+    let spec: Box<dyn NodeSpec> = opts.from_str(&edited).map_err(|e| match &v {
+        Some(_) => format!("`{text}` does not fit the field: {}", e.code),
+        None => format!("`{text}` is not a number or an array of numbers, nor a value of the field: {}", e.code),
+    })?;
     let problems: Vec<String> = spec.declared_problems().into_iter().filter(|p| p.field.as_deref() == Some(field)).map(|p| p.message).collect();
     if problems.is_empty() {
         Ok(v)
