@@ -49,6 +49,15 @@ impl From<phonate_core::SimError> for CliError {
         }
     }
 }
+impl From<phonate_api::Error> for CliError {
+    fn from(e: phonate_api::Error) -> Self {
+        match e {
+            phonate_api::Error::BadInput(m) => CliError::BadInput(m),
+            phonate_api::Error::Failure(m) => CliError::Failure(m),
+            phonate_api::Error::Interrupted => CliError::Failure("interrupted".into()),
+        }
+    }
+}
 impl From<anyhow::Error> for CliError {
     fn from(e: anyhow::Error) -> Self {
         CliError::Failure(format!("{e:#}"))

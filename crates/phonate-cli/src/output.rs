@@ -105,30 +105,5 @@ pub fn stats(x: &[f64]) -> (f64, f64, f64) {
     s.min_max_rms()
 }
 
-/// min, max and the sum of squares of a signal, taken one sample at a time.
-#[derive(Clone, Copy, Debug)]
-pub struct Stats {
-    pub min: f64,
-    pub max: f64,
-    pub sum_sq: f64,
-    pub n: u64,
-}
-
-impl Default for Stats {
-    fn default() -> Self {
-        Stats { min: f64::INFINITY, max: f64::NEG_INFINITY, sum_sq: 0.0, n: 0 }
-    }
-}
-
-impl Stats {
-    pub fn push(&mut self, v: f64) {
-        self.min = self.min.min(v);
-        self.max = self.max.max(v);
-        self.sum_sq += v * v;
-        self.n += 1;
-    }
-    pub fn min_max_rms(&self) -> (f64, f64, f64) {
-        let rms = if self.n == 0 { 0.0 } else { (self.sum_sq / self.n as f64).sqrt() };
-        (self.min, self.max, rms)
-    }
-}
+// The streamed statistics are the library's (a run in Python keeps them too).
+pub use phonate_api::Stats;

@@ -9,7 +9,7 @@ use serde_json::json;
 use super::{load_graph, refuse_time_options, GraphArgs};
 use crate::outdir::OutDir;
 use crate::CliError;
-use phonate_core::ac::{self, AcPorts};
+use phonate_core::ac::AcPorts;
 use phonate_core::circuit::Circuit;
 
 #[derive(Args, Debug)]
@@ -53,57 +53,17 @@ impl AcOptions {
     }
 }
 
-const DEFAULT_INPUT: &str = "glottis";
-const DEFAULT_OUTPUT: &str = "lips.flow";
-
-/// An AC response and its resonances.
-pub struct AcOutputData {
-    pub f_hz: Vec<f64>,
-    pub magnitude_db: Vec<f64>,
-    pub phase_rad: Vec<f64>,
-    pub resonances: Vec<phonate_analysis::Resonance>,
-}
+use phonate_api::ac::{DEFAULT_INPUT, DEFAULT_OUTPUT};
+pub use phonate_api::ac::{AcOutputData, MAX_FREQUENCIES};
 
 /// Resolves `--input` and `--output` against a circuit.
 pub fn resolve_ports(c: &Circuit, input: Option<&str>, output: Option<&str>) -> Result<AcPorts, CliError> {
-    let input = input.unwrap_or(DEFAULT_INPUT);
-    let input_element = c.element_index(input).ok_or_else(|| CliError::BadInput(format!("--input: no node `{input}`; nodes: {}", c.element_names().join(", "))))?;
-    let output = output.unwrap_or(DEFAULT_OUTPUT);
-    let (oe, oi) = if let Some(p) = c.probes.iter().find(|p| p.name == output) {
-        (p.element, p.output)
-    } else {
-        let (node, out) = output.split_once('.').ok_or_else(|| CliError::BadInput(format!("--output `{output}`: not a probe name nor NODE.OUTPUT")))?;
-        let e = c.element_index(node).ok_or_else(|| CliError::BadInput(format!("--output: no node `{node}`; nodes: {}", c.element_names().join(", "))))?;
-        let outs = c.element(e).outputs();
-        let i = outs
-            .iter()
-            .position(|o| o.name == out)
-            .ok_or_else(|| CliError::BadInput(format!("--output: node `{node}` has no output `{out}`; outputs: {}", outs.iter().map(|o| o.name).collect::<Vec<_>>().join(", "))))?;
-        (e, i)
-    };
-    Ok(AcPorts { input_element, output_element: oe, output: oi })
+    Ok(phonate_api::ac::resolve_ports(c, input, output)?)
 }
-
-/// The most frequencies one AC analysis evaluates.
-pub const MAX_FREQUENCIES: usize = 1_000_000;
 
 /// The AC analysis on a uniform grid df..=f_max.
 pub fn analyse(c: &Circuit, ports: &AcPorts, f_max_hz: f64, df_hz: f64) -> Result<AcOutputData, CliError> {
-    if !(f_max_hz > 0.0 && df_hz > 0.0 && df_hz < f_max_hz) {
-        return Err(CliError::BadInput(format!("need 0 < df-hz < f-max-hz, got {df_hz}, {f_max_hz}")));
-    }
-    // One complex sparse factorization per frequency: a million is minutes.
-    let points = (f_max_hz / df_hz).floor();
-    if points > MAX_FREQUENCIES as f64 {
-        return Err(CliError::BadInput(format!("--f-max-hz {f_max_hz} / --df-hz {df_hz} is {points:e} frequencies, more than {MAX_FREQUENCIES}; raise df-hz")));
-    }
-    let n = points as usize;
-    let f: Vec<f64> = (1..=n).map(|i| i as f64 * df_hz).collect();
-    let h = ac::transfer(c, ports, &f)?;
-    let magnitude_db: Vec<f64> = h.iter().map(|z| 10.0 * (z.re * z.re + z.im * z.im).max(1e-300).log10()).collect();
-    let phase_rad = h.iter().map(|z| z.im.atan2(z.re)).collect();
-    let resonances = phonate_analysis::resonances(&f, &magnitude_db, 1.0);
-    Ok(AcOutputData { f_hz: f, magnitude_db, phase_rad, resonances })
+    Ok(phonate_api::ac::analyse(c, ports, f_max_hz, df_hz)?)
 }
 
 pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -114,10 +74,7 @@ pub fn run(a: &AcArgs, out: &mut dyn Write) -> Result<(), CliError> {
         return Err(CliError::BadInput(format!("--at must be a time >= 0 s, got {at}")));
     }
     let od = OutDir::begin(&a.out)?;
-    let mut c = Circuit::build(&g)?;
-    c.freeze_controls_at(at)?;
-    let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
-    let r = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
+    let r = phonate_api::ac::ac_at(&g, at, Some(a.ac.input()), Some(a.ac.output()), a.ac.f_max_hz, a.ac.df_hz)?;
     let mut csv = String::from("f_hz,magnitude_db,phase_rad\n");
     for i in 0..r.f_hz.len() {
         csv.push_str(&format!("{},{:.9},{:.9}\n", r.f_hz[i], r.magnitude_db[i], r.phase_rad[i]));

@@ -10,6 +10,7 @@ pub mod nodes;
 pub mod plot;
 pub mod run;
 pub mod sweep;
+pub mod sweep_merge;
 pub mod sweep_rows;
 
 use std::io::Write;
@@ -67,6 +68,8 @@ pub enum Command {
     Compare(compare::CompareArgs),
     /// Run a graph over a grid of field values in parallel: sweep.csv.
     Sweep(sweep::SweepArgs),
+    /// Join the sweep.csv files of a sharded sweep's directories into the one a single sweep writes.
+    SweepMerge(sweep_merge::SweepMergeArgs),
     /// Run a voiced graph and draw glottal area, flow, speech and a spectrogram (Fig. A10.29).
     Plot(plot::PlotArgs),
     /// Fit the ribbon model to a measured glottal area (and EGG) by simulated annealing.
@@ -83,6 +86,7 @@ pub fn dispatch(cli: Cli, out: &mut dyn Write, err: &mut dyn Write) -> Result<()
         Command::Animate(a) => animate::run(&a, out),
         Command::Compare(a) => compare::run(&a, out),
         Command::Sweep(a) => sweep::run(&a, out, err),
+        Command::SweepMerge(a) => sweep_merge::run(&a, out),
         Command::Plot(a) => plot::run(&a, out, err),
         Command::Fit(a) => fit::run(&a, out),
     }
@@ -103,9 +107,7 @@ pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, CliError> {
 /// Load options for `sets`: relative paths in them resolve against the
 /// working directory, where the user typed them.
 pub fn load_options(sets: Vec<(String, String)>, sample_rate_hz: Option<f64>, duration_s: Option<f64>) -> phonate_core::LoadOptions {
-    // Without a working directory (it was removed), the graph's directory is the only base left.
-    let set_base_dir = std::env::current_dir().ok();
-    phonate_core::LoadOptions { sets, sample_rate_hz, duration_s, set_base_dir, controls: Vec::new() }
+    phonate_api::load::options(sets, sample_rate_hz, duration_s)
 }
 
 /// Reads each `--control NODE.FIELD=FILE.csv` into a contour (linear between
@@ -115,12 +117,7 @@ pub fn parse_controls(controls: &[String]) -> Result<Vec<phonate_core::graph::Co
         .iter()
         .map(|s| {
             let (path, file) = s.split_once('=').ok_or_else(|| CliError::BadInput(format!("--control `{s}`: expected NODE.FIELD=FILE.csv")))?;
-            let (path, file) = (path.trim(), file.trim());
-            let label = format!("--control {path}={file}");
-            // The same bounded, regular-file read as every file a graph names.
-            let text = phonate_core::graph::read_input_text(std::path::Path::new(file)).map_err(|m| CliError::BadInput(format!("{label}: {m}")))?;
-            let (times_s, values) = phonate_core::controls::parse_contour_csv(&text).map_err(|m| CliError::BadInput(format!("{label}: {file}: {m}")))?;
-            Ok(phonate_core::graph::ControlInput { path: path.to_string(), times_s, values, interpolation: phonate_core::controls::Interpolation::Linear, label })
+            Ok(phonate_api::load::control_from_file(path.trim(), std::path::Path::new(file.trim()))?)
         })
         .collect()
 }
@@ -129,7 +126,7 @@ pub fn parse_controls(controls: &[String]) -> Result<Vec<phonate_core::graph::Co
 pub fn load_graph(a: &GraphArgs) -> Result<phonate_core::Graph, CliError> {
     let mut opts = load_options(parse_sets(&a.sets)?, a.sample_rate_hz, a.duration_s);
     opts.controls = parse_controls(&a.controls)?;
-    Ok(phonate_core::Graph::load(&a.graph, &opts)?)
+    Ok(phonate_api::load(&phonate_api::Source::File(a.graph.clone()), &opts)?)
 }
 
 /// Refuses --duration-s and --sample-rate-hz for a command that runs nothing

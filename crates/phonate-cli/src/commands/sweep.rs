@@ -8,6 +8,8 @@
 //! and the sweep exits 1. Each row is appended as its run finishes; Ctrl-C
 //! lets the runs in flight finish and keeps every finished row (sorted into
 //! grid order at the end); `--resume` runs only the rows not yet finished.
+//! `--shard I/N` runs one contiguous block of the grid and records which in
+//! `DIR/shard.json`, for `phonate sweep-merge`.
 
 use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
@@ -16,11 +18,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use clap::Args;
-use rayon::prelude::*;
-use serde_json::Value;
+use phonate_api::sweep::{value_text, SweepPlan};
 
-use super::sweep_rows::{self, previous_rows, Metrics, Row, SigintGuard, SweepCsv};
-use super::{load_options, parse_controls, parse_sets, run};
+use super::sweep_merge::{ShardInfo, SHARD_FILE};
+use super::sweep_rows::{self, previous_rows, Row, SigintGuard, SweepCsv};
+use super::{parse_controls, parse_sets};
 use crate::outdir::OutDir;
 use crate::CliError;
 
@@ -49,67 +51,14 @@ pub struct SweepArgs {
     /// Keep the finished rows of the sweep.csv already in --out and run only the others.
     #[arg(long)]
     pub resume: bool,
+    /// Run only shard I of N (counted from 0: 0/N … N-1/N), a contiguous
+    /// block of the grid; `phonate sweep-merge` joins the shards' outputs.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
 }
 
-/// A swept field and its values.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Axis {
-    pub path: String,
-    pub values: Vec<f64>,
-}
-
-/// Parses `START:STOP:STEP` (STOP included when it lies on the grid, to 1e-9 of a step).
-pub fn parse_range(text: &str) -> Option<Result<Vec<f64>, String>> {
-    let parts: Vec<&str> = text.split(':').collect();
-    if parts.len() != 3 {
-        return None;
-    }
-    let nums: Result<Vec<f64>, _> = parts.iter().map(|p| p.trim().parse::<f64>()).collect();
-    let Ok(n) = nums else {
-        return Some(Err(format!("`{text}`: START:STOP:STEP must be three numbers")));
-    };
-    let (start, stop, step) = (n[0], n[1], n[2]);
-    if !(start.is_finite() && stop.is_finite() && step.is_finite()) || step == 0.0 || (stop - start) * step < 0.0 {
-        return Some(Err(format!("`{text}`: STEP must be non-zero and lead from START to STOP")));
-    }
-    let count = ((stop - start) / step + 1e-9).floor() as usize + 1;
-    if count > 100_000 {
-        return Some(Err(format!("`{text}`: {count} values is more than 100000")));
-    }
-    // start + i·step carries binary noise in the last digit or two
-    // (0.75 + 1·0.1 = 0.8500000000000001); rounded to 15 significant digits
-    // (what an f64 holds exactly in decimal), each value is the decimal the
-    // user meant, and `{}` prints its shortest round-trip form (`0.85`).
-    Some(Ok((0..count).map(|i| round_significant(start + i as f64 * step)).collect()))
-}
-
-/// `v` rounded to 15 significant digits, through its decimal text.
-fn round_significant(v: f64) -> f64 {
-    format!("{v:.14e}").parse().unwrap_or(v)
-}
-
-/// Every combination of the axes' values (the first axis varies slowest).
-pub fn combinations(axes: &[Axis]) -> Vec<Vec<f64>> {
-    let mut out = vec![Vec::new()];
-    for a in axes {
-        out = out.into_iter().flat_map(|c| a.values.iter().map(move |v| [c.clone(), vec![*v]].concat())).collect();
-    }
-    out
-}
-
-fn flatten(prefix: &str, v: &Value, out: &mut Metrics) {
-    match v {
-        Value::Object(m) => {
-            for (k, x) in m {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                flatten(&key, x, out);
-            }
-        }
-        Value::Number(n) => out.push((prefix.to_string(), n.as_f64())),
-        Value::Null => out.push((prefix.to_string(), None)),
-        _ => {}
-    }
-}
+// The grid, the runs and the shards are the library's; the CLI writes sweep.csv.
+pub use phonate_api::sweep::{combinations, parse_range, Axis, Shard};
 
 pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
     let mut axes = Vec::new();
@@ -127,17 +76,18 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     if a.jobs == Some(0) {
         return Err(CliError::BadInput("--jobs must be at least 1".into()));
     }
+    let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     // Validate the graph and every swept path once, before any run (bad input is exit 2).
-    let controls = parse_controls(&a.controls)?;
-    let opts = |sets: Vec<(String, String)>| phonate_core::LoadOptions { controls: controls.clone(), ..load_options(sets, a.sample_rate_hz, a.duration_s) };
-    let first: Vec<(String, String)> = fixed.iter().cloned().chain(axes.iter().map(|ax| (ax.path.clone(), format!("{:?}", ax.values[0])))).collect();
-    phonate_core::Graph::load(&a.graph, &opts(first))?;
-    let combos = combinations(&axes);
-    let key_of = |values: &[f64]| values.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(",");
-    let axis_names: Vec<String> = axes.iter().map(|ax| ax.path.clone()).collect();
+    let plan = SweepPlan { graph: a.graph.clone(), fixed, axes, controls: parse_controls(&a.controls)?, sample_rate_hz: a.sample_rate_hz, duration_s: a.duration_s };
+    plan.check()?;
+    let grid = plan.combinations();
+    let block = shard.map_or(0..grid.len(), |s| s.rows(grid.len()));
+    let combos = &grid[block.clone()];
+    let key_of = |values: &[f64]| values.iter().map(|v| value_text(*v)).collect::<Vec<_>>().join(",");
+    let axis_names: Vec<String> = plan.axes.iter().map(|ax| ax.path.clone()).collect();
     let (header, kept) = resumed(a, &axis_names)?;
     let od = OutDir::begin(&a.out)?;
-    let csv = Mutex::new(SweepCsv::open(&od, axis_names, combos.len(), header)?);
+    let csv = Mutex::new(SweepCsv::open(&od, axis_names.clone(), combos.len(), header)?);
     let mut todo = Vec::new();
     for (i, c) in combos.iter().enumerate() {
         match kept.get(&key_of(c)) {
@@ -145,16 +95,6 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
             None => todo.push(i),
         }
     }
-    let one = |values: &Vec<f64>| -> Result<Metrics, String> {
-        let mut sets = fixed.clone();
-        sets.extend(axes.iter().zip(values).map(|(ax, v)| (ax.path.clone(), format!("{v:?}"))));
-        let g = phonate_core::Graph::load(&a.graph, &opts(sets)).map_err(|e| e.to_string())?;
-        let r = run::simulate(&g, false).map_err(|e| e.message().to_string())?;
-        let s = run::summary_json(&r, run::summary_extra(&g, &r));
-        let mut m = Vec::new();
-        flatten("", &s, &mut m);
-        Ok(m)
-    };
     let bar = (std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new(todo.len() as u64);
         b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {eta}").unwrap());
@@ -163,25 +103,17 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     let done = AtomicU64::new(0);
     let write_error: Mutex<Option<String>> = Mutex::new(None);
     let _sigint = SigintGuard::install();
-    let work = || {
-        todo.par_iter().for_each(|&i| {
-            if sweep_rows::stop_requested() {
-                return;
-            }
-            let row = Row::Run { values: combos[i].iter().map(|v| format!("{v}")).collect(), result: one(&combos[i]) };
-            if let Err(e) = csv.lock().expect("no panics hold it").push(i, row) {
-                *write_error.lock().expect("no panics hold it") = Some(e.to_string());
-                sweep_rows::request_stop();
-            }
-            if let Some(b) = &bar {
-                b.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
-            }
-        })
-    };
-    match a.jobs {
-        Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| CliError::Failure(format!("thread pool: {e}")))?.install(work),
-        None => work(),
-    }
+    // Ctrl-C sets the stop flag: the runs in flight finish, no new one starts.
+    plan.run_rows(combos, &todo, a.jobs, sweep_rows::stop_flag(), None, |i, result| {
+        let row = Row::Run { values: combos[i].iter().map(|v| value_text(*v)).collect(), result };
+        if let Err(e) = csv.lock().expect("no panics hold it").push(i, row) {
+            *write_error.lock().expect("no panics hold it") = Some(e.to_string());
+            sweep_rows::request_stop();
+        }
+        if let Some(b) = &bar {
+            b.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
+        }
+    })?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -191,9 +123,14 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     let csv = csv.into_inner().expect("no panics hold it");
     let n_failed = csv.rows.iter().flatten().filter(|r| matches!(r, Row::Run { result: Err(_), .. })).count();
     let n_rows = csv.finish_sorted(&od)?;
+    if let Some(s) = shard {
+        let info = ShardInfo { shard: s, grid_rows: grid.len(), first_row: block.start, rows: combos.len(), swept: axis_names };
+        od.write(SHARD_FILE, info.to_json().as_bytes())?;
+    }
     od.commit()?;
     let path = a.out.join("sweep.csv");
-    let _ = writeln!(out, "{}: {n_rows} of {} runs in sweep.csv ({} kept from before, {n_failed} failed) -> {}", a.graph.display(), combos.len(), kept.len().min(n_rows), path.display());
+    let of_grid = shard.map_or(String::new(), |s| format!(" of shard {}/{} (grid rows {}..{} of {})", s.index, s.count, block.start, block.end, grid.len()));
+    let _ = writeln!(out, "{}: {n_rows} of {} runs{of_grid} in sweep.csv ({} kept from before, {n_failed} failed) -> {}", a.graph.display(), combos.len(), kept.len().min(n_rows), path.display());
     if n_rows < combos.len() {
         return Err(CliError::Failure(format!("interrupted: {n_rows} of {} runs are in {} (every finished one); run again with --resume to do the rest", combos.len(), path.display())));
     }
@@ -223,29 +160,4 @@ fn resumed(a: &SweepArgs, axes: &[String]) -> Result<Resumed, CliError> {
         return Err(bad(format!("its swept fields ({}) are not this sweep's ({})", header.join(","), axes.join(","))));
     }
     Ok((Some(header), rows))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn when_range_with_inexact_float_step_expect_stop_included() {
-        // 0.75:1.5:0.25 → 4 values; 0.1 steps accumulate rounding that the 1e-9 slack absorbs.
-        assert_eq!(parse_range("0.75:1.5:0.25").unwrap().unwrap(), vec![0.75, 1.0, 1.25, 1.5]);
-        assert_eq!(parse_range("0:0.3:0.1").unwrap().unwrap().len(), 4);
-        assert!(parse_range("8.0").is_none());
-        assert!(parse_range("1:0:1").unwrap().is_err());
-        let printed: Vec<String> = parse_range("0.75:0.95:0.1").unwrap().unwrap().iter().map(|v| format!("{v}")).collect();
-        assert_eq!(printed, ["0.75", "0.85", "0.95"]);
-    }
-
-    #[test]
-    fn when_two_axes_expect_cartesian_product() {
-        let axes = vec![Axis { path: "a".into(), values: vec![1.0, 2.0] }, Axis { path: "b".into(), values: vec![3.0, 4.0, 5.0] }];
-        let c = combinations(&axes);
-        assert_eq!(c.len(), 6);
-        assert_eq!(c[0], vec![1.0, 3.0]);
-        assert_eq!(c[5], vec![2.0, 5.0]);
-    }
 }

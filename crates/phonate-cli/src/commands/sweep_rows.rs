@@ -22,6 +22,11 @@ pub fn stop_requested() -> bool {
     STOP.load(Ordering::SeqCst)
 }
 
+/// The flag itself, for the library's sweep to check before each run.
+pub fn stop_flag() -> &'static AtomicBool {
+    &STOP
+}
+
 extern "C" fn on_sigint(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
     // A second Ctrl-C ends the process at once, as a user expects.
@@ -77,8 +82,7 @@ pub fn previous_rows(text: &str, n_axes: usize) -> Result<(String, HashMap<Strin
     Ok((header, rows))
 }
 
-/// Numeric summary metrics of one run: (dotted key, value or null).
-pub type Metrics = Vec<(String, Option<f64>)>;
+pub use phonate_api::sweep::Metrics;
 
 /// A row of sweep.csv: one kept from an earlier sweep, or a run of this one.
 #[derive(Clone)]

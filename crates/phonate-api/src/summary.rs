@@ -1,0 +1,157 @@
+//! The summary.json object of a run (keys of the DESIGN.md contract): the
+//! run's facts, per-probe statistics, node facts and the `voice` measures
+//! (definitions in docs/voice-measures.md).
+
+use serde_json::{json, Map, Value};
+
+use crate::run::RunOutput;
+
+/// The most steps of the glottis probes a streamed run keeps for the voice
+/// summary: 2¹⁷ (2.97 s at 44.1 kHz, 1 MB a probe). A longer run measures the
+/// voice on the last half of this window, the steady part of a long run, and
+/// its `f0_track` covers the window. Small because the band-limited measures
+/// resample to at least 192 kHz (docs/voice-measures.md): a 2²⁰ window made
+/// a minute of vowel_a_tract peak at 598 MB, this one at a tenth of that.
+pub const VOICE_WINDOW_STEPS: u64 = 1 << 17;
+
+/// The glottis outputs [`voice_summary`] reads; a streamed run keeps their window.
+pub const VOICE_OUTPUTS: &[&str] = &["flow", "ag1", "ag2", "min_area"];
+
+/// The node whose probes feed the `voice` metrics of summary.json.
+pub const GLOTTIS_NODE: &str = "glottis";
+
+/// A node fact as JSON: a number, boolean or list of numbers stays one
+/// (`"5.0273"` → `5.0273`, `"[0.125, 0.025]"` → an array); anything else
+/// (a model name, a file, "4 x 8") is a string.
+pub fn typed_fact(v: &str) -> Value {
+    let t = v.trim();
+    if let Ok(b) = t.parse::<bool>() {
+        return Value::Bool(b);
+    }
+    if let Ok(x) = t.parse::<f64>() {
+        // Integers stay integers ("44" → 44, not 44.0); non-finite values have no JSON number.
+        return match t.parse::<i64>() {
+            Ok(i) => json!(i),
+            Err(_) if x.is_finite() => json!(x),
+            Err(_) => Value::String(v.to_string()),
+        };
+    }
+    if let Some(inner) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+        let items: Vec<Value> = inner.split(',').map(str::trim).filter(|s| !s.is_empty()).map(typed_fact).collect();
+        if items.iter().all(|i| i.is_number() || i.is_boolean()) {
+            return Value::Array(items);
+        }
+    }
+    Value::String(v.to_string())
+}
+
+/// summary.json of a run (keys of the DESIGN.md contract), with `extra`
+/// keys (the `voice` object, the CLI's `wav` object) added.
+pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
+    let mut probes = Map::new();
+    for ((name, unit, _, _), st) in r.probes.iter().zip(&r.stats) {
+        let (min, max, rms) = st.min_max_rms();
+        probes.insert(name.clone(), json!({"unit": unit, "min": min, "max": max, "rms": rms}));
+    }
+    let mut nodes = Map::new();
+    for (n, m) in &r.metadata {
+        nodes.insert(n.clone(), Value::Object(m.iter().map(|(k, v)| (k.to_string(), typed_fact(v))).collect()));
+    }
+    let mut s = json!({
+        "graph": r.graph_file,
+        "sample_rate_hz": r.sample_rate_hz,
+        "duration_s": r.duration_s,
+        "steps": r.steps,
+        "wall_time_s": r.wall_time_s,
+        "realtime_factor": if r.wall_time_s > 0.0 { r.duration_s / r.wall_time_s } else { f64::INFINITY },
+        "newton_iterations_per_step": r.newton_iterations as f64 / r.steps.max(1) as f64,
+        "low_rank_refreshes": r.low_rank_refreshes,
+        "probes": probes,
+        "nodes": nodes,
+    });
+    if let Value::Object(o) = &mut s {
+        o.extend(extra);
+    }
+    s
+}
+
+/// The `voice` object of summary.json (DESIGN.md; definitions in
+/// docs/voice-measures.md), measured on the last half of the samples that
+/// `probe_of(output)` gives for the glottis outputs, when the graph has a
+/// node named [`GLOTTIS_NODE`] with a probe of its `flow` output. The cycle
+/// and closure come from its `min_area` probe (else the smaller of
+/// `ag1`/`ag2`, else the flow); `phase_lag_deg` needs `ag1` and `ag2` probes.
+/// A measure that cannot be defined is null, and `null_reasons` says why.
+/// `steady_from_s` counts from the first sample given.
+pub fn voice_summary<'a>(sample_rate_hz: f64, probe_of: impl Fn(&str) -> Option<&'a [f64]>) -> Option<Value> {
+    use phonate_analysis::voice;
+    let flow_all = probe_of("flow")?;
+    let half = |x: &[f64]| x[x.len() / 2..].to_vec();
+    let flow = half(flow_all);
+    let (ag1, ag2) = (probe_of("ag1").map(half), probe_of("ag2").map(half));
+    let area = match (probe_of("min_area").map(half), &ag1, &ag2) {
+        (Some(a), _, _) => Some(a),
+        (None, Some(a), Some(b)) => Some(a.iter().zip(b).map(|(x, y)| x.min(*y)).collect()),
+        (None, Some(a), None) | (None, None, Some(a)) => Some(a.clone()),
+        _ => None,
+    };
+    let fs = sample_rate_hz;
+    let edges = match (&ag1, &ag2) {
+        (Some(a), Some(b)) => Some((a.as_slice(), b.as_slice())),
+        _ => None,
+    };
+    let signals = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: area.as_deref(), edges_cm2: edges };
+    let m = voice::measure(&signals, &voice::VoiceConfig::default());
+    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
+    let reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    // The F0 contour over the whole run (onsets and glides included), on the
+    // folds' area where the glottis reports one.
+    let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
+    let f0_track: Vec<Value> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    Some(json!({
+        "f0_hz": num(m.f0_hz),
+        "open_quotient": num(m.open_quotient),
+        "speed_quotient": num(m.speed_quotient),
+        "peak_flow_cm3_s": num(m.peak_flow_cm3_s),
+        "min_flow_cm3_s": num(m.min_flow_cm3_s),
+        "max_flow_declination": num(m.max_flow_declination),
+        "phase_lag_deg": num(m.phase_lag_deg),
+        "cycles": m.n_cycles,
+        "steady_from_s": (flow_all.len() / 2) as f64 / fs,
+        "null_reasons": reasons,
+        "f0_track": f0_track,
+    }))
+}
+
+/// The samples of `g`'s glottis probe of `output` in `r`, from sample `from` on.
+fn glottis_probe<'a>(g: &phonate_core::Graph, r: &'a RunOutput, output: &str, from: usize) -> Option<&'a [f64]> {
+    let p = g.probes.iter().find(|p| p.node == GLOTTIS_NODE && p.output == output)?;
+    r.probe(&p.name).map(|x| &x[from.min(x.len())..])
+}
+
+/// Extra summary.json keys of a run of `g` (the `voice` object when there
+/// is a glottis), measured on the samples `r` holds.
+pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
+    voice_extra(g, r, 0, r.first_kept_step)
+}
+
+/// [`summary_extra`] of an in-memory run measured as the streamed `phonate
+/// run` measures it: on the last [`VOICE_WINDOW_STEPS`] steps only, so a
+/// library run's summary equals the CLI's summary.json of the same run.
+pub fn summary_extra_as_streamed(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
+    let first_kept = r.steps.saturating_sub(VOICE_WINDOW_STEPS);
+    voice_extra(g, r, first_kept as usize, first_kept)
+}
+
+/// The `voice` key of samples `from..` of `r`, whose first one is step `first_step`.
+fn voice_extra(g: &phonate_core::Graph, r: &RunOutput, from: usize, first_step: u64) -> Map<String, Value> {
+    let mut m = Map::new();
+    if let Some(mut v) = voice_summary(r.sample_rate_hz, |output| glottis_probe(g, r, output, from)) {
+        // The voice window of a long streamed run starts after step 0.
+        if let Some(t) = v.get_mut("steady_from_s").and_then(|t| t.as_f64().map(|x| (t, x))) {
+            *t.0 = json!(t.1 + first_step as f64 / r.sample_rate_hz);
+        }
+        m.insert("voice".into(), v);
+    }
+    m
+}
