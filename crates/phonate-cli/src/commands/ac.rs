@@ -12,6 +12,10 @@ use crate::CliError;
 use phonate_core::ac::AcPorts;
 use phonate_core::circuit::Circuit;
 
+use phonate_api::ac::{DEFAULT_INPUT, DEFAULT_OUTPUT};
+// The analysis is the library's; the CLI writes response.csv and resonances.json.
+pub use phonate_api::ac::{AcOutputData, MAX_FREQUENCIES};
+
 #[derive(Args, Debug)]
 pub struct AcArgs {
     #[command(flatten)]
@@ -52,9 +56,6 @@ impl AcOptions {
         self.output.as_deref().unwrap_or(DEFAULT_OUTPUT)
     }
 }
-
-use phonate_api::ac::{DEFAULT_INPUT, DEFAULT_OUTPUT};
-pub use phonate_api::ac::{AcOutputData, MAX_FREQUENCIES};
 
 /// Resolves `--input` and `--output` against a circuit.
 pub fn resolve_ports(c: &Circuit, input: Option<&str>, output: Option<&str>) -> Result<AcPorts, CliError> {
