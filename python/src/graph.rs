@@ -42,8 +42,15 @@ impl Graph {
 
     fn new(py: Python<'_>, source: Source, sets: Vec<(String, String)>) -> PyResult<Graph> {
         let opts = load::options(sets.clone(), None, None);
-        let g = py.detach(|| load(&source, &opts)).map_err(py_err)?;
-        Ok(Graph { source, sets, file: g.file })
+        // Loaded and set up as `phonate check` does, so a graph that check refuses raises here.
+        let file = py
+            .detach(|| -> Result<String, phonate_api::Error> {
+                let g = load(&source, &opts)?;
+                phonate_core::circuit::Circuit::build(&g)?;
+                Ok(g.file)
+            })
+            .map_err(py_err)?;
+        Ok(Graph { source, sets, file })
     }
 }
 
