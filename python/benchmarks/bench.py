@@ -2,9 +2,11 @@
 absolute numbers; python/tests has no timed test).
 
 1. One second of two_mass_a.ron: the whole `Graph.run` call from Python
-   (load, build, stepping, the arrays and the summary dict) against the
-   simulation time the CLI reports for the same run (summary.json's
-   `wall_time_s`, stepping only). Target: at most 5% more.
+   (load, build, stepping, the numpy arrays) against the simulation time
+   the CLI reports for the same run (summary.json's `wall_time_s`: its
+   stepping, with signals.csv and the WAV streamed). Target: at most 5%
+   more. Reading `r.summary` (the voice measures, which the CLI does after
+   its `wall_time_s` ends) is timed apart.
 2. A sweep of 64 runs: `phonate.sweep` against the `phonate sweep` process
    with the same --jobs, both wall-clock. Target: within 5%.
 
@@ -37,7 +39,7 @@ def cli(*args):
 
 
 def one_second(reps):
-    cli_s, py_s, py_sim_s = [], [], []
+    cli_s, py_s, py_sim_s, summary_s = [], [], [], []
     g = phonate.Graph.load(str(GRAPH))
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(reps):
@@ -47,8 +49,10 @@ def one_second(reps):
             t = time.perf_counter()
             r = g.run(duration_s=1.0)
             py_s.append(time.perf_counter() - t)
+            t = time.perf_counter()
             py_sim_s.append(r.summary["wall_time_s"])
-    return statistics.median(cli_s), statistics.median(py_s), statistics.median(py_sim_s)
+            summary_s.append(time.perf_counter() - t)
+    return statistics.median(cli_s), statistics.median(py_s), statistics.median(py_sim_s), statistics.median(summary_s)
 
 
 def sweep_64(reps, jobs):
@@ -71,8 +75,8 @@ def main():
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()
-    cli_s, py_s, py_sim_s = one_second(a.reps)
-    print(f"1 s of two_mass_a: CLI simulation {cli_s:.3f} s; Python Graph.run {py_s:.3f} s (its stepping {py_sim_s:.3f} s): {100 * (py_s / cli_s - 1):+.1f}% (target <= +5%)")
+    cli_s, py_s, py_sim_s, summary_s = one_second(a.reps)
+    print(f"1 s of two_mass_a: CLI simulation {cli_s:.3f} s; Python Graph.run {py_s:.3f} s (its stepping {py_sim_s:.3f} s): {100 * (py_s / cli_s - 1):+.1f}% (target <= +5%); then r.summary {summary_s:.3f} s")
     cli_s, py_s = sweep_64(a.reps, a.jobs)
     print(f"64-run sweep, --jobs {a.jobs}: CLI {cli_s:.3f} s; Python {py_s:.3f} s: {100 * (py_s / cli_s - 1):+.1f}% (target within 5%)")
 

@@ -30,9 +30,12 @@ pub struct RunResult {
     /// One numpy float64 array per probe, keyed like the columns of signals.csv (`PROBE_UNIT`).
     #[pyo3(get)]
     signals: Py<PyDict>,
-    /// The dict that summary.json holds (without its `wav` object: no files are written).
-    #[pyo3(get)]
-    summary: Py<PyAny>,
+    /// What the summary is measured on (the CLI's streamed view of the run),
+    /// until the summary is first asked for: the voice measures cost tens
+    /// of milliseconds a second of run, which a caller who only wants the
+    /// samples need not pay.
+    pending: std::sync::Mutex<Option<(run::RunOutput, Vec<(String, String)>)>>,
+    summary: std::sync::OnceLock<Py<PyAny>>,
 }
 
 impl Graph {
@@ -99,14 +102,15 @@ impl Graph {
     fn run(&self, py: Python<'_>, duration_s: Option<f64>, sample_rate_hz: Option<f64>, controls: Option<&Bound<'_, PyDict>>) -> PyResult<RunResult> {
         let opts = self.options(sample_rate_hz, duration_s, convert::controls(controls)?);
         let source = &self.source;
-        let work = |cancel: &std::sync::atomic::AtomicBool| -> Result<(run::RunOutput, serde_json::Value), phonate_api::Error> {
+        let work = |cancel: &std::sync::atomic::AtomicBool| -> Result<(run::RunOutput, run::RunOutput, Vec<(String, String)>), phonate_api::Error> {
             let g = load(source, &opts)?;
             let r = run::simulate(&g, RunControl { cancel: Some(cancel), progress: None })?;
-            // Measured as the streamed `phonate run` measures, so the summaries agree.
-            let s = summary::summary_json(&r, summary::summary_extra_as_streamed(&g, &r));
-            Ok((r, s))
+            // The summary is measured as the streamed `phonate run` measures, so the two agree.
+            let voice = summary::voice_probes(&g);
+            let view = summary::streamed_view(&r, &voice);
+            Ok((r, view, voice))
         };
-        let (r, s) = interrupt::run(py, work, |_| Ok(()))?.map_err(py_err)?;
+        let (r, view, voice) = interrupt::run(py, work, |_| Ok(()))?.map_err(py_err)?;
         let dt_s = 1.0 / r.sample_rate_hz;
         let t_s: Vec<f64> = (0..r.steps).map(|k| k as f64 * dt_s).collect();
         let signals = PyDict::new(py);
@@ -114,7 +118,7 @@ impl Graph {
             // The Vec becomes the array's buffer: no per-sample copy.
             signals.set_item(format!("{name}_{unit}"), samples.into_pyarray(py))?;
         }
-        Ok(RunResult { t_s: t_s.into_pyarray(py).unbind(), signals: signals.unbind(), summary: convert::json_to_py(py, &s)?.unbind() })
+        Ok(RunResult { t_s: t_s.into_pyarray(py).unbind(), signals: signals.unbind(), pending: std::sync::Mutex::new(Some((view, voice))), summary: std::sync::OnceLock::new() })
     }
 
     /// The AC analysis of `phonate ac`: a unit volume velocity driven into
@@ -157,6 +161,27 @@ impl Graph {
 
 #[pymethods]
 impl RunResult {
+    /// The dict that summary.json holds (without its `wav` object: no files
+    /// are written), measured when first read, with the GIL released.
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        if let Some(s) = self.summary.get() {
+            return Ok(s.clone_ref(py));
+        }
+        let pending = self.pending.lock().expect("no panics hold it").take();
+        if let Some((view, voice)) = pending {
+            let s = py.detach(|| summary::summary_json(&view, summary::summary_extra_of(&view, &voice)));
+            let _ = self.summary.set(convert::json_to_py(py, &s)?.unbind());
+        }
+        // Another thread took the view first and is measuring it: wait for it without the GIL.
+        loop {
+            if let Some(s) = self.summary.get() {
+                return Ok(s.clone_ref(py));
+            }
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(1)));
+        }
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         let n = self.t_s.bind(py).len().unwrap_or(0);
         let keys: Vec<String> = self.signals.bind(py).keys().iter().map(|k| k.to_string()).collect();

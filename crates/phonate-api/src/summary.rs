@@ -123,35 +123,59 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, probe_of: impl Fn(&str) -> Option<
     }))
 }
 
-/// The samples of `g`'s glottis probe of `output` in `r`, from sample `from` on.
-fn glottis_probe<'a>(g: &phonate_core::Graph, r: &'a RunOutput, output: &str, from: usize) -> Option<&'a [f64]> {
-    let p = g.probes.iter().find(|p| p.node == GLOTTIS_NODE && p.output == output)?;
-    r.probe(&p.name).map(|x| &x[from.min(x.len())..])
+/// (output, probe name) of each probe of `g`'s glottis that
+/// [`voice_summary`] reads ([`VOICE_OUTPUTS`]).
+pub fn voice_probes(g: &phonate_core::Graph) -> Vec<(String, String)> {
+    g.probes.iter().filter(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).map(|p| (p.output.clone(), p.name.clone())).collect()
 }
 
 /// Extra summary.json keys of a run of `g` (the `voice` object when there
 /// is a glottis), measured on the samples `r` holds.
 pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
-    voice_extra(g, r, 0, r.first_kept_step)
+    summary_extra_of(r, &voice_probes(g))
 }
 
-/// [`summary_extra`] of an in-memory run measured as the streamed `phonate
-/// run` measures it: on the last [`VOICE_WINDOW_STEPS`] steps only, so a
-/// library run's summary equals the CLI's summary.json of the same run.
-pub fn summary_extra_as_streamed(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Value> {
-    let first_kept = r.steps.saturating_sub(VOICE_WINDOW_STEPS);
-    voice_extra(g, r, first_kept as usize, first_kept)
-}
-
-/// The `voice` key of samples `from..` of `r`, whose first one is step `first_step`.
-fn voice_extra(g: &phonate_core::Graph, r: &RunOutput, from: usize, first_step: u64) -> Map<String, Value> {
+/// [`summary_extra`] with the glottis probes already found
+/// ([`voice_probes`]); the samples `r` holds start at `r.first_kept_step`.
+pub fn summary_extra_of(r: &RunOutput, voice: &[(String, String)]) -> Map<String, Value> {
+    let probe_of = |output: &str| voice.iter().find(|(o, _)| o == output).and_then(|(_, name)| r.probe(name));
     let mut m = Map::new();
-    if let Some(mut v) = voice_summary(r.sample_rate_hz, |output| glottis_probe(g, r, output, from)) {
+    if let Some(mut v) = voice_summary(r.sample_rate_hz, probe_of) {
         // The voice window of a long streamed run starts after step 0.
         if let Some(t) = v.get_mut("steady_from_s").and_then(|t| t.as_f64().map(|x| (t, x))) {
-            *t.0 = json!(t.1 + first_step as f64 / r.sample_rate_hz);
+            *t.0 = json!(t.1 + r.first_kept_step as f64 / r.sample_rate_hz);
         }
         m.insert("voice".into(), v);
     }
     m
+}
+
+/// What the streamed `phonate run` keeps of an in-memory run `r` for its
+/// summary: the same facts and statistics, and of the `voice` probes only
+/// the last [`VOICE_WINDOW_STEPS`] samples (copied; other probes hold none).
+/// Its summary ([`summary_json`] with [`summary_extra_of`]) is the CLI's
+/// summary.json of the same run.
+pub fn streamed_view(r: &RunOutput, voice: &[(String, String)]) -> RunOutput {
+    let first_kept = r.steps.saturating_sub(VOICE_WINDOW_STEPS);
+    let probes = r
+        .probes
+        .iter()
+        .map(|(name, unit, audio, x)| {
+            let kept = if voice.iter().any(|(_, n)| n == name) { x[(first_kept as usize).min(x.len())..].to_vec() } else { Vec::new() };
+            (name.clone(), unit.clone(), *audio, kept)
+        })
+        .collect();
+    RunOutput {
+        graph_file: r.graph_file.clone(),
+        sample_rate_hz: r.sample_rate_hz,
+        duration_s: r.duration_s,
+        steps: r.steps,
+        wall_time_s: r.wall_time_s,
+        newton_iterations: r.newton_iterations,
+        low_rank_refreshes: r.low_rank_refreshes,
+        probes,
+        first_kept_step: first_kept,
+        stats: r.stats.clone(),
+        metadata: r.metadata.clone(),
+    }
 }
