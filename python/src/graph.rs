@@ -34,9 +34,13 @@ pub struct RunResult {
     /// until the summary is first asked for: the voice measures cost tens
     /// of milliseconds a second of run, which a caller who only wants the
     /// samples need not pay.
-    pending: std::sync::Mutex<Option<(run::RunOutput, Vec<(String, String)>)>>,
+    pending: std::sync::Mutex<Option<Pending>>,
     summary: std::sync::OnceLock<Py<PyAny>>,
 }
+
+/// What a run's summary is measured on: the streamed view of the run, its
+/// glottis probes and the graph's warnings.
+type Pending = (run::RunOutput, Vec<(String, String)>, serde_json::Value);
 
 impl Graph {
     fn options(&self, sample_rate_hz: Option<f64>, duration_s: Option<f64>, controls: Vec<phonate_core::graph::ControlInput>) -> phonate_core::LoadOptions {
@@ -102,15 +106,15 @@ impl Graph {
     fn run(&self, py: Python<'_>, duration_s: Option<f64>, sample_rate_hz: Option<f64>, controls: Option<&Bound<'_, PyDict>>) -> PyResult<RunResult> {
         let opts = self.options(sample_rate_hz, duration_s, convert::controls(controls)?);
         let source = &self.source;
-        let work = |cancel: &std::sync::atomic::AtomicBool| -> Result<(run::RunOutput, run::RunOutput, Vec<(String, String)>), phonate_api::Error> {
+        let work = |cancel: &std::sync::atomic::AtomicBool| -> Result<(run::RunOutput, Pending), phonate_api::Error> {
             let g = load(source, &opts)?;
             let r = run::simulate(&g, RunControl { cancel: Some(cancel), progress: None })?;
             // The summary is measured as the streamed `phonate run` measures, so the two agree.
             let voice = summary::voice_probes(&g);
             let view = summary::streamed_view(&r, &voice);
-            Ok((r, view, voice))
+            Ok((r, (view, voice, summary::warnings(&g))))
         };
-        let (r, view, voice) = interrupt::run(py, work, |_| Ok(()))?.map_err(py_err)?;
+        let (r, pending) = interrupt::run(py, work, |_| Ok(()))?.map_err(py_err)?;
         let dt_s = 1.0 / r.sample_rate_hz;
         let t_s: Vec<f64> = (0..r.steps).map(|k| k as f64 * dt_s).collect();
         let signals = PyDict::new(py);
@@ -118,7 +122,7 @@ impl Graph {
             // The Vec becomes the array's buffer: no per-sample copy.
             signals.set_item(format!("{name}_{unit}"), samples.into_pyarray(py))?;
         }
-        Ok(RunResult { t_s: t_s.into_pyarray(py).unbind(), signals: signals.unbind(), pending: std::sync::Mutex::new(Some((view, voice))), summary: std::sync::OnceLock::new() })
+        Ok(RunResult { t_s: t_s.into_pyarray(py).unbind(), signals: signals.unbind(), pending: std::sync::Mutex::new(Some(pending)), summary: std::sync::OnceLock::new() })
     }
 
     /// The AC analysis of `phonate ac`: a unit volume velocity driven into
@@ -169,8 +173,12 @@ impl RunResult {
             return Ok(s.clone_ref(py));
         }
         let pending = self.pending.lock().expect("no panics hold it").take();
-        if let Some((view, voice)) = pending {
-            let s = py.detach(|| summary::summary_json(&view, summary::summary_extra_of(&view, &voice)));
+        if let Some((view, voice, warnings)) = pending {
+            let s = py.detach(|| {
+                let mut extra = summary::summary_extra_of(&view, &voice);
+                extra.insert("warnings".into(), warnings);
+                summary::summary_json(&view, extra)
+            });
             let _ = self.summary.set(convert::json_to_py(py, &s)?.unbind());
         }
         // Another thread took the view first and is measuring it: wait for it without the GIL.

@@ -38,7 +38,7 @@ pub fn nodes_json() -> serde_json::Value {
                 "summary": k.summary,
                 "citation": k.citation,
                 "ports": k.ports.iter().map(|p| json!({"name": p.name, "doc": p.doc, "grounded": p.grounded})).collect::<Vec<_>>(),
-                "fields": k.params.iter().map(|p| json!({"name": p.name, "unit": p.unit, "range": p.range, "default": p.default, "doc": p.doc, "varies": p.varies})).collect::<Vec<_>>(),
+                "fields": k.params.iter().map(|p| json!({"name": p.name, "unit": p.unit, "range": p.range, "default": p.default, "doc": p.doc, "varies": p.varies, "typical": p.typical.map(|(lo, hi)| json!([lo, hi]))})).collect::<Vec<_>>(),
                 "outputs": facts.as_ref().map(|f| f.outputs.iter().map(|o| json!({"name": o.name, "unit": o.unit, "audio": o.audio})).collect::<Vec<_>>()),
                 "nonlinear": facts.as_ref().map(|f| f.nonlinear),
                 "transient_capable": facts.as_ref().map(|f| f.transient_capable),

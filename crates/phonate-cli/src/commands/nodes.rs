@@ -33,6 +33,11 @@ fn output_list(outs: &[OutputInfo]) -> String {
     outs.iter().map(|o| format!("`{}` ({}{})", o.name, o.unit, if o.audio { ", audio" } else { "" })).collect::<Vec<_>>().join(", ")
 }
 
+/// The typical range as text (empty when the kind declares none).
+fn typical(p: &phonate_core::ParamInfo) -> String {
+    p.typical.map_or(String::new(), |(lo, hi)| format!("{lo} to {hi}"))
+}
+
 fn cell(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
 }
@@ -67,10 +72,10 @@ pub fn markdown() -> String {
         if k.params.is_empty() {
             s.push_str("\nNo fields.\n");
         } else {
-            s.push_str("\n| field | unit | range | default | contour | description |\n|---|---|---|---|---|---|\n");
+            s.push_str("\n| field | unit | range | typical | default | contour | description |\n|---|---|---|---|---|---|---|\n");
             for p in k.params {
                 let varies = if p.varies { "yes" } else { "" };
-                s.push_str(&format!("| `{}` | {} | {} | {} | {} | {} |\n", p.name, cell(p.unit), cell(p.range), cell(p.default), varies, cell(p.doc)));
+                s.push_str(&format!("| `{}` | {} | {} | {} | {} | {} | {} |\n", p.name, cell(p.unit), cell(p.range), typical(p), cell(p.default), varies, cell(p.doc)));
             }
         }
         s.push_str(&format!("\nExample:\n\n```ron\n{}\n```\n", k.example.trim()));
@@ -99,7 +104,8 @@ pub fn run(a: &NodesArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
         for p in k.params {
             let varies = if p.varies { " (may follow a contour)" } else { "" };
-            let _ = writeln!(out, "  {:<22} {:<12} {:<14} default {:<10} {}{varies}", p.name, p.unit, p.range, p.default, p.doc);
+            let typical = p.typical.map_or(String::new(), |_| format!(" (typical {}; outside it loads with a warning)", typical(p)));
+            let _ = writeln!(out, "  {:<22} {:<12} {:<14} default {:<10} {}{varies}{typical}", p.name, p.unit, p.range, p.default, p.doc);
         }
         let _ = writeln!(out, "  example: {}", k.example);
         let _ = writeln!(out);

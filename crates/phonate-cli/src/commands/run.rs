@@ -4,7 +4,7 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use serde_json::{json, Map, Value};
+use serde_json::{Map, Value};
 
 use super::{load_graph, GraphArgs};
 use crate::outdir::OutDir;
@@ -20,6 +20,9 @@ pub struct RunArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// WAV format: pcm16 (normalized, for listening) or float (32-bit, pressure in Pa).
+    #[arg(long, value_enum, default_value_t = output::WavFormat::Pcm16)]
+    pub wav: output::WavFormat,
 }
 
 // The run loop, its buffers and the summary are the library's; the CLI adds
@@ -50,7 +53,7 @@ fn progress_bar(g: &phonate_core::Graph, progress: bool) -> Option<indicatif::Pr
 
 /// Builds and runs a loaded graph, writing signals.csv and the WAVs into `od`
 /// as it goes; memory is bounded by [`VOICE_WINDOW_STEPS`] whatever the duration.
-pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -> Result<(RunOutput, Map<String, Value>), CliError> {
+pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir, wav: output::WavFormat) -> Result<(RunOutput, Map<String, Value>), CliError> {
     let steps = phonate_api::run::steps_of(g);
     let first_kept = steps.saturating_sub(VOICE_WINDOW_STEPS);
     let keep: Vec<bool> = g.probes.iter().map(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).collect();
@@ -62,7 +65,7 @@ pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -
     let r = phonate_api::run::step_all(g, ctl, |k, values, probes| {
         let streams = match &mut streams {
             Some(s) => s,
-            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz)?),
+            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz, wav)?),
         };
         streams.push(k, values).map_err(|e| od.failed(&format!("cannot write signals.csv or a WAV: {e}")))?;
         if k >= first_kept {
@@ -97,7 +100,7 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
 
 /// Writes signals.csv, one WAV per audio probe and summary.json of an
 /// in-memory run into `od`.
-pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> Result<Value, CliError> {
+pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>, wav: output::WavFormat) -> Result<Value, CliError> {
     let names: Vec<String> = r.probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
     let cols: Vec<Vec<f64>> = r.probes.iter().map(|p| p.3.clone()).collect();
     let mut csv = od.create("signals.csv")?;
@@ -106,8 +109,8 @@ pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> R
     for (name, unit, audio, x) in &r.probes {
         if *audio {
             let file = format!("{name}.wav");
-            let fs = output::write_wav(od.create(&file)?, r.sample_rate_hz, x).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
-            wavs.insert(name.clone(), json!({"file": file, "full_scale": fs, "unit": unit}));
+            let entry = output::write_wav(od.create(&file)?, r.sample_rate_hz, x, wav, &file, unit).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
+            wavs.insert(name.clone(), entry);
         }
     }
     write_summary(r, od, extra, wavs)
@@ -122,13 +125,16 @@ fn write_summary(r: &RunOutput, od: &OutDir, extra: Map<String, Value>, wavs: Ma
     Ok(s)
 }
 
-pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
+pub fn run(a: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
+    super::check::print_warnings(&g, err);
     // Before the run, so a bad --out does not cost a long simulation.
     let od = OutDir::begin(&a.out)?;
     let (r, s) = od.finish(|od| {
-        let (r, wavs) = simulate_streamed(&g, true, od)?;
-        let s = write_summary(&r, od, summary_extra(&g, &r), wavs)?;
+        let (r, wavs) = simulate_streamed(&g, true, od, a.wav)?;
+        let mut extra = summary_extra(&g, &r);
+        extra.insert("warnings".into(), phonate_api::summary::warnings(&g));
+        let s = write_summary(&r, od, extra, wavs)?;
         Ok((r, s))
     })?;
     let _ = writeln!(
