@@ -28,11 +28,14 @@ def cli_ok(*args):
 
 
 def cli_error(*args):
-    """The message of a failing CLI call (stderr without `error: `) and its exit code."""
+    """The message of a failing CLI call (stderr from `error: ` on, without
+    it; `warning: ` lines before it are the graph's warnings) and its exit code."""
     code, _, err = cli(*args)
     assert code != 0, f"phonate {' '.join(map(str, args))} succeeded"
-    assert err.startswith("error: "), err
-    return code, err[len("error: "):].rstrip("\n")
+    lines = err.split("\n")
+    first = next(i for i, l in enumerate(lines) if l.startswith("error: "))
+    assert all(l.startswith("warning: ") for l in lines[:first]), err
+    return code, "\n".join(lines[first:])[len("error: "):].rstrip("\n")
 
 
 def read_csv(path):
