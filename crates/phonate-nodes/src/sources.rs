@@ -5,6 +5,10 @@
 //! onset ramp so the glottis starts from rest without a step. The volume-velocity
 //! source drives a tract at its glottal end (Childers A10.5: the glottal flow as the
 //! tract's source); its pulse train is Rosenberg's (1971) trigonometric pulse.
+//!
+//! A frequency that follows a contour advances a phase, φ(t) = ∫ f0 dt
+//! ([`PhaseClock`]), so each pulse keeps its shape while F0 changes; f0·t
+//! would jump in phase at every change.
 
 use std::f64::consts::PI;
 
@@ -164,6 +168,14 @@ pub struct FlowSourceSpec {
     /// raised-cosine fade-in
     #[param(unit = "s", range = non_negative, default = 0.0)]
     pub onset_s: f64,
+    /// factor on the PulseTrain's f0_hz or the Sinusoid's f_hz (a contour on it
+    /// glides the frequency with the phase integrated); Impulse and Samples have
+    /// no frequency and take only 1
+    #[param(unit = "-", range = positive, default = 1.0, varies)]
+    pub f0_scale: f64,
+    /// factor on the waveform's flow (every waveform)
+    #[param(unit = "-", range = non_negative, default = 1.0, varies)]
+    pub amplitude_scale: f64,
 }
 
 fn parse_samples(path: &std::path::Path, text: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
@@ -232,8 +244,32 @@ impl BuildElement for FlowSourceSpec {
                 }
             }
         }
+        let base_hz = base_frequency_hz(&self.waveform);
+        if base_hz.is_none() && self.f0_scale != 1.0 {
+            c.push("f0_scale", format!("{} has no frequency to scale; leave f0_scale at 1 (got {})", waveform_name(&self.waveform), self.f0_scale));
+        }
         c.into_result()?;
-        Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s: 1.0 / ctx.sample_rate_hz }))
+        let dt_s = 1.0 / ctx.sample_rate_hz;
+        let clock = base_hz.map(|f| PhaseClock::new(f * self.f0_scale, dt_s));
+        Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s, spec: self.clone(), clock, amplitude_scale: self.amplitude_scale }))
+    }
+}
+
+/// The PulseTrain's or Sinusoid's frequency (Hz); None for the others.
+fn base_frequency_hz(w: &Waveform) -> Option<f64> {
+    match w {
+        Waveform::PulseTrain { f0_hz, .. } => Some(*f0_hz),
+        Waveform::Sinusoid { f_hz, .. } => Some(*f_hz),
+        Waveform::Impulse { .. } | Waveform::Samples { .. } => None,
+    }
+}
+
+fn waveform_name(w: &Waveform) -> &'static str {
+    match w {
+        Waveform::Impulse { .. } => "Impulse",
+        Waveform::PulseTrain { .. } => "PulseTrain",
+        Waveform::Sinusoid { .. } => "Sinusoid",
+        Waveform::Samples { .. } => "Samples",
     }
 }
 
@@ -243,6 +279,64 @@ struct FlowSource {
     samples: Option<(Vec<f64>, Vec<f64>)>,
     out: Unknown,
     dt_s: f64,
+    /// The spec as built, to return to on `reset`.
+    spec: FlowSourceSpec,
+    /// The phase of a PulseTrain or Sinusoid (None for the others).
+    clock: Option<PhaseClock>,
+    amplitude_scale: f64,
+}
+
+/// A phase that advances at a frequency which may change between steps:
+/// cycles(t) = c_a + (t − t_a)·f for the frequency f set at the anchor t_a.
+/// A change from f_old to f_new re-anchors one step after the last accepted
+/// time t_n with c_n + dt·(f_old + f_new)/2 (the trapezoid rule, exact for a
+/// frequency linear in time), so the phase is continuous and
+/// φ(t) = 2π ∫ f dt. Until the frequency first changes the anchor is (0, 0)
+/// and [`PhaseClock::local_time_s`] is t itself, bit for bit, so a constant
+/// contour reproduces the static node exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseClock {
+    f_hz: f64,
+    anchor_t_s: f64,
+    /// Fraction of a cycle at the anchor, in [0, 1).
+    anchor_cycles: f64,
+    last_accepted_t_s: Option<f64>,
+    dt_s: f64,
+}
+
+impl PhaseClock {
+    pub fn new(f_hz: f64, dt_s: f64) -> PhaseClock {
+        PhaseClock { f_hz, anchor_t_s: 0.0, anchor_cycles: 0.0, last_accepted_t_s: None, dt_s }
+    }
+    pub fn f_hz(&self) -> f64 {
+        self.f_hz
+    }
+    /// Cycles since the anchor's whole cycle, at `t_s`.
+    pub fn cycles_at(&self, t_s: f64) -> f64 {
+        self.anchor_cycles + (t_s - self.anchor_t_s) * self.f_hz
+    }
+    /// A time at which a motion of constant frequency f (the current one)
+    /// started at t = 0 has the clock's phase: (t − t_a) + c_a/f. Equal to t
+    /// while the anchor is (0, 0).
+    pub fn local_time_s(&self, t_s: f64) -> f64 {
+        (t_s - self.anchor_t_s) + self.anchor_cycles / self.f_hz
+    }
+    /// Sets the frequency for the coming step (a bitwise-equal value changes nothing).
+    pub fn set_f_hz(&mut self, f_new_hz: f64) {
+        if f_new_hz.to_bits() == self.f_hz.to_bits() {
+            return;
+        }
+        if let Some(t_n) = self.last_accepted_t_s {
+            let c = self.cycles_at(t_n) + self.dt_s * 0.5 * (self.f_hz + f_new_hz);
+            self.anchor_t_s = t_n + self.dt_s;
+            self.anchor_cycles = c - c.floor();
+        }
+        // Before the first step (the t = 0 values, `ac --at`) the anchor stays (0, 0).
+        self.f_hz = f_new_hz;
+    }
+    pub fn accept(&mut self, t_s: f64) {
+        self.last_accepted_t_s = Some(t_s);
+    }
 }
 
 /// t mod `period` in [0, period), by the truncated quotient (one conversion
@@ -284,12 +378,16 @@ impl FlowSource {
                     0.0
                 }
             }
-            Waveform::PulseTrain { f0_hz, amplitude_cm3_s, open_quotient, speed_quotient } => {
-                let period = 1.0 / f0_hz;
-                let tau = phase_in_period(t, period);
+            Waveform::PulseTrain { amplitude_cm3_s, open_quotient, speed_quotient, .. } => {
+                let clock = self.clock.as_ref().expect("a pulse train has a clock");
+                let period = 1.0 / clock.f_hz();
+                let tau = phase_in_period(clock.local_time_s(t), period);
                 amplitude_cm3_s * rosenberg(tau, period, *open_quotient, *speed_quotient)
             }
-            Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } => amplitude_cm3_s * (2.0 * PI * f_hz * t + phase_rad).sin(),
+            Waveform::Sinusoid { amplitude_cm3_s, phase_rad, .. } => {
+                let clock = self.clock.as_ref().expect("a sinusoid has a clock");
+                amplitude_cm3_s * (2.0 * PI * clock.f_hz() * clock.local_time_s(t) + phase_rad).sin()
+            }
             Waveform::Samples { .. } => {
                 let (ts, us) = self.samples.as_ref().expect("loaded at build");
                 if t < ts[0] || t > ts[ts.len() - 1] {
@@ -301,11 +399,33 @@ impl FlowSource {
                 }
             }
         };
-        ramp * v
+        // A scale of 1 multiplies exactly, so the static samples are unchanged.
+        self.amplitude_scale * (ramp * v)
     }
 }
 
 impl Element for FlowSource {
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        match (u.field(), self.clock.as_mut()) {
+            ("amplitude_scale", _) => self.amplitude_scale = u.scalar(),
+            ("f0_scale", Some(clock)) => {
+                let base = base_frequency_hz(&self.waveform).expect("a clock has a frequency");
+                clock.set_f_hz(base * u.scalar());
+            }
+            ("f0_scale", None) => return Err(format!("{} has no frequency; `f0_scale` cannot follow a contour", waveform_name(&self.waveform))),
+            (f, _) => return Err(format!("`{f}` cannot follow a contour")),
+        }
+        Ok(ParamEffect::Local)
+    }
+    fn accept(&mut self, v: &View) {
+        if let Some(c) = self.clock.as_mut() {
+            c.accept(v.t_s());
+        }
+    }
+    fn reset(&mut self) {
+        self.amplitude_scale = self.spec.amplitude_scale;
+        self.clock = base_frequency_hz(&self.waveform).map(|f| PhaseClock::new(f * self.spec.f0_scale, self.dt_s));
+    }
     fn setup(&mut self, s: &mut Setup) {
         self.out = s.port(0);
     }
@@ -322,8 +442,9 @@ impl Element for FlowSource {
     fn netlist(&self, w: &mut SpiceWriter) -> bool {
         let out = w.node(self.out);
         let spec = match &self.waveform {
-            Waveform::Sinusoid { f_hz, amplitude_cm3_s, phase_rad } if self.onset_s == 0.0 => {
-                format!("SIN(0 {amplitude_cm3_s:.17e} {f_hz:.17e} 0 0 {:.17e}) AC 1", phase_rad.to_degrees())
+            Waveform::Sinusoid { amplitude_cm3_s, phase_rad, .. } if self.onset_s == 0.0 => {
+                let (a, f) = (self.amplitude_scale * amplitude_cm3_s, self.clock.as_ref().expect("a sinusoid has a clock").f_hz());
+                format!("SIN(0 {a:.17e} {f:.17e} 0 0 {:.17e}) AC 1", phase_rad.to_degrees())
             }
             _ => {
                 // Sampled at the solver step: the same piecewise-linear input the trapezoid sees.

@@ -4,7 +4,7 @@
 //! (Bernoulli plus Poiseuille), which makes it the analytic check of the
 //! nonlinear solver.
 
-use phonate_core::element::{AcOutput, Complex, Element, Entry, LinearStamp, Load, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::element::{ParamEffect, ParamUpdate, AcOutput, Complex, Element, Entry, LinearStamp, Load, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::PortInfo;
 
@@ -13,6 +13,9 @@ use super::orifice::{orifice_terms, OrificeGeometry};
 /// A rigid two-part orifice between `in` (upstream) and `out`:
 /// p_in − p_out = dp(U; A1, A2) + (L_g1 + L_g2)·dU/dt (IF72 eqs. 5–10).
 /// Defaults of length and thicknesses: IF72's l_g, d1, d2.
+/// Every field may follow a contour (a chink that narrows, say): the geometry
+/// is re-derived from the fields, with the tract area the build found at `out`
+/// unless `tract_area_cm2` is given.
 #[phonate_core::node(
     kind = "orifice",
     summary = "Rigid glottal orifice with the Ishizaka-Flanagan flow law (kinetic + viscous + inertance)",
@@ -26,22 +29,22 @@ use super::orifice::{orifice_terms, OrificeGeometry};
 #[derive(Clone, Debug, PartialEq)]
 pub struct FixedOrificeSpec {
     /// entry area A1
-    #[param(unit = "cm^2", range = positive)]
+    #[param(unit = "cm^2", range = positive, varies)]
     pub area1_cm2: f64,
     /// exit area A2
-    #[param(unit = "cm^2", range = positive, default_text = "area1_cm2")]
+    #[param(unit = "cm^2", range = positive, default_text = "area1_cm2", varies)]
     pub area2_cm2: Option<f64>,
     /// glottal length l_g
-    #[param(unit = "cm", range = positive, default = 1.4)]
+    #[param(unit = "cm", range = positive, default = 1.4, varies)]
     pub length_cm: f64,
     /// entry thickness
-    #[param(unit = "cm", range = positive, default = 0.25)]
+    #[param(unit = "cm", range = positive, default = 0.25, varies)]
     pub d1_cm: f64,
     /// exit thickness
-    #[param(unit = "cm", range = positive, default = 0.05)]
+    #[param(unit = "cm", range = positive, default = 0.05, varies)]
     pub d2_cm: f64,
     /// area for the pressure recovery
-    #[param(unit = "cm^2", range = "> 0", default_text = "tube at `out`")]
+    #[param(unit = "cm^2", range = "> 0", default_text = "tube at `out`", varies)]
     pub tract_area_cm2: Option<f64>,
 }
 
@@ -61,12 +64,17 @@ impl BuildElement for FixedOrificeSpec {
             rho_g_cm3: ctx.constants.rho_g_cm3,
             mu_poise: ctx.constants.mu_poise,
         };
-        Ok(Box::new(FixedOrifice { geometry, a1: self.area1_cm2, a2: self.area2_cm2.unwrap_or(self.area1_cm2), p_in: Unknown::GROUND, p_out: Unknown::GROUND, u: Unknown::GROUND, e: None }))
+        Ok(Box::new(FixedOrifice { geometry, a1: self.area1_cm2, a2: self.area2_cm2.unwrap_or(self.area1_cm2), spec: self.clone(), built: self.clone(), adjacent_area_cm2: at.unwrap(), p_in: Unknown::GROUND, p_out: Unknown::GROUND, u: Unknown::GROUND, e: None }))
     }
 }
 
 struct FixedOrifice {
     geometry: OrificeGeometry,
+    /// The fields with the contours' current values, and as built.
+    spec: FixedOrificeSpec,
+    built: FixedOrificeSpec,
+    /// The tract area found at build (given, or the tube's at `out`).
+    adjacent_area_cm2: f64,
     a1: f64,
     a2: f64,
     p_in: Unknown,
@@ -75,7 +83,34 @@ struct FixedOrifice {
     e: Option<[Entry; 5]>,
 }
 
+impl FixedOrifice {
+    /// The geometry and areas from `spec`, as at build.
+    fn derive(&mut self) {
+        let s = &self.spec;
+        self.geometry = OrificeGeometry { length_cm: s.length_cm, d1_cm: s.d1_cm, d2_cm: s.d2_cm, tract_area_cm2: s.tract_area_cm2.unwrap_or(self.adjacent_area_cm2), ..self.geometry };
+        (self.a1, self.a2) = (s.area1_cm2, s.area2_cm2.unwrap_or(s.area1_cm2));
+    }
+}
+
 impl Element for FixedOrifice {
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        let (s, v) = (&mut self.spec, u.scalar());
+        match u.field() {
+            "area1_cm2" => s.area1_cm2 = v,
+            "area2_cm2" => s.area2_cm2 = Some(v),
+            "length_cm" => s.length_cm = v,
+            "d1_cm" => s.d1_cm = v,
+            "d2_cm" => s.d2_cm = v,
+            "tract_area_cm2" => s.tract_area_cm2 = Some(v),
+            f => return Err(format!("`{f}` cannot follow a contour")),
+        }
+        self.derive();
+        Ok(ParamEffect::Local)
+    }
+    fn reset(&mut self) {
+        self.spec = self.built.clone();
+        self.derive();
+    }
     fn setup(&mut self, s: &mut Setup) {
         self.p_in = s.port(0);
         self.p_out = s.port(1);

@@ -67,28 +67,28 @@ pub struct OneMassSpec {
     #[param(unit = "g", range = positive, default = 0.15, varies)]
     pub mass_g: f64,
     /// fold thickness (d1 + d2)
-    #[param(unit = "cm", range = positive, default = 0.3)]
+    #[param(unit = "cm", range = positive, default = 0.3, varies)]
     pub thickness_cm: f64,
     /// effective glottal length l_g
-    #[param(unit = "cm", range = positive, default = 1.4)]
+    #[param(unit = "cm", range = positive, default = 1.4, varies)]
     pub length_cm: f64,
     /// linear stiffness (k1 + k2)
-    #[param(unit = "dyn/cm", range = positive, default = 88_000.0)]
+    #[param(unit = "dyn/cm", range = positive, default = 88_000.0, varies)]
     pub k_dyn_cm: f64,
     /// cubic hardening of the spring
-    #[param(unit = "1/cm^2", range = non_negative, default = 100.0)]
+    #[param(unit = "1/cm^2", range = non_negative, default = 100.0, varies)]
     pub eta_k_per_cm2: f64,
     /// h / k of the contact spring
-    #[param(unit = "-", range = non_negative, default = 3.0)]
+    #[param(unit = "-", range = non_negative, default = 3.0, varies)]
     pub contact_stiffness_ratio: f64,
     /// cubic hardening of the contact spring
-    #[param(unit = "1/cm^2", range = non_negative, default = 500.0)]
+    #[param(unit = "1/cm^2", range = non_negative, default = 500.0, varies)]
     pub eta_h_per_cm2: f64,
     /// damping ratio, open (IF72 zeta_equi)
-    #[param(unit = "-", range = non_negative, default = 0.16)]
+    #[param(unit = "-", range = non_negative, default = 0.16, varies)]
     pub zeta_open: f64,
     /// damping ratio in contact
-    #[param(unit = "-", range = non_negative, default = 1.15)]
+    #[param(unit = "-", range = non_negative, default = 1.15, varies)]
     pub zeta_closed: f64,
     /// rest (phonation-neutral) area
     #[param(unit = "cm^2", range = between(-1.0, 1.0), default = 0.05, varies)]
@@ -96,7 +96,9 @@ pub struct OneMassSpec {
     /// tension Q: m, d divided by Q; k, h multiplied by Q
     #[param(unit = "-", range = between(0.1, 10.0), default = 1.0, varies)]
     pub tension_q: f64,
-    /// A_1 for the pressure recovery (default: tube at `out`)
+    /// A_1 for the pressure recovery (default: tube at `out`); fixed for the
+    /// run: the mass models keep the inlet area of the build (following the
+    /// tract's first area is the tract's contour)
     #[param(unit = "cm^2", range = "> 0")]
     pub tract_inlet_area_cm2: Option<f64>,
 }
@@ -115,6 +117,14 @@ impl FoldSource for OneMassSpec {
             "tension_q" => self.tension_q = value,
             "rest_area_cm2" => self.rest_area_cm2 = value,
             "mass_g" => self.mass_g = value,
+            "thickness_cm" => self.thickness_cm = value,
+            "length_cm" => self.length_cm = value,
+            "k_dyn_cm" => self.k_dyn_cm = value,
+            "eta_k_per_cm2" => self.eta_k_per_cm2 = value,
+            "contact_stiffness_ratio" => self.contact_stiffness_ratio = value,
+            "eta_h_per_cm2" => self.eta_h_per_cm2 = value,
+            "zeta_open" => self.zeta_open = value,
+            "zeta_closed" => self.zeta_closed = value,
             _ => return false,
         }
         true

@@ -10,7 +10,7 @@
 use std::cell::Cell;
 use std::f64::consts::PI;
 
-use phonate_core::element::{Element, Entry, Load, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
+use phonate_core::element::{ParamEffect, ParamUpdate, Element, Entry, Load, LinearStamp, OutputInfo, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 use phonate_core::PortInfo;
 use phonate_glottogram::glottogram::GridEvaluator;
@@ -18,6 +18,7 @@ use phonate_glottogram::{areas_at, AreasAt, ContactCorrection, EggParams, FoldDi
 use serde::{Deserialize, Serialize};
 
 use super::orifice::{orifice_terms, positive_area, OrificeGeometry};
+use crate::sources::PhaseClock;
 
 /// Area below which the flow row is scaled by (A/A_ref)³, cm² (a tenth of a
 /// typical open glottis).
@@ -63,6 +64,14 @@ pub enum RibbonVariant {
 /// row is then algebraic, Δp(U, A) + L_g(A)·w − p_in + p_out = 0, and A(t) is a
 /// known function of time, so only ∂/∂U and ∂/∂w enter the Jacobian.
 ///
+/// Every physical field may follow a contour; the kinematics, contact, EGG
+/// constants and orifice are re-derived from the spec with the new value.
+/// A changing f advances the phase 2π∫f dt ([`crate::sources::PhaseClock`]),
+/// so the fold motion keeps its shape through a glide. Fixed for the run: the
+/// grid (`n_length`, `n_depth`: a resolution, not physics), `variant` and
+/// `incompressible_contact` (choices of form), and the Titze1984 `qb`, `qp`
+/// (they live inside `variant`, which a contour cannot address).
+///
 /// Outputs: `flow` (cm³/s), `projected_area`, `min_area`, `contact_area` (cm²,
 /// A10.7.1.3, A10.7.1.4, A10.7.2.1 with the A10.7.2.2 correction when
 /// `incompressible_contact`), `egg` (k1/(c + k2), dimensionless, A10.7.3.1).
@@ -81,31 +90,31 @@ pub struct RibbonGlottisSpec {
     // Every range is checked by `glottograph` (the glottogram crate's own
     // checks, which `phonate fit` runs without a circuit), so all are text here.
     /// vibration frequency f
-    #[param(unit = "Hz", range = "> 0")]
+    #[param(unit = "Hz", range = "> 0", varies)]
     pub f0_hz: f64,
     /// maximum excursion amplitude ξm
-    #[param(unit = "cm", range = "> 0")]
+    #[param(unit = "cm", range = "> 0", varies)]
     pub xi_m_cm: f64,
     /// abduction quotient ξ02/ξm
-    #[param(unit = "-", range = "finite (typ. -0.5 to 2)")]
+    #[param(unit = "-", range = "finite (typ. -0.5 to 2)", varies)]
     pub qa: f64,
     /// shape quotient (ξ01 - ξ02)/ξm
-    #[param(unit = "-", range = "finite (typ. -1 to 3)")]
+    #[param(unit = "-", range = "finite (typ. -1 to 3)", varies)]
     pub qs: f64,
     /// vertical phase delay φv
-    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu")]
+    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu", varies)]
     pub phi_v_rad: Option<f64>,
     /// horizontal (posterior-to-anterior) phase delay φh
-    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu")]
+    #[param(unit = "rad", range = "finite", default_text = "required for ChildersWu", varies)]
     pub phi_h_rad: Option<f64>,
     /// adjustment phasing φm (A10.6.3)
-    #[param(unit = "rad", range = "finite", default_text = "π/4 for ChildersWu")]
+    #[param(unit = "rad", range = "finite", default_text = "π/4 for ChildersWu", varies)]
     pub phi_m_rad: Option<f64>,
     /// glottal length L (also the orifice l_g)
-    #[param(unit = "cm", range = "> 0")]
+    #[param(unit = "cm", range = "> 0", varies)]
     pub length_cm: f64,
     /// fold thickness T (orifice d1 = d2 = T/2)
-    #[param(unit = "cm", range = "> 0")]
+    #[param(unit = "cm", range = "> 0", varies)]
     pub thickness_cm: f64,
     /// displacement function (Fig. A10.30 or A10.20)
     #[param(unit = "-", range = "ChildersWu | Titze1984(qb, qp)", default, default_text = "ChildersWu")]
@@ -120,16 +129,16 @@ pub struct RibbonGlottisSpec {
     #[param(unit = "-", range = "bool", default = true)]
     pub incompressible_contact: bool,
     /// lateral tissue boundary x0 from the midline (A10.7.2.2)
-    #[param(unit = "cm", range = "> 0", default = phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM, default_text = "0.1")]
+    #[param(unit = "cm", range = "> 0", default = phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM, default_text = "0.1", varies)]
     pub tissue_boundary_cm: f64,
     /// EGG scale k1 (A10.7.3.1)
-    #[param(unit = "cm^2", range = "> 0", default = 1.0)]
+    #[param(unit = "cm^2", range = "> 0", default = 1.0, varies)]
     pub egg_k1_cm2: f64,
     /// EGG shunt k2 (A10.7.3.1)
-    #[param(unit = "cm^2", range = "> 0", default = 1.0)]
+    #[param(unit = "cm^2", range = "> 0", default = 1.0, varies)]
     pub egg_k2_cm2: f64,
     /// tract inlet area A_t (pressure recovery)
-    #[param(unit = "cm^2", range = "> 0", default_text = "area of the tube at out")]
+    #[param(unit = "cm^2", range = "> 0", default_text = "area of the tube at out", varies)]
     pub tract_area_cm2: Option<f64>,
 }
 
@@ -211,30 +220,48 @@ impl BuildElement for RibbonGlottisSpec {
         if !problems.is_empty() {
             return Err(problems);
         }
-        let (kin, grid, contact, egg) = self.glottograph()?;
-        let k = ctx.constants;
-        let geometry = OrificeGeometry {
-            length_cm: kin.length_cm(),
-            d1_cm: 0.5 * kin.thickness_cm(),
-            d2_cm: 0.5 * kin.thickness_cm(),
-            tract_area_cm2: tract_area,
-            rho_g_cm3: k.rho_g_cm3,
-            mu_poise: k.mu_poise,
-        };
+        let derived = Derived::from_spec(self, tract_area, ctx.constants.rho_g_cm3, ctx.constants.mu_poise)?;
+        let clock = PhaseClock::new(self.f0_hz, 1.0 / ctx.sample_rate_hz);
         Ok(Box::new(RibbonGlottis {
-            kin,
-            grid,
-            contact,
-            egg,
-            geometry,
+            built: (self.clone(), clock.clone()),
+            spec: self.clone(),
+            adjacent_area_cm2: tract_area,
+            clock,
+            d: derived,
             p_in: Unknown::GROUND,
             p_out: Unknown::GROUND,
             u: Unknown::GROUND,
             w: Unknown::GROUND,
             e: None,
             cache: Cell::new((f64::NAN, AreasAt::default())),
-            evaluator: GridEvaluator::new(&kin, &grid, &contact),
         }))
+    }
+}
+
+/// What the element derives from its spec (again after each contour change).
+struct Derived {
+    kin: FoldKinematics,
+    grid: Grid,
+    contact: ContactCorrection,
+    egg: EggParams,
+    geometry: OrificeGeometry,
+    /// The grid precomputed for the single-harmonic motion (two multiply-adds per point).
+    evaluator: Option<GridEvaluator>,
+}
+
+impl Derived {
+    fn from_spec(spec: &RibbonGlottisSpec, tract_area_cm2: f64, rho_g_cm3: f64, mu_poise: f64) -> Result<Derived, Vec<FieldProblem>> {
+        let (kin, grid, contact, egg) = spec.glottograph()?;
+        let geometry = OrificeGeometry {
+            length_cm: kin.length_cm(),
+            d1_cm: 0.5 * kin.thickness_cm(),
+            d2_cm: 0.5 * kin.thickness_cm(),
+            tract_area_cm2: spec.tract_area_cm2.unwrap_or(tract_area_cm2),
+            rho_g_cm3,
+            mu_poise,
+        };
+        let evaluator = GridEvaluator::new(&kin, &grid, &contact);
+        Ok(Derived { kin, grid, contact, egg, geometry, evaluator })
     }
 }
 
@@ -252,11 +279,14 @@ struct Entries {
 
 /// The runtime glottis.
 pub struct RibbonGlottis {
-    kin: FoldKinematics,
-    grid: Grid,
-    contact: ContactCorrection,
-    egg: EggParams,
-    geometry: OrificeGeometry,
+    /// The spec and clock as built, to return to on `reset`.
+    built: (RibbonGlottisSpec, PhaseClock),
+    /// The spec with the contours' current values.
+    spec: RibbonGlottisSpec,
+    /// The tract inlet area the build found at `out` (used while the spec gives none).
+    adjacent_area_cm2: f64,
+    clock: PhaseClock,
+    d: Derived,
     p_in: Unknown,
     p_out: Unknown,
     u: Unknown,
@@ -265,8 +295,6 @@ pub struct RibbonGlottis {
     /// Areas at the last time asked for: Newton loads and the probes of one
     /// step share one grid evaluation.
     cache: Cell<(f64, AreasAt)>,
-    /// The grid precomputed for the single-harmonic motion (two multiply-adds per point).
-    evaluator: Option<GridEvaluator>,
 }
 
 impl RibbonGlottis {
@@ -275,16 +303,66 @@ impl RibbonGlottis {
         if t == t_s {
             return a;
         }
-        let a = match &self.evaluator {
-            Some(e) => e.areas_at(t_s),
-            None => areas_at(&self.kin, &self.grid, &self.contact, t_s),
+        // The motion at constant f evaluated at the time that has the clock's
+        // phase: t itself until f first changes.
+        let t_local = self.clock.local_time_s(t_s);
+        let d = &self.d;
+        let a = match &d.evaluator {
+            Some(e) => e.areas_at(t_local),
+            None => areas_at(&d.kin, &d.grid, &d.contact, t_local),
         };
         self.cache.set((t_s, a));
         a
     }
 }
 
+impl RibbonGlottis {
+    /// Writes one contour value into the spec; false for a field that cannot vary.
+    fn set_field(&mut self, field: &str, v: f64) -> bool {
+        let s = &mut self.spec;
+        match field {
+            "f0_hz" => s.f0_hz = v,
+            "xi_m_cm" => s.xi_m_cm = v,
+            "qa" => s.qa = v,
+            "qs" => s.qs = v,
+            "phi_v_rad" => s.phi_v_rad = Some(v),
+            "phi_h_rad" => s.phi_h_rad = Some(v),
+            "phi_m_rad" => s.phi_m_rad = Some(v),
+            "length_cm" => s.length_cm = v,
+            "thickness_cm" => s.thickness_cm = v,
+            "tissue_boundary_cm" => s.tissue_boundary_cm = v,
+            "egg_k1_cm2" => s.egg_k1_cm2 = v,
+            "egg_k2_cm2" => s.egg_k2_cm2 = v,
+            "tract_area_cm2" => s.tract_area_cm2 = Some(v),
+            _ => return false,
+        }
+        true
+    }
+}
+
 impl Element for RibbonGlottis {
+    fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        if !self.set_field(u.field(), u.scalar()) {
+            return Err(format!("`{}` cannot follow a contour", u.field()));
+        }
+        let (rho, mu) = (self.d.geometry.rho_g_cm3, self.d.geometry.mu_poise);
+        self.d = Derived::from_spec(&self.spec, self.adjacent_area_cm2, rho, mu).map_err(|p| p.iter().map(|q| q.message.clone()).collect::<Vec<_>>().join("; "))?;
+        self.clock.set_f_hz(self.spec.f0_hz);
+        self.cache.set((f64::NAN, AreasAt::default()));
+        Ok(ParamEffect::Local)
+    }
+    fn accept(&mut self, v: &View) {
+        self.clock.accept(v.t_s());
+    }
+    fn reset(&mut self) {
+        if self.spec != self.built.0 {
+            self.spec = self.built.0.clone();
+            let (rho, mu) = (self.d.geometry.rho_g_cm3, self.d.geometry.mu_poise);
+            self.d = Derived::from_spec(&self.spec, self.adjacent_area_cm2, rho, mu).expect("the built spec derives");
+        }
+        self.clock = self.built.1.clone();
+        self.cache.set((f64::NAN, AreasAt::default()));
+    }
     fn setup(&mut self, s: &mut Setup) {
         self.p_in = s.port(0);
         self.p_out = s.port(1);
@@ -318,7 +396,7 @@ impl Element for RibbonGlottis {
         let e = self.e.expect("setup before load");
         let a = self.areas(ctx.t_s()).minimum_area_cm2;
         let (u, w) = (ctx.x(self.u), ctx.x(self.w));
-        let o = orifice_terms(&self.geometry, u, a, a);
+        let o = orifice_terms(&self.d.geometry, u, a, a);
         // The row Δp(U, A) + L_g(A)·w − p_in + p_out = 0 is multiplied by
         // σ = A⁺³/(A⁺³ + A_ref³), a function of time only (the area is
         // prescribed): the same equation, but its Jacobian stays O(1) from open
@@ -350,23 +428,23 @@ impl Element for RibbonGlottis {
             1 => a.projected_area_cm2,
             2 => a.minimum_area_cm2,
             3 => a.contact_area_cm2,
-            _ => self.egg.egg(a.contact_area_cm2),
+            _ => self.d.egg.egg(a.contact_area_cm2),
         }
     }
     fn stored_energy(&self, v: &View) -> f64 {
         let a = self.areas(v.t_s()).minimum_area_cm2;
-        0.5 * orifice_terms(&self.geometry, 0.0, a, a).inertance * v.x(self.u).powi(2)
+        0.5 * orifice_terms(&self.d.geometry, 0.0, a, a).inertance * v.x(self.u).powi(2)
     }
     fn metadata(&self) -> Vec<(&'static str, String)> {
-        let model = match self.kin {
+        let model = match self.d.kin {
             FoldKinematics::ChildersWu(_) => "Childers-Wu ribbon (Fig. A10.30)",
             FoldKinematics::Titze1984(_) => "Titze 1984 four-parameter (Fig. A10.20)",
         };
         vec![
             ("model", model.to_string()),
-            ("grid", format!("{} x {}", self.grid.n_length, self.grid.n_depth)),
-            ("tract_area_cm2", format!("{}", self.geometry.tract_area_cm2)),
-            ("f0_hz", format!("{}", self.kin.f0_hz())),
+            ("grid", format!("{} x {}", self.d.grid.n_length, self.d.grid.n_depth)),
+            ("tract_area_cm2", format!("{}", self.d.geometry.tract_area_cm2)),
+            ("f0_hz", format!("{}", self.d.kin.f0_hz())),
         ]
     }
 }
