@@ -65,3 +65,42 @@ fn when_two_mass_a_runs_at_16_to_96_khz_expect_f0_to_follow_the_simulation_drift
     // Between 44.1 and 96 kHz the drift is within the 1%.
     assert!((f0[3] / f0[4] - 1.0).abs() < 0.01, "{f0:?}");
 }
+
+#[test]
+fn when_f0_glide_runs_expect_per_second_f0_rising_and_equal_to_the_mean_f0_track_of_each_second() {
+    // f0_glide.ron: 1.3 s, tension 0.8 → 1.6 from 0.2 to 1.0 s. `voice.per_second`
+    // holds [0, 1) and the final partial [1, 1.3) s (it has well over 3 cycles);
+    // each F0 is defined as the mean of the f0_track cycles whose middles fall
+    // in that second (docs/voice-measures.md), recomputed here from f0_track
+    // itself (1e-12: the same sum in another order).
+    let out = std::env::temp_dir().join(format!("phonate_voice_measures_{}_glide", std::process::id()));
+    let graph = phonate_tests::graph_path("f0_glide.ron");
+    let (code, _, err) = cli(&["run", graph.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    let v = &s["voice"];
+    let secs = v["per_second"].as_array().unwrap_or_else(|| panic!("no per_second in {v}"));
+    let bounds: Vec<(f64, f64)> = secs.iter().map(|m| (num(m, "t_start_s"), num(m, "t_end_s"))).collect();
+    assert_eq!(bounds.len(), 2, "{bounds:?}");
+    assert_eq!(bounds[0], (0.0, 1.0));
+    assert_eq!(bounds[1].0, 1.0);
+    assert!((bounds[1].1 - 1.3).abs() < 1e-9, "{bounds:?}");
+    let track: Vec<(f64, f64)> = v["f0_track"].as_array().unwrap().iter().map(|p| (num(p, "t_s"), num(p, "f0_hz"))).collect();
+    let mut f0s = Vec::new();
+    for (m, (a, b)) in secs.iter().zip(&bounds) {
+        let cycles: Vec<f64> = track.iter().filter(|p| p.0 >= *a && p.0 < *b).map(|p| p.1).collect();
+        let mean = cycles.iter().sum::<f64>() / cycles.len() as f64;
+        let f = num(m, "f0_hz");
+        eprintln!("{a}..{b} s: F0 {f:.3} Hz over {} cycles, OQ {}, SQ {}", cycles.len(), m["open_quotient"], m["speed_quotient"]);
+        assert_eq!(m["f0_cycles"].as_u64(), Some(cycles.len() as u64));
+        assert!((f / mean - 1.0).abs() < 1e-12, "{f} vs {mean}");
+        for key in ["open_quotient", "speed_quotient", "peak_flow_cm3_s", "min_flow_cm3_s", "max_flow_declination", "phase_lag_deg", "cycles", "null_reasons"] {
+            assert!(m.get(key).is_some(), "{key} missing from {m}");
+        }
+        f0s.push(f);
+    }
+    // The tension rises through the first second and holds at 1.6 after it:
+    // the second second's F0 is higher (IF72: F0 roughly ∝ Q).
+    assert!(f0s[1] > 1.2 * f0s[0], "{f0s:?}");
+}

@@ -307,7 +307,14 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
     // The F0 contour over the whole run (onsets and glides included), on the
     // folds' area where the glottis reports one.
     let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
-    let f0_track: Vec<Value> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    let track = phonate_analysis::f0_track::f0_track(track_signal, fs);
+    let f0_track: Vec<Value> = track.iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    // Each second of the run by itself, on the whole kept signals (docs/voice-measures.md).
+    let whole = |o: &str| probe_of(o).map(<[f64]>::to_vec);
+    let (w1, w2) = (whole("ag1"), whole("ag2"));
+    let w_area = whole("min_area").or_else(|| match (&w1, &w2) { (Some(a), Some(b)) => Some(a.iter().zip(b).map(|(x, y)| x.min(*y)).collect()), (a, b) => a.clone().or(b.clone()) });
+    let ws = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: flow_all, area_cm2: w_area.as_deref(), edges_cm2: w1.as_deref().zip(w2.as_deref()) };
+    let per_second = phonate_analysis::per_second::per_second(&ws, &track, r.first_kept_step as f64 / fs, &voice::VoiceConfig::default());
     Some(json!({
         "f0_hz": num(m.f0_hz),
         "open_quotient": num(m.open_quotient),
@@ -320,6 +327,7 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         "steady_from_s": (flow_all.len() / 2) as f64 / fs,
         "null_reasons": reasons,
         "f0_track": f0_track,
+        "per_second": serde_json::to_value(per_second).expect("measures serialize"),
     }))
 }
 
