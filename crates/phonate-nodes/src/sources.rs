@@ -22,6 +22,9 @@ use serde::{Deserialize, Serialize};
 ///
 /// P(t) = P_L · r(t), r = ½(1 − cos(π (t − delay)/onset)) during the onset, 1 after.
 /// The flow out of the source is an unknown of the system (the subglottal flow).
+/// `pressure_cmh2o` may follow a contour (the ramp still multiplies it);
+/// `onset_s` and `delay_s` are fixed: they shape the start in time, which a
+/// contour on the pressure already describes point by point.
 #[phonate_core::node(
     kind = "pressure_source",
     summary = "Lung pressure: ideal pressure source with a raised-cosine onset ramp",

@@ -1,10 +1,8 @@
 //! `phonate compare` figures: transfer functions (and radiated spectra) of
 //! several graphs overlaid on shared axes.
 
-use std::path::Path;
-
-use crate::lines::{stacked_png, Panel, Series};
-use crate::PlotError;
+use crate::lines::{stacked, Panel, Series};
+use crate::{Canvas, PlotError};
 
 /// One graph's curve: a label and y(f).
 pub struct Curve {
@@ -23,7 +21,7 @@ fn series(cs: &[Curve]) -> Vec<Series<'_>> {
 /// each load with its references) in further panels, against frequency.
 /// `transfer_label` names the transfer function shown, e.g.
 /// "lip volume velocity / glottal volume velocity (dB)".
-pub fn compare_png(path: &Path, title: &str, transfer_label: &str, transfer: &[Curve], spectra: &[Curve], resistance: &[Curve]) -> Result<(), PlotError> {
+pub fn compare_figure(canvas: &Canvas, title: &str, transfer_label: &str, transfer: &[Curve], spectra: &[Curve], resistance: &[Curve]) -> Result<(), PlotError> {
     let mut panels = vec![Panel { y_label: transfer_label, series: series(transfer) }];
     if !spectra.is_empty() {
         panels.push(Panel { y_label: "radiated spectrum (dB)", series: series(spectra) });
@@ -32,7 +30,7 @@ pub fn compare_png(path: &Path, title: &str, transfer_label: &str, transfer: &[C
         panels.push(Panel { y_label: "radiation R·A/(ρc)", series: series(resistance) });
     }
     let height = 360 * panels.len() as u32 + 40;
-    stacked_png(path, title, "frequency (Hz)", &panels, 1000, height)
+    stacked(canvas, title, "frequency (Hz)", &panels, 1100, height)
 }
 
 #[cfg(test)]
@@ -47,7 +45,7 @@ mod tests {
         let dir = std::env::temp_dir().join("phonate_plot_compare_test");
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("compare.png");
-        compare_png(&p, "two", "|H| (dB)", &[a, b], &[], &[]).unwrap();
+        compare_figure(&Canvas::png(&p), "two", "|H| (dB)", &[a, b], &[], &[]).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         // PNG signature.
         assert_eq!(&bytes[..8], &[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]);

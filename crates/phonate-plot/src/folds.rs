@@ -7,12 +7,10 @@
 //! ξ on a grid (ribbon, two-mass panels) can be animated. Output is
 //! deterministic: fixed axes over all frames, no clocks, no randomness.
 
-use std::path::Path;
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::{ensure_font, PlotError};
+use crate::{ensure_font, legend_strip, render, strip_px, tick_label, tick_step, tick_step_n, Canvas, PlotError, CAPTION_PX, LABEL_PX, TITLE_PX};
 
 /// One trace under the fold views; all traces of a panel share its y axis.
 pub struct Trace<'a> {
@@ -85,17 +83,17 @@ impl FoldAnimation<'_> {
     fn lateral(&self, xi: f64) -> f64 {
         self.lateral_scale * xi.max(0.0)
     }
-    fn draw_frame(&self, root: &DrawingArea<BitMapBackend, Shift>, idx: usize) -> Result<(), PlotError> {
+    fn draw_frame<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, c: &Canvas, idx: usize) -> Result<(), PlotError> {
         let e = PlotError::from_any;
         root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(&format!("{}   t = {:.2} ms", self.title, 1e3 * self.frame_t_s[idx]), ("sans-serif", 18)).map_err(e)?;
+        let root = root.titled(&format!("{}   t = {:.2} ms", self.title, 1e3 * self.frame_t_s[idx]), ("sans-serif", c.font(CAPTION_PX))).map_err(e)?;
         let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 11 / 20);
         let (left, right) = top.split_horizontally(top.dim_in_pixel().0 * 3 / 5);
-        self.draw_3d(&left, idx)?;
-        self.draw_superior(&right, idx)?;
-        self.draw_traces(&bottom, idx)
+        self.draw_3d(&left, c, idx)?;
+        self.draw_superior(&right, c, idx)?;
+        self.draw_traces(&bottom, c, idx)
     }
-    fn draw_3d(&self, area: &DrawingArea<BitMapBackend, Shift>, idx: usize) -> Result<(), PlotError> {
+    fn draw_3d<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, c: &Canvas, idx: usize) -> Result<(), PlotError> {
         let e = PlotError::from_any;
         let (m, n) = self.n();
         // Fixed axes: the box spanned by the largest drawn excursion of any frame.
@@ -105,8 +103,8 @@ impl FoldAnimation<'_> {
         let (u0, u1) = range(pts.iter().map(|p| p.0));
         let (v0, v1) = range(pts.iter().map(|p| p.1));
         let mut chart = ChartBuilder::on(area)
-            .margin(6)
-            .caption(format!("both folds, medial surfaces (lateral x{})", self.lateral_scale), ("sans-serif", 14))
+            .margin(c.px(6))
+            .caption(format!("both folds, medial surfaces (lateral ×{})", self.lateral_scale), ("sans-serif", c.font(TITLE_PX)))
             .build_cartesian_2d(u0..u1, v0..v1)
             .map_err(e)?;
         let xi = &self.frames_xi_cm[idx];
@@ -128,32 +126,46 @@ impl FoldAnimation<'_> {
             }
             for &j in &js {
                 let line = (0..n).map(|k| project(side * self.lateral(xi[j * n + k]), self.y_cm[j], self.z_cm[k]));
-                chart.draw_series(std::iter::once(PathElement::new(line.collect::<Vec<_>>(), color.stroke_width(1)))).map_err(e)?;
+                chart.draw_series(std::iter::once(PathElement::new(line.collect::<Vec<_>>(), color.stroke_width(c.px(1))))).map_err(e)?;
             }
         }
         // Contact: cells where the folds touch, on the midline.
         let contact = (0..m).flat_map(|j| (0..n).map(move |k| (j, k))).filter(|&(j, k)| xi[j * n + k] <= 0.0);
-        chart.draw_series(contact.map(|(j, k)| Circle::new(project(0.0, self.y_cm[j], self.z_cm[k]), 2, BLACK.filled()))).map_err(e)?;
+        chart.draw_series(contact.map(|(j, k)| Circle::new(project(0.0, self.y_cm[j], self.z_cm[k]), c.px(2), BLACK.filled()))).map_err(e)?;
         // Orientation: the midline at the superior edge, posterior to anterior.
         let axis = vec![project(0.0, 0.0, self.thickness_cm), project(0.0, self.length_cm, self.thickness_cm)];
         chart.draw_series(std::iter::once(PathElement::new(axis, BLACK.mix(0.4).stroke_width(1)))).map_err(e)?;
-        let label = |s: &str, p: (f64, f64)| Text::new(s.to_string(), p, ("sans-serif", 12).into_font());
+        let label = |s: &str, p: (f64, f64)| Text::new(s.to_string(), p, ("sans-serif", c.font(LABEL_PX)).into_font());
         chart.draw_series([label("posterior", project(0.0, 0.0, self.thickness_cm * 1.15)), label("anterior", project(0.0, self.length_cm, self.thickness_cm * 1.15))]).map_err(e)?;
         Ok(())
     }
-    fn draw_superior(&self, area: &DrawingArea<BitMapBackend, Shift>, idx: usize) -> Result<(), PlotError> {
+    fn draw_superior<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, c: &Canvas, idx: usize) -> Result<(), PlotError> {
         let e = PlotError::from_any;
         let (m, n) = self.n();
         let xi = &self.frames_xi_cm[idx];
         let xmax = self.frames_xi_cm.iter().flatten().map(|&v| self.lateral(v)).fold(0.0, f64::max).max(1e-3) * 1.15;
         let mut chart = ChartBuilder::on(area)
-            .margin(6)
-            .caption("superior view (projected glottis)", ("sans-serif", 14))
-            .x_label_area_size(28)
-            .y_label_area_size(44)
+            .margin(c.px(6))
+            .caption("superior view (projected glottis)", ("sans-serif", c.font(TITLE_PX)))
+            .x_label_area_size(c.px(44))
+            .y_label_area_size(c.px(64))
             .build_cartesian_2d(-xmax..xmax, 0.0..self.length_cm)
             .map_err(e)?;
-        chart.configure_mesh().disable_mesh().x_labels(5).y_labels(8).x_desc(format!("lateral x{} (cm)", self.lateral_scale)).y_desc("y (cm), posterior at 0").label_style(("sans-serif", 11)).draw().map_err(e)?;
+        let (xs, ys) = (tick_step_n(-xmax, xmax, 5), tick_step_n(0.0, self.length_cm, 8));
+        let (fx, fy) = (move |v: &f64| tick_label(*v, xs), move |v: &f64| tick_label(*v, ys));
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(5)
+            .y_labels(8)
+            .x_desc(format!("lateral ×{} (cm)", self.lateral_scale))
+            .y_desc("y (cm), posterior at 0")
+            .label_style(("sans-serif", c.font(LABEL_PX)))
+            .axis_desc_style(("sans-serif", c.font(LABEL_PX)))
+            .x_label_formatter(&fx)
+            .y_label_formatter(&fy)
+            .draw()
+            .map_err(e)?;
         // Folds (pink tissue) around the opening; the opening is the projected
         // glottis: at each duct the narrowest point over the depth.
         chart.draw_series(std::iter::once(Rectangle::new([(-xmax, 0.0), (xmax, self.length_cm)], RGBColor(245, 200, 200).filled()))).map_err(e)?;
@@ -165,58 +177,81 @@ impl FoldAnimation<'_> {
         for (k, color) in [(n - 1, FOLD_COLORS[0]), (0, FOLD_COLORS[1])] {
             for side in [1.0, -1.0] {
                 let line: Vec<(f64, f64)> = (0..m).map(|j| (side * self.lateral(xi[j * n + k]), self.y_cm[j])).collect();
-                chart.draw_series(std::iter::once(PathElement::new(line, color.stroke_width(1)))).map_err(e)?;
+                chart.draw_series(std::iter::once(PathElement::new(line, color.stroke_width(c.px(1))))).map_err(e)?;
             }
         }
         Ok(())
     }
-    fn draw_traces(&self, area: &DrawingArea<BitMapBackend, Shift>, idx: usize) -> Result<(), PlotError> {
+    fn draw_traces<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, c: &Canvas, idx: usize) -> Result<(), PlotError> {
         let e = PlotError::from_any;
         let areas = area.split_evenly((self.panels.len().max(1), 1));
         let (t0, t1) = (self.t_s.first().copied().unwrap_or(0.0) * 1e3, self.t_s.last().copied().unwrap_or(1.0) * 1e3);
         let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
         let cursor_ms = 1e3 * self.frame_t_s[idx];
-        for (panel, a) in self.panels.iter().zip(areas.iter()) {
+        let strip_w = c.px(strip_px(&self.panels.iter().flat_map(|p| p.traces.iter().map(|t| t.label)).collect::<Vec<_>>()));
+        for (i, (panel, a)) in self.panels.iter().zip(areas.iter()).enumerate() {
+            // The legend goes in a strip right of the traces, off the data;
+            // the time axis is named under the last panel only.
+            let (a, strip) = a.split_horizontally(a.dim_in_pixel().0.saturating_sub(strip_w));
+            let x_desc = if i + 1 == self.panels.len() { "time (ms)" } else { "" };
             let (y0, y1) = range(panel.traces.iter().flat_map(|t| t.values.iter().copied()));
-            let mut chart = ChartBuilder::on(a).margin(6).x_label_area_size(26).y_label_area_size(60).build_cartesian_2d(t0..t1, y0..y1).map_err(e)?;
-            chart.configure_mesh().x_labels(10).y_labels(3).max_light_lines(1).x_desc("t (ms)").y_desc(panel.y_label).label_style(("sans-serif", 11)).draw().map_err(e)?;
-            for (c, tr) in panel.traces.iter().enumerate() {
-                let color = TRACE_COLORS[c % TRACE_COLORS.len()];
+            let mut chart = ChartBuilder::on(&a).margin(c.px(6)).x_label_area_size(c.px(if x_desc.is_empty() { 26 } else { 48 })).y_label_area_size(c.px(84)).build_cartesian_2d(t0..t1, y0..y1).map_err(e)?;
+            let (xs, ys) = (tick_step(t0, t1), tick_step_n(y0, y1, 3));
+            let (fx, fy) = (move |v: &f64| tick_label(*v, xs), move |v: &f64| tick_label(*v, ys));
+            chart
+                .configure_mesh()
+                .x_labels(10)
+                .y_labels(3)
+                .max_light_lines(1)
+                .x_desc(x_desc)
+                .y_desc(panel.y_label)
+                .label_style(("sans-serif", c.font(LABEL_PX)))
+                .axis_desc_style(("sans-serif", c.font(LABEL_PX)))
+                .x_label_formatter(&fx)
+                .y_label_formatter(&fy)
+                .draw()
+                .map_err(e)?;
+            let mut entries = Vec::new();
+            for (k, tr) in panel.traces.iter().enumerate() {
+                let color = TRACE_COLORS[k % TRACE_COLORS.len()];
                 let pts = self.t_s.iter().zip(tr.values).map(|(&t, &v)| (t * 1e3, v));
-                chart.draw_series(LineSeries::new(pts, color.stroke_width(1))).map_err(e)?.label(tr.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
+                chart.draw_series(LineSeries::new(pts, color.stroke_width(c.px(1)))).map_err(e)?;
+                entries.push((tr.label, color));
                 // The cursor's dot: the trace sample nearest the frame time.
                 if let Some(i) = (0..self.t_s.len()).min_by(|&a, &b| (self.t_s[a] * 1e3 - cursor_ms).abs().total_cmp(&(self.t_s[b] * 1e3 - cursor_ms).abs())) {
-                    chart.draw_series(std::iter::once(Circle::new((self.t_s[i] * 1e3, tr.values[i]), 4, color.filled()))).map_err(e)?;
+                    chart.draw_series(std::iter::once(Circle::new((self.t_s[i] * 1e3, tr.values[i]), c.px(4), color.filled()))).map_err(e)?;
                 }
             }
-            chart.draw_series(std::iter::once(PathElement::new(vec![(cursor_ms, y0), (cursor_ms, y1)], BLACK.stroke_width(1)))).map_err(e)?;
-            chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).background_style(WHITE.mix(0.8)).border_style(BLACK).label_font(("sans-serif", 11)).draw().map_err(e)?;
+            chart.draw_series(std::iter::once(PathElement::new(vec![(cursor_ms, y0), (cursor_ms, y1)], BLACK.stroke_width(c.px(1))))).map_err(e)?;
+            legend_strip(&strip, c, &entries)?;
         }
         Ok(())
     }
 }
 
-/// Writes every frame of `anim` into an animated GIF (looping, `frame_delay_ms` per frame).
-pub fn fold_gif(path: &Path, anim: &FoldAnimation, width: u32, height: u32, frame_delay_ms: u32) -> Result<(), PlotError> {
+/// Writes every frame of `anim` into an animated GIF (looping, `frame_delay_ms`
+/// per frame), `width` × `height` px at the canvas's resolution (its path is the GIF's).
+pub fn fold_gif(canvas: &Canvas, anim: &FoldAnimation, width: u32, height: u32, frame_delay_ms: u32) -> Result<(), PlotError> {
     ensure_font();
     anim.check()?;
-    let root = BitMapBackend::gif(path, (width, height), frame_delay_ms).map_err(PlotError::from_any)?.into_drawing_area();
+    let root = BitMapBackend::gif(&canvas.path, (canvas.px(width), canvas.px(height)), frame_delay_ms).map_err(PlotError::from_any)?.into_drawing_area();
     for idx in 0..anim.frames_xi_cm.len() {
-        anim.draw_frame(&root, idx)?;
+        anim.draw_frame(&root, canvas, idx)?;
         root.present().map_err(PlotError::from_any)?;
     }
     Ok(())
 }
 
-/// Writes frame `idx` of `anim` as a PNG.
-pub fn fold_png(path: &Path, anim: &FoldAnimation, idx: usize, width: u32, height: u32) -> Result<(), PlotError> {
+/// Writes frame `idx` of `anim` as a PNG or SVG.
+pub fn fold_frame(canvas: &Canvas, anim: &FoldAnimation, idx: usize, width: u32, height: u32) -> Result<(), PlotError> {
     ensure_font();
     anim.check()?;
     if idx >= anim.frames_xi_cm.len() {
         return Err(PlotError(format!("fold animation: frame {idx} of {}", anim.frames_xi_cm.len())));
     }
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    anim.draw_frame(&root, idx)?;
-    root.present().map_err(PlotError::from_any)?;
-    Ok(())
+    render!(canvas, (width, height), draw_one(anim, canvas, idx))
+}
+
+fn draw_one<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, anim: &FoldAnimation, c: &Canvas, idx: usize) -> Result<(), PlotError> {
+    anim.draw_frame(root, c, idx)
 }

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use clap::Args;
 use phonate_glottogram::{displacement_grid_cm, glottograms, FoldDisplacement, Sampling};
 use phonate_nodes::glottis::ribbon::RibbonGlottisSpec;
-use phonate_plot::folds::{fold_gif, fold_png, FoldAnimation, Trace, TracePanel};
+use phonate_plot::folds::{fold_frame, fold_gif, FoldAnimation, Trace, TracePanel};
 
 use super::{load_graph, refuse_time_options, GraphArgs};
 use crate::outdir::OutDir;
@@ -37,12 +37,15 @@ pub struct AnimateArgs {
     /// Number of cycles.
     #[arg(long, default_value_t = 1)]
     pub cycles: usize,
-    /// Image width, pixels.
+    /// Image width, pixels at 100 dpi (scaled by --dpi).
     #[arg(long, default_value_t = 800)]
     pub width: u32,
-    /// Image height, pixels.
+    /// Image height, pixels at 100 dpi (scaled by --dpi).
     #[arg(long, default_value_t = 600)]
     pub height: u32,
+    /// The still frame's format (folds_frame.png or .svg) and the resolution of both figures.
+    #[command(flatten)]
+    pub figure: super::plot::FigureArgs,
 }
 
 /// Largest image side: a frame is held as RGB in memory (8192² is 200 MB).
@@ -59,6 +62,10 @@ pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     if a.width < 200 || a.height < 200 || a.width > MAX_SIDE_PX || a.height > MAX_SIDE_PX {
         return Err(CliError::BadInput(format!("--width and --height must be 200 to {MAX_SIDE_PX} pixels, got {} x {}", a.width, a.height)));
+    }
+    let scale = a.figure.dpi / phonate_plot::BASE_DPI;
+    if (a.width.max(a.height) as f64 * scale) > MAX_SIDE_PX as f64 {
+        return Err(CliError::BadInput(format!("--width {} x --height {} at --dpi {} is more than {MAX_SIDE_PX} pixels a side", a.width, a.height, a.figure.dpi)));
     }
     if a.frames_per_cycle.saturating_mul(a.cycles) > MAX_FRAMES {
         return Err(CliError::BadInput(format!("--frames-per-cycle {} × --cycles {} is more than {MAX_FRAMES} frames", a.frames_per_cycle, a.cycles)));
@@ -103,28 +110,30 @@ pub fn run(a: &AnimateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         frame_t_s: &frame_t_s,
         t_s: &traces.t_s,
         panels: vec![
-            TracePanel { y_label: "area (cm2)", traces: vec![Trace { label: "projected", values: &traces.projected_area_cm2 }, Trace { label: "minimum", values: &traces.minimum_area_cm2 }] },
-            TracePanel { y_label: "contact (cm2)", traces: vec![Trace { label: "contact area", values: &traces.contact_area_cm2 }] },
-            TracePanel { y_label: "EGG", traces: vec![Trace { label: "EGG = k1/(c + k2)", values: &traces.egg }] },
+            TracePanel { y_label: "cm²", traces: vec![Trace { label: "projected A", values: &traces.projected_area_cm2 }, Trace { label: "minimum A", values: &traces.minimum_area_cm2 }] },
+            TracePanel { y_label: "cm²", traces: vec![Trace { label: "contact area A_c", values: &traces.contact_area_cm2 }] },
+            TracePanel { y_label: "ratio", traces: vec![Trace { label: "EGG k₁/(A_c + k₂)", values: &traces.egg }] },
         ],
         lateral_scale: 4.0,
     };
+    a.figure.canvas(std::path::Path::new("."), "folds_frame")?;
     let od = OutDir::begin(&a.out)?;
-    let gif = od.path().join("folds.gif");
-    let png = od.path().join("folds_frame.png");
+    let frame = a.figure.canvas(od.path(), "folds_frame")?;
+    let gif = phonate_plot::Canvas { path: od.path().join("folds.gif"), format: phonate_plot::Format::Png, dpi: a.figure.dpi };
+    let frame_name = format!("folds_frame.{}", frame.format.extension());
     // Frame delay: the cycle is slowed to last about one second per cycle.
     let delay_ms = (1000 / a.frames_per_cycle as u32).max(20);
     fold_gif(&gif, &anim, a.width, a.height, delay_ms).map_err(|e| od.failed(&format!("cannot write folds.gif: {e}")))?;
     let widest = (0..n_frames)
         .max_by(|&i, &j| phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[i]).total_cmp(&phonate_glottogram::minimum_area_cm2(&kin, &grid, frame_t_s[j])))
         .unwrap_or(0);
-    fold_png(&png, &anim, widest, a.width, a.height).map_err(|e| od.failed(&format!("cannot write folds_frame.png: {e}")))?;
+    fold_frame(&frame, &anim, widest, a.width, a.height).map_err(|e| od.failed(&format!("cannot write {frame_name}: {e}")))?;
     let names = ["projected_area_cm2", "minimum_area_cm2", "contact_area_cm2", "egg_rel"].map(String::from);
     let cols = [traces.projected_area_cm2.clone(), traces.minimum_area_cm2.clone(), traces.contact_area_cm2.clone(), traces.egg.clone()];
     let mut csv = od.create("glottograms.csv")?;
     output::write_signals_csv(&mut csv, 1.0 / (f0 * TRACE_SAMPLES_PER_CYCLE as f64), &names, &cols).map_err(|e| od.failed(&format!("cannot write glottograms.csv: {e}")))?;
     drop(csv);
-    let (gif, png) = (od.final_path("folds.gif"), od.final_path("folds_frame.png"));
+    let (gif, png) = (od.final_path("folds.gif"), od.final_path(&frame_name));
     od.commit()?;
     let _ = writeln!(out, "{}: {n_frames} frames of node `{}` -> {}, {}", g.file, node.name, gif.display(), png.display());
     Ok(())

@@ -24,7 +24,7 @@ use phonate_core::circuit::Circuit;
 use phonate_core::{Graph, LoadOptions};
 use phonate_nodes::radiation::piston::baffled_piston_impedance;
 use phonate_nodes::radiation::sphere::sphere_piston_impedance;
-use phonate_plot::compare::{compare_png, Curve};
+use phonate_plot::compare::{compare_figure, Curve};
 
 #[derive(Args, Debug)]
 pub struct CompareArgs {
@@ -49,6 +49,8 @@ pub struct CompareArgs {
     /// first audio probe (0: no transient). AC-only graphs are skipped.
     #[arg(long, default_value_t = 0.0)]
     pub transient_s: f64,
+    #[command(flatten)]
+    pub figure: super::plot::FigureArgs,
 }
 
 /// Upper limit of the radiation-load deviation, Hz (the 0–5 kHz).
@@ -190,6 +192,8 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let sets = parse_sets(&a.sets)?;
     let controls = parse_controls(&a.controls)?;
     let vars = variants(a)?;
+    // A bad --format or --dpi before any analysis.
+    a.figure.canvas(Path::new("."), "compare")?;
     let od = OutDir::begin(&a.out)?;
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
@@ -293,14 +297,16 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     // The title says which transfer function; the axis names its symbol.
     let transfer_label = "|H| (dB)";
     let title = format!("phonate compare: H = {ratio}");
-    compare_png(&od.path().join("compare.png"), &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| od.failed(&format!("cannot write compare.png: {e}")))?;
+    let canvas = a.figure.canvas(od.path(), "compare")?;
+    let name = format!("compare.{}", canvas.format.extension());
+    compare_figure(&canvas, &title, transfer_label, &transfer, &spectra, &resistance).map_err(|e| od.failed(&format!("cannot write {name}: {e}")))?;
     od.commit()?;
-    print_summary(&vars, &results, &a.out, out);
+    print_summary(&vars, &results, &a.out, &name, out);
     Ok(())
 }
 
 /// One line per graph (its first resonances and radiation deviations), then the files written.
-fn print_summary(vars: &[Variant], results: &[VariantResult], dir: &Path, out: &mut dyn Write) {
+fn print_summary(vars: &[Variant], results: &[VariantResult], dir: &Path, figure: &str, out: &mut dyn Write) {
     for (v, (ac, dev, _, _)) in vars.iter().zip(results) {
         let _ = writeln!(
             out,
@@ -310,5 +316,5 @@ fn print_summary(vars: &[Variant], results: &[VariantResult], dir: &Path, out: &
             dev.iter().map(|d| format!("; {} {} RMS dev {:.4} ρc/A", d.node, d.kind, d.rms)).collect::<String>()
         );
     }
-    let _ = writeln!(out, "wrote {} and {}", dir.join("compare.json").display(), dir.join("compare.png").display());
+    let _ = writeln!(out, "wrote {} and {}", dir.join("compare.json").display(), dir.join(figure).display());
 }
