@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// WAV format: pcm16 (normalized, for listening) or float (32-bit, pressure in Pa).
+    #[arg(long, value_enum, default_value_t = output::WavFormat::Pcm16)]
+    pub wav: output::WavFormat,
 }
 
 /// The sampled probes of one run.
@@ -94,7 +97,7 @@ pub fn simulate(g: &phonate_core::Graph, progress: bool) -> Result<RunOutput, Cl
 
 /// Builds and runs a loaded graph, writing signals.csv and the WAVs into `od`
 /// as it goes; memory is bounded by [`VOICE_WINDOW_STEPS`] whatever the duration.
-pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -> Result<(RunOutput, Map<String, Value>), CliError> {
+pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir, wav: output::WavFormat) -> Result<(RunOutput, Map<String, Value>), CliError> {
     let steps = (g.solver.duration_s * g.solver.sample_rate_hz).round() as u64;
     let first_kept = steps.saturating_sub(VOICE_WINDOW_STEPS);
     let keep: Vec<bool> = g.probes.iter().map(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).collect();
@@ -103,7 +106,7 @@ pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir) -
     let mut r = step_all(g, progress, |k, values, probes| {
         let streams = match &mut streams {
             Some(s) => s,
-            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz)?),
+            None => streams.insert(Streams::open(od, &probe_columns(probes), g.solver.sample_rate_hz, wav)?),
         };
         streams.push(k, values).map_err(|e| od.failed(&format!("cannot write signals.csv or a WAV: {e}")))?;
         if k >= first_kept {
@@ -248,7 +251,7 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
 
 /// Writes signals.csv, one WAV per audio probe and summary.json of an
 /// in-memory run into `od`.
-pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> Result<Value, CliError> {
+pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>, wav: output::WavFormat) -> Result<Value, CliError> {
     let names: Vec<String> = r.probes.iter().map(|p| format!("{}_{}", p.0, p.1)).collect();
     let cols: Vec<Vec<f64>> = r.probes.iter().map(|p| p.3.clone()).collect();
     let mut csv = od.create("signals.csv")?;
@@ -257,8 +260,8 @@ pub fn write_outputs(r: &RunOutput, od: &OutDir, extra: Map<String, Value>) -> R
     for (name, unit, audio, x) in &r.probes {
         if *audio {
             let file = format!("{name}.wav");
-            let fs = output::write_wav(od.create(&file)?, r.sample_rate_hz, x).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
-            wavs.insert(name.clone(), json!({"file": file, "full_scale": fs, "unit": unit}));
+            let entry = output::write_wav(od.create(&file)?, r.sample_rate_hz, x, wav, &file, unit).map_err(|e| od.failed(&format!("cannot write {file}: {e}")))?;
+            wavs.insert(name.clone(), entry);
         }
     }
     write_summary(r, od, extra, wavs)
@@ -300,10 +303,14 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
         (Some(a), Some(b)) => Some((a.as_slice(), b.as_slice())),
         _ => None,
     };
+    let has_edges = edges.is_some();
     let signals = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: area.as_deref(), edges_cm2: edges };
     let m = voice::measure(&signals, &voice::VoiceConfig::default());
     let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
-    let reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    let mut reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    if !has_edges {
+        reasons.entry("phase_lag_deg").or_insert(json!(format!("no `ag1` and `ag2` probes of node `{GLOTTIS_NODE}`: the phase lag is that of a mass model's upper edge behind its lower one")));
+    }
     // The F0 contour over the whole run (onsets and glides included), on the
     // folds' area where the glottis reports one.
     let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
@@ -315,6 +322,12 @@ pub fn voice_summary(g: &phonate_core::Graph, r: &RunOutput) -> Option<Value> {
     let w_area = whole("min_area").or_else(|| match (&w1, &w2) { (Some(a), Some(b)) => Some(a.iter().zip(b).map(|(x, y)| x.min(*y)).collect()), (a, b) => a.clone().or(b.clone()) });
     let ws = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: flow_all, area_cm2: w_area.as_deref(), edges_cm2: w1.as_deref().zip(w2.as_deref()) };
     let per_second = phonate_analysis::per_second::per_second(&ws, &track, r.first_kept_step as f64 / fs, &voice::VoiceConfig::default());
+    // A measure that came out non-finite (a zero-length closing phase) is null with that reason.
+    let measures = [("f0_hz", m.f0_hz), ("open_quotient", m.open_quotient), ("speed_quotient", m.speed_quotient), ("peak_flow_cm3_s", m.peak_flow_cm3_s), ("min_flow_cm3_s", m.min_flow_cm3_s), ("max_flow_declination", m.max_flow_declination), ("phase_lag_deg", m.phase_lag_deg)];
+    for (k, v) in measures.iter().filter(|(_, v)| num(*v).is_null()) {
+        let why = v.map_or("the analysis could not define it on this run".to_string(), |x| format!("it came out non-finite ({})", phonate_core::error::fmt_value(x)));
+        reasons.entry(k.to_string()).or_insert(json!(why));
+    }
     Some(json!({
         "f0_hz": num(m.f0_hz),
         "open_quotient": num(m.open_quotient),
@@ -344,13 +357,16 @@ pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Valu
     m
 }
 
-pub fn run(a: &RunArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
+pub fn run(a: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let g = load_graph(&a.graph)?;
+    super::check::print_warnings(&g, err);
     // Before the run, so a bad --out does not cost a long simulation.
     let od = OutDir::begin(&a.out)?;
     let (r, s) = od.finish(|od| {
-        let (r, wavs) = simulate_streamed(&g, true, od)?;
-        let s = write_summary(&r, od, summary_extra(&g, &r), wavs)?;
+        let (r, wavs) = simulate_streamed(&g, true, od, a.wav)?;
+        let mut extra = summary_extra(&g, &r);
+        extra.insert("warnings".into(), json!(g.warnings().iter().map(ToString::to_string).collect::<Vec<_>>()));
+        let s = write_summary(&r, od, extra, wavs)?;
         Ok((r, s))
     })?;
     let _ = writeln!(
