@@ -493,7 +493,7 @@ impl Element for FlowSource {
             // delivers V over [−dt, dt]; ngspice starts at t = 0, so the same
             // volume V is a triangle on [0, dt] (responses agree up to dt/2).
             Waveform::Impulse { volume_cm3 } if self.onset_s == 0.0 => {
-                format!("PWL(0 {:.17e} {:.17e} 0) AC 1", 2.0 * volume_cm3 / self.dt_s, self.dt_s)
+                format!("PWL(0 {:.17e} {:.17e} 0) AC 1", self.amplitude_scale * 2.0 * volume_cm3 / self.dt_s, self.dt_s)
             }
             _ => format!("PWL({}) AC 1", self.spice_pwl(w.duration_s())),
         };
