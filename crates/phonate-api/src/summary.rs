@@ -82,8 +82,9 @@ pub fn summary_json(r: &RunOutput, extra: Map<String, Value>) -> Value {
 /// and closure come from its `min_area` probe (else the smaller of
 /// `ag1`/`ag2`, else the flow); `phase_lag_deg` needs `ag1` and `ag2` probes.
 /// A measure that cannot be defined is null, and `null_reasons` says why.
-/// `steady_from_s` counts from the first sample given.
-pub fn voice_summary<'a>(sample_rate_hz: f64, probe_of: impl Fn(&str) -> Option<&'a [f64]>) -> Option<Value> {
+/// `steady_from_s` counts from the first sample given; `t0_s` is that
+/// sample's run time (`per_second` is in run time).
+pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str) -> Option<&'a [f64]>) -> Option<Value> {
     use phonate_analysis::voice;
     let flow_all = probe_of("flow")?;
     let half = |x: &[f64]| x[x.len() / 2..].to_vec();
@@ -111,7 +112,17 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, probe_of: impl Fn(&str) -> Option<
     // The F0 contour over the whole run (onsets and glides included), on the
     // folds' area where the glottis reports one.
     let track_signal = probe_of("min_area").or(probe_of("ag1")).unwrap_or(flow_all);
-    let f0_track: Vec<Value> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    let track = phonate_analysis::f0_track::f0_track(track_signal, fs);
+    let f0_track: Vec<Value> = track.iter().map(|(t, f)| json!({"t_s": t, "f0_hz": f})).collect();
+    // Each second of the run by itself, on the whole kept signals (docs/voice-measures.md).
+    let whole = |o: &str| probe_of(o).map(<[f64]>::to_vec);
+    let (w1, w2) = (whole("ag1"), whole("ag2"));
+    let w_area = whole("min_area").or_else(|| match (&w1, &w2) {
+        (Some(a), Some(b)) => Some(a.iter().zip(b).map(|(x, y)| x.min(*y)).collect()),
+        (a, b) => a.clone().or(b.clone()),
+    });
+    let ws = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: flow_all, area_cm2: w_area.as_deref(), edges_cm2: w1.as_deref().zip(w2.as_deref()) };
+    let per_second = phonate_analysis::per_second::per_second(&ws, &track, t0_s, &voice::VoiceConfig::default());
     // A measure that came out non-finite (a zero-length closing phase) is null with that reason.
     let measures = [("f0_hz", m.f0_hz), ("open_quotient", m.open_quotient), ("speed_quotient", m.speed_quotient), ("peak_flow_cm3_s", m.peak_flow_cm3_s), ("min_flow_cm3_s", m.min_flow_cm3_s), ("max_flow_declination", m.max_flow_declination), ("phase_lag_deg", m.phase_lag_deg)];
     for (k, v) in measures.iter().filter(|(_, v)| num(*v).is_null()) {
@@ -130,6 +141,7 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, probe_of: impl Fn(&str) -> Option<
         "steady_from_s": (flow_all.len() / 2) as f64 / fs,
         "null_reasons": reasons,
         "f0_track": f0_track,
+        "per_second": serde_json::to_value(per_second).expect("measures serialize"),
     }))
 }
 
@@ -156,7 +168,7 @@ pub fn summary_extra(g: &phonate_core::Graph, r: &RunOutput) -> Map<String, Valu
 pub fn summary_extra_of(r: &RunOutput, voice: &[(String, String)]) -> Map<String, Value> {
     let probe_of = |output: &str| voice.iter().find(|(o, _)| o == output).and_then(|(_, name)| r.probe(name));
     let mut m = Map::new();
-    if let Some(mut v) = voice_summary(r.sample_rate_hz, probe_of) {
+    if let Some(mut v) = voice_summary(r.sample_rate_hz, r.first_kept_step as f64 / r.sample_rate_hz, probe_of) {
         // The voice window of a long streamed run starts after step 0.
         if let Some(t) = v.get_mut("steady_from_s").and_then(|t| t.as_f64().map(|x| (t, x))) {
             *t.0 = json!(t.1 + r.first_kept_step as f64 / r.sample_rate_hz);
