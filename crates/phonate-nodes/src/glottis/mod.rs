@@ -1,6 +1,7 @@
 //! Glottis models: the glottal orifice flow law shared by every model, and the
 //! self-oscillating and kinematic glottis nodes built on it.
 
+pub mod body_cover;
 pub mod body_cover_rules;
 pub mod fixed;
 pub mod mass_model;
