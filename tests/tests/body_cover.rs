@@ -1,0 +1,95 @@
+//! The body-cover glottis (Story & Titze 1995, Titze & Story 2002 rules) in
+//! `graphs/body_cover_letalker.ron`: bounded self-oscillation, F0 against CT
+//! activation and the time-step convergence.
+//!
+//! F0 and peak flow are measured on the last 0.3 s as
+//! `tests/pyletalker/measure.py` measures pyLeTalker's run: F0 from the peak
+//! of the glottal-area autocorrelation (50–600 Hz, parabolic interpolation),
+//! peak flow as the maximum of the glottal flow. The comparison with
+//! pyLeTalker over a grid is not here yet (the force laws differ, see the graph).
+
+use phonate_tests::{graph_from_text, run_probes};
+
+/// Samples measured: the last 0.3 s (the onset transient has died by then).
+const TAIL_S: f64 = 0.3;
+
+/// F0 (Hz), peak flow (cm³/s), and whether the area oscillates.
+#[derive(Debug, Clone, Copy)]
+struct Measures {
+    f0_hz: f64,
+    peak_flow: f64,
+    oscillating: bool,
+    finite: bool,
+}
+
+fn measure(area: &[f64], flow: &[f64], fs: f64) -> Measures {
+    let finite = area.iter().chain(flow).all(|v| v.is_finite());
+    let peak_flow = flow.iter().cloned().fold(f64::MIN, f64::max);
+    let (lo, hi) = area.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    // A swing below 0.005 cm² (a tenth of a typical open area) is no oscillation.
+    if !finite || hi - lo < 5e-3 {
+        return Measures { f0_hz: f64::NAN, peak_flow, oscillating: false, finite };
+    }
+    let mean = area.iter().sum::<f64>() / area.len() as f64;
+    let x: Vec<f64> = area.iter().map(|a| a - mean).collect();
+    let r = |lag: usize| x[..x.len() - lag].iter().zip(&x[lag..]).map(|(a, b)| a * b).sum::<f64>();
+    let (lo_lag, hi_lag) = ((fs / 600.0) as usize, (fs / 50.0) as usize);
+    let lag = (lo_lag..hi_lag).max_by(|&a, &b| r(a).total_cmp(&r(b))).unwrap();
+    let (a, b, c) = (r(lag - 1), r(lag), r(lag + 1));
+    let den = a - 2.0 * b + c;
+    let frac = if den != 0.0 { 0.5 * (a - c) / den } else { 0.0 };
+    Measures { f0_hz: fs / (lag as f64 + frac), peak_flow, oscillating: b > 0.5 * r(0), finite }
+}
+
+/// The graph with activations, lung pressure (dyn/cm²) and sample rate replaced.
+fn graph_text(act: f64, ata: f64, alc: f64, pl_dyn_cm2: f64, fs: f64) -> String {
+    let text = std::fs::read_to_string(phonate_tests::graph_path("body_cover_letalker.ron")).unwrap();
+    let text = text.replace("act: 0.2, ata: 0.2, alc: 0.5", &format!("act: {act}, ata: {ata}, alc: {alc}"));
+    let text = text.replace("pressure_cmh2o: 7.9945751", &format!("pressure_cmh2o: {}", pl_dyn_cm2 / 980.665));
+    text.replace("sample_rate_hz: 44100.0", &format!("sample_rate_hz: {fs:?}"))
+}
+
+/// Runs the graph and measures the tail.
+fn run(act: f64, ata: f64, alc: f64, pl: f64, fs: f64) -> Measures {
+    let g = graph_from_text(&graph_text(act, ata, alc, pl, fs), &[]);
+    let probes = run_probes(&g);
+    let tail = (TAIL_S * fs).round() as usize;
+    let tails: Vec<Vec<f64>> = probes.iter().map(|p| p[p.len() - tail..].to_vec()).collect();
+    // Probe order of the graph: ag1, ag2, min_area, glottal_flow, x1, x2, xb, ...
+    measure(&tails[2], &tails[3], fs)
+}
+
+#[test]
+fn when_pyletalker_defaults_expect_bounded_oscillation_in_the_male_range() {
+    let m = run(0.2, 0.2, 0.5, 7840.0, 44100.0);
+    eprintln!("{m:?}");
+    assert!(m.finite && m.oscillating, "{m:?}");
+    // A male chest voice at 8 cm H2O: F0 in 80–250 Hz, and a peak glottal
+    // flow of a few hundred cm³/s (pyLeTalker's own run of this configuration:
+    // 113.9 Hz, 452 cm³/s; the force laws differ, see the graph's comment).
+    assert!((80.0..250.0).contains(&m.f0_hz), "{m:?}");
+    assert!((100.0..1500.0).contains(&m.peak_flow), "{m:?}");
+}
+
+#[test]
+fn when_time_step_halved_expect_f0_within_1_percent() {
+    // The tolerance: 44.1 kHz against 88.2 kHz.
+    let a = run(0.2, 0.2, 0.5, 7840.0, 44100.0);
+    let b = run(0.2, 0.2, 0.5, 7840.0, 88200.0);
+    eprintln!("44.1 kHz {a:?}\n88.2 kHz {b:?}");
+    assert!(a.oscillating && b.oscillating);
+    assert!((a.f0_hz / b.f0_hz - 1.0).abs() < 0.01, "F0 {} vs {}", a.f0_hz, b.f0_hz);
+}
+
+#[test]
+fn when_ct_activation_rises_at_fixed_ta_expect_f0_rises() {
+    // Titze & Story (2002): cricothyroid activity lengthens and stiffens the
+    // folds, so F0 rises with act at fixed ata (pyLeTalker 0.1.0 at ata 0.25,
+    // REFERENCE_NEXT §3.4: 114, 119, 175 Hz at act 0.1, 0.2, 0.7).
+    let f0: Vec<f64> = [0.1, 0.3, 0.5].iter().map(|&act| run(act, 0.25, 0.5, 7840.0, 44100.0)).map(|m| {
+        assert!(m.oscillating, "{m:?}");
+        m.f0_hz
+    }).collect();
+    eprintln!("F0 at act 0.1, 0.3, 0.5: {f0:?}");
+    assert!(f0.windows(2).all(|w| w[1] > w[0]), "{f0:?}");
+}
