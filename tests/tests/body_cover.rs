@@ -93,3 +93,18 @@ fn when_ct_activation_rises_at_fixed_ta_expect_f0_rises() {
     eprintln!("F0 at act 0.1, 0.3, 0.5: {f0:?}");
     assert!(f0.windows(2).all(|w| w[1] > w[0]), "{f0:?}");
 }
+
+#[test]
+fn when_activation_outside_0_1_expect_exit_2_naming_file_line_node_and_field() {
+    let dir = phonate_tests::scratch("body_cover_bad_activation");
+    let text = graph_text(1.5, 0.2, 0.5, 7840.0, 44100.0).replace("../data/", &format!("{}/", phonate_tests::repo_root().join("data").display()));
+    let path = dir.join("bad.ron");
+    std::fs::write(&path, &text).unwrap();
+    let (code, _, err) = phonate_tests::cli(&["run", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    // The error points at the `rules:` line of the graph.
+    let line = text.lines().position(|l| l.contains("rules: TitzeStory2002")).unwrap() + 1;
+    assert!(err.contains(&format!("bad.ron:{line}:")), "{err}");
+    assert!(err.contains("node `glottis`") && err.contains("field `rules`") && err.contains("act must be between 0 and 1, got 1.5"), "{err}");
+    assert!(!dir.join("out").join("summary.json").exists(), "nothing is written on bad input");
+}
