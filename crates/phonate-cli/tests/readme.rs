@@ -14,6 +14,7 @@ use std::process::Command;
 /// Command lines of the README this test does not run, and where they are run.
 const NOT_RUN_HERE: &[(&str, &str)] = &[
     ("cargo test --release --workspace", "CI runs it (.ci/run)"),
+    ("pip install ./python", "CI runs it in a fresh virtual environment (.ci/run), and python/tests/test_readme.py runs the README's Python block"),
     ("cargo run --release -p phonate-custom-node --", "examples/custom-node/tests/helmholtz.rs runs the graph through that binary's entry point"),
 ];
 
