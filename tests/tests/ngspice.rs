@@ -217,8 +217,9 @@ fn when_every_linear_graph_netlist_in_ngspice_expect_phonate_lip_flow_over_the_w
         let (code, out, err) = cli(&["netlist", path.to_str().unwrap()]);
         match code {
             0 => linear.push((name, out)),
-            // Refused: only because a node has no SPICE form (the glottis).
-            _ => assert!(code == 2 && err.contains("has no linear SPICE form"), "{name}: exit {code}: {err}"),
+            // Refused: only because a node has no SPICE form (the glottis),
+            // or a field follows a contour (a netlist holds one value).
+            _ => assert!(code == 2 && (err.contains("has no linear SPICE form") || err.contains("follows a contour; the netlist holds its value at t = 0")), "{name}: exit {code}: {err}"),
         }
     }
     let names: Vec<&str> = linear.iter().map(|l| l.0.as_str()).collect();
@@ -242,4 +243,18 @@ fn when_two_mass_netlist_without_allow_partial_expect_refused_with_the_glottis_n
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("warning:") && err.contains("node `glottis`"), "{err}");
     assert!(out.contains(".tran") || out.contains("tran "), "{out}");
+}
+
+/// A linear graph whose tract follows a contour has no faithful netlist
+/// either (a netlist holds one value per element): refused, the contour named.
+#[test]
+fn when_a_linear_graph_has_a_contour_expect_netlist_refused_naming_it() {
+    let path = graph_path("diphthong_ai.ron");
+    let (code, out, err) = cli(&["netlist", path.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(out.is_empty(), "a refused netlist prints nothing: {out}");
+    assert!(err.contains("`tract.areas_file` follows a contour"), "{err}");
+    let (code, _, err) = cli(&["netlist", path.to_str().unwrap(), "--allow-partial"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("warning:") && err.contains("tract.areas_file"), "{err}");
 }

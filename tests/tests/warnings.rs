@@ -52,6 +52,20 @@ fn when_a_tract_area_is_500_cm2_expect_a_located_warning_and_exit_zero() {
     assert!(w[0].contains(expected), "{w:?}");
 }
 
+/// The same range holds for the areas of a table the graph names: the
+/// warning is at `areas_file` (line 6, column 50).
+#[test]
+fn when_an_area_table_holds_500_cm2_expect_a_warning_at_areas_file() {
+    let dir = scratch("warnings_table");
+    std::fs::write(dir.join("areas.csv"), "# a test table\nsection,area_cm2\n1,1.0\n2,500.0\n3,3.0\n4,600.0\n").unwrap();
+    let p = dir.join("g.ron");
+    std::fs::write(&p, GRAPH.replace("areas_cm2: [1.0, AREA, 3.0], section_length_cm: 1.0", "areas_file: \"areas.csv#area_cm2\"")).unwrap();
+    let expected = "g.ron:6:50: node `tract`: field `areas_file`: 2 of 4 areas of the table are outside the typical range 0 to 20 cm^2 (the first: section 2, 500 cm^2)";
+    let (code, _, err) = cli(&["check", p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.lines().any(|l| l.starts_with("warning: ") && l.contains(expected)), "{err}");
+}
+
 /// A typical graph: no warning, and summary.json's `warnings` is empty.
 #[test]
 fn when_values_are_typical_expect_no_warning_and_an_empty_list() {

@@ -507,6 +507,13 @@ pub trait Element: Send {
     fn set_adjacent_area(&mut self, _port: usize, _area_cm2: f64) -> ParamEffect {
         ParamEffect::Local
     }
+    /// (field, message) for values the element read from a file the graph
+    /// names that lie outside the physiological range its kind declares
+    /// (`typical`): warnings, never refusals. Values written in the graph
+    /// itself are checked from the spec (`NodeSpec::typical_warnings`).
+    fn file_warnings(&self) -> Vec<(&'static str, String)> {
+        Vec::new()
+    }
     /// Nonlinear terms and their Jacobians at the current iterate. F and Q go
     /// only to rows that hold an entry declared with [`Setup::entry`]; terms
     /// on [`Setup::linear_entry`] entries belong in `stamp_linear`.

@@ -412,9 +412,23 @@ impl BuildElement for AreaFunctionSpec {
         }
         c.into_result()?;
         let (lengths_cm, areas_cm2, source) = geometry.unwrap();
+        let file_warnings = if self.areas_file.is_some() { table_warnings(&areas_cm2) } else { Vec::new() };
         let geometry = Geometry { lengths_cm, areas_cm2, area_field: "areas_cm2", section_length_cm: self.section_length_cm };
-        Ok(Box::new(Tract::new(ctx, losses, self.topology, geometry, source)))
+        let mut tract = Tract::new(ctx, losses, self.topology, geometry, source);
+        tract.file_warnings = file_warnings;
+        Ok(Box::new(tract))
     }
+}
+
+/// The sections of an area table outside the typical range `areas_cm2`
+/// declares (one declaration: read from the kind's table).
+fn table_warnings(areas_cm2: &[f64]) -> Vec<(&'static str, String)> {
+    let info = AreaFunctionSpec::node_info();
+    let Some((lo, hi)) = info.params.iter().find(|p| p.name == "areas_cm2").and_then(|p| p.typical) else { return Vec::new() };
+    let mut outside = areas_cm2.iter().enumerate().filter(|(_, &a)| a < lo || a > hi);
+    let Some((first, a)) = outside.next() else { return Vec::new() };
+    let n = 1 + outside.count();
+    vec![("areas_file", format!("{n} of {} areas of the table are outside the typical range {lo} to {hi} cm^2 (the first: section {}, {a} cm^2)", areas_cm2.len(), first + 1))]
 }
 
 /// A tract's sections, glottis first, and how its area field is named.
@@ -432,6 +446,8 @@ struct Geometry {
 struct Tract {
     ladder: Ladder,
     source: String,
+    /// Areas of the table the graph names outside `areas_cm2`'s typical range.
+    file_warnings: Vec<(&'static str, String)>,
     length_cm: f64,
     constants: PhysicalConstants,
     losses: Losses,
@@ -443,7 +459,7 @@ impl Tract {
     fn new(ctx: &BuildCtx, losses: Losses, topology: SectionTopology, geometry: Geometry, source: String) -> Tract {
         let spec = build_ladder(ctx.constants, &losses, topology, &geometry.lengths_cm, &geometry.areas_cm2);
         let length_cm = geometry.lengths_cm.iter().sum();
-        Tract { ladder: Ladder::new(spec), source, length_cm, constants: ctx.constants.clone(), losses, topology, geometry }
+        Tract { ladder: Ladder::new(spec), source, file_warnings: Vec::new(), length_cm, constants: ctx.constants.clone(), losses, topology, geometry }
     }
 
     fn n_sections(&self) -> usize {
@@ -527,6 +543,9 @@ pub fn resample_areas(lengths: &[f64], areas: &[f64], target: &[f64]) -> Vec<f64
 impl Element for Tract {
     fn setup(&mut self, s: &mut Setup) {
         self.ladder.setup(s)
+    }
+    fn file_warnings(&self) -> Vec<(&'static str, String)> {
+        self.file_warnings.clone()
     }
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
         let v = u.value();

@@ -101,6 +101,20 @@ pub(crate) fn typical_warnings(src: &Src, nodes: &[RawNode], specs: &[LoadedSpec
     w
 }
 
+/// [`typical_warnings`] for the values the built elements read from files
+/// (an area table), located at the field that names the file.
+pub(crate) fn file_warnings(src: &Src, nodes: &[RawNode], built: &Built) -> Vec<Diagnostic> {
+    let mut w = Vec::new();
+    for (i, n) in nodes.iter().enumerate() {
+        let off = src.offset_of(n.kind.get_ron());
+        for (field, message) in built.with_element(i, |e| e.file_warnings()).unwrap_or_default() {
+            let o = field_offset(n.kind.get_ron(), field).map_or(off, |x| off + x);
+            w.push(src.diag(o, Some(&n.name), Some(field), message));
+        }
+    }
+    w
+}
+
 /// Builds every node that loaded; problems are located at their field.
 #[allow(clippy::too_many_arguments)] // the load's parts, each owned by an earlier phase
 pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[NodeText], specs: &[LoadedSpec], junctions: &[Vec<PortRef>], adjacent: &[Vec<Option<f64>>], diags: &mut Vec<Diagnostic>) -> Built {

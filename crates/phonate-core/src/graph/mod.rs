@@ -231,6 +231,7 @@ impl Graph {
         }
         let mut warnings = validate::solver_warnings(&src, raw.solver, opts, &solver);
         warnings.extend(build::typical_warnings(&src, &raw.nodes, &specs, &opts.sets));
+        warnings.extend(build::file_warnings(&src, &raw.nodes, &built));
         let nodes = raw
             .nodes
             .iter()
