@@ -310,3 +310,13 @@ fn when_a_tract_contour_value_is_bad_expect_exit_two_located_at_its_point() {
     let (code, err) = check_text("contour_resampled", &with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)));
     assert_eq!(code, 0, "{err}");
 }
+
+/// A tract that fails to build cannot read its table points: its own
+/// problem is reported, and the contour adds no panic (found by the fuzz
+/// target: a mutated diphthong_ai.ron panicked on a zero-width contour).
+#[test]
+fn when_a_tract_fails_to_build_and_has_a_table_contour_expect_exit_two_not_a_panic() {
+    let table = repo_root().join("data/story1996_letalker_44sections.csv").display().to_string();
+    let text = with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)).replace("section_length_cm: 1.0", "section_length_cm: -1.0");
+    expect_bad("contour_on_unbuilt_tract", &text, &["node `tract`", "section_length_cm"]);
+}

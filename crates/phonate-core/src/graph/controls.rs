@@ -148,7 +148,9 @@ fn control(path: &str, points: &[(f64, String, Place)], interpolation: Interpola
             }
         }
     }
-    let width = width.filter(|_| ok)?;
+    // No width: the node failed to build (its problems are reported), so
+    // a point it would read could not be read.
+    let width = width.filter(|&w| ok && w > 0)?;
     Some(Control { node: idx, path: path.to_string(), field: field.to_string(), contour: Contour::new(times, values, width, interpolation) })
 }
 
