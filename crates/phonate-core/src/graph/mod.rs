@@ -9,7 +9,10 @@
 //! (dangling ports; short circuits and paths to ground with petgraph, on an
 //! otherwise sound graph), `probes` and `controls` (the contours). Every problem is reported at once,
 //! each with file, line:column, node and field (`diagnostics`), before the
-//! solver ever sees a matrix.
+//! solver ever sees a matrix; values accepted but atypical are kept as
+//! [`Graph::warnings`]. `structure` is the last check, run by
+//! [`crate::circuit::Circuit::build`] on the declared entries: a system
+//! singular for every value is refused with the user's node names.
 
 mod adjacency;
 mod build;
