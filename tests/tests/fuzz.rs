@@ -20,7 +20,8 @@ use std::time::{Duration, Instant};
 use phonate_rng::{stream_seed, Xoshiro256};
 use phonate_tests::*;
 
-/// Cases in a CI run: two processes each, about 20 s on one idle core.
+/// Cases in a CI run, two processes each: 6 s alone, 8 s inside the full
+/// suite on the 2-core development machine (2000 cases: 70 s).
 const DEFAULT_CASES: u64 = 300;
 
 /// A process that takes longer hangs. A check is milliseconds and the run
