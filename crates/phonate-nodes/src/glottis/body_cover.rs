@@ -55,7 +55,7 @@ use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
 use super::body_cover_rules::titze_story_2002;
-use super::mass_model::{mass_pressures_for, tract_inlet_area, PressureTerm, GLOTTIS_PORTS};
+use super::mass_model::{mass_pressures_for, tract_inlet_area, MidpointPredictor, PressureTerm, GLOTTIS_PORTS};
 use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 
 /// Where the mechanical parameters come from.
@@ -276,8 +276,8 @@ pub struct BodyCover {
     pub step_contact: [bool; 2],
     /// Raw areas the glottal elements use in the step being solved, cm².
     pub area_step_cm2: [f64; 2],
-    x_accepted: [f64; 2],
-    x_before: [f64; 2],
+    /// Predicts the step's midpoint from the last two accepted steps.
+    predictor: MidpointPredictor,
     step_orifice: OrificeAreas,
     unknowns: [Unknown; N],
     entries: Vec<(usize, usize, Entry)>,
@@ -295,8 +295,7 @@ impl BodyCover {
             contact: [false; 2],
             step_contact: [false; 2],
             area_step_cm2: [0.0; 2],
-            x_accepted: [0.0; 2],
-            x_before: [0.0; 2],
+            predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
             unknowns: [Unknown::GROUND; N],
             entries: Vec::new(),
@@ -308,15 +307,14 @@ impl BodyCover {
     }
 
     fn reset_contact(&mut self) {
-        self.x_accepted = [0.0; 2];
-        self.x_before = [0.0; 2];
+        self.predictor = MidpointPredictor::default();
         self.contact = self.params.rest_half_width_cm.map(|w| w <= 0.0);
         self.predict_step();
     }
 
     /// Areas and contact flags at the step's predicted midpoint (see two_mass).
     fn predict_step(&mut self) {
-        let x_mid = [0, 1].map(|j| self.x_accepted[j] + 0.5 * (self.x_accepted[j] - self.x_before[j]));
+        let x_mid = self.predictor.midpoint();
         self.area_step_cm2 = [0, 1].map(|j| self.area(j, x_mid[j]));
         self.step_contact = self.area_step_cm2.map(|a| a <= 0.0);
         let [a1, a2] = self.area_step_cm2.map(|a| a.max(0.0));
@@ -489,8 +487,7 @@ impl Element for BodyCover {
     fn accept(&mut self, view: &View) {
         let s = self.state(view);
         self.contact = [self.area(0, s[X1]) <= 0.0, self.area(1, s[X2]) <= 0.0];
-        self.x_before = self.x_accepted;
-        self.x_accepted = [s[X1], s[X2]];
+        self.predictor.accept([s[X1], s[X2]]);
         self.predict_step();
     }
     fn reset(&mut self) {

@@ -141,6 +141,25 @@ pub struct LocalLoad {
     pub dq: [[f64; N_LOCAL]; N_LOCAL],
 }
 
+/// The fold displacements x_j of the last two accepted steps and the
+/// midpoint of the step being solved that they predict,
+/// x_j,n+½ = x_j,n + ½ (x_j,n − x_j,n−1) (two_mass.rs, "Explicit decision").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct MidpointPredictor {
+    accepted: [f64; 2],
+    before: [f64; 2],
+}
+
+impl MidpointPredictor {
+    pub(crate) fn accept(&mut self, x: [f64; 2]) {
+        self.before = self.accepted;
+        self.accepted = x;
+    }
+    pub(crate) fn midpoint(&self) -> [f64; 2] {
+        [0, 1].map(|j| self.accepted[j] + 0.5 * (self.accepted[j] - self.before[j]))
+    }
+}
+
 /// The runtime glottis shared by the two-mass and one-mass nodes.
 pub struct MassGlottis {
     pub params: FoldParams,
@@ -158,9 +177,8 @@ pub struct MassGlottis {
     /// Whether the glottal elements use `area_step_cm2` (true) or the areas of
     /// the current iterate (false).
     pub lag_areas: bool,
-    /// x_j of the last accepted step and of the one before, cm.
-    x_accepted: [f64; 2],
-    x_before: [f64; 2],
+    /// Predicts the step's midpoint from the last two accepted steps.
+    predictor: MidpointPredictor,
     /// The orifice's area-dependent parts at `area_step_cm2` (as the air
     /// sees them, max(A, 0)).
     step_orifice: OrificeAreas,
@@ -198,8 +216,7 @@ impl MassGlottis {
             step_contact: [false; 2],
             area_step_cm2: [0.0; 2],
             lag_areas: true,
-            x_accepted: [0.0; 2],
-            x_before: [0.0; 2],
+            predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
             unknowns: [Unknown::GROUND; N_LOCAL],
             entries: Vec::new(),
@@ -230,8 +247,7 @@ impl MassGlottis {
         // At rest x = 0: a rest area ≤ 0 means the folds start pressed together.
         let j2 = if self.params.n_masses == 2 { 1 } else { 0 };
         self.contact = [self.params.rest_area_cm2[0] <= 0.0, self.params.rest_area_cm2[j2] <= 0.0];
-        self.x_accepted = [0.0; 2];
-        self.x_before = [0.0; 2];
+        self.predictor = MidpointPredictor::default();
         self.predict_step();
     }
 
@@ -239,7 +255,7 @@ impl MassGlottis {
     /// prediction x_j,n+½ = x_j,n + ½ (x_j,n − x_j,n−1): constant over the
     /// step, a coefficient taken at the midpoint is second-order accurate.
     fn predict_step(&mut self) {
-        let x_mid = [0, 1].map(|j| self.x_accepted[j] + 0.5 * (self.x_accepted[j] - self.x_before[j]));
+        let x_mid = self.predictor.midpoint();
         let (a1, a2) = self.areas(x_mid[0], x_mid[1]);
         self.area_step_cm2 = [a1, a2];
         let j2 = if self.params.n_masses == 2 { 1 } else { 0 };
@@ -483,8 +499,7 @@ impl Element for MassGlottis {
         let s = self.state(view);
         let x2 = if self.params.n_masses == 2 { s[X2] } else { s[X1] };
         self.contact = [s[X1] <= self.params.x_min_cm(0), x2 <= self.params.x_min_cm(if self.params.n_masses == 2 { 1 } else { 0 })];
-        self.x_before = self.x_accepted;
-        self.x_accepted = [s[X1], x2];
+        self.predictor.accept([s[X1], x2]);
         self.predict_step();
     }
     fn reset(&mut self) {
