@@ -66,7 +66,7 @@ impl Transient {
     pub(super) fn store_history(&mut self, alpha: f64) {
         // Slices held in locals: a store through `self` would otherwise make
         // the compiler reload every pointer of `self` per entry.
-        let (x, cd, h, rhs) = (&self.x[..], &self.c_diag[..], &mut self.hist[..], &mut self.base_rhs[..]);
+        let (x, cd, h, rhs) = (&self.x[..], &self.c_split.diag[..], &mut self.hist[..], &mut self.base_rhs[..]);
         if self.circuit.settings.integrator == Integrator::Trapezoidal {
             // With Q_n = C·x + Q_nl(x) and Q̇_n = α·Q_n + h_n, the next step's
             // h_{n+1} = −(α·Q_n + Q̇_n) = −(2α·Q_n + h_n): one pass, no Q or Q̇
@@ -74,7 +74,7 @@ impl Transient {
             let a2 = 2.0 * alpha;
             let q_nl = if self.circuit.is_linear() { None } else { Some(&self.q_nl[..]) };
             simd::trapezoidal_history(h, rhs, x, cd, q_nl, a2);
-            for &(r, c, v) in &self.c_off {
+            for &(r, c, v) in &self.c_split.off {
                 h[r as usize] -= a2 * (v * x[c as usize]);
                 rhs[r as usize] = -h[r as usize];
             }
@@ -92,7 +92,7 @@ impl Transient {
                     *q = qn + c * x;
                 }
             }
-            for &(r, c, v) in &self.c_off {
+            for &(r, c, v) in &self.c_split.off {
                 q[r as usize] += v * x[c as usize];
             }
         }

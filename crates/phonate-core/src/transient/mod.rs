@@ -34,17 +34,58 @@ use params::ParamPhase;
 use crate::element::ParamEffect;
 
 /// The linear storage C split into its diagonal (by unknown) and its other
-/// nonzero entries (row, col, value), in storage order.
-fn split_storage(circuit: &Circuit, c_diag: &mut [f64], c_off: &mut Vec<(u32, u32, f64)>) {
-    c_diag.iter_mut().for_each(|v| *v = 0.0);
-    c_off.clear();
+/// nonzero entries (row, col, value), in storage order, with the storage
+/// positions each came from (for `refresh_storage`).
+fn split_storage(circuit: &Circuit, split: &mut StorageSplit) {
+    split.diag.iter_mut().for_each(|v| *v = 0.0);
+    split.off.clear();
+    split.diag_pos.clear();
+    split.off_pos.clear();
     for (k, &(r, c)) in circuit.value_rc.iter().enumerate().take(circuit.nnz()) {
         match circuit.c[k] {
             0.0 => {}
-            v if r == c => c_diag[r as usize] = v,
-            v => c_off.push((r, c, v)),
+            v if r == c => {
+                split.diag[r as usize] = v;
+                split.diag_pos.push((k as u32, r));
+            }
+            v => {
+                split.off.push((r, c, v));
+                split.off_pos.push(k as u32);
+            }
         }
     }
+}
+
+/// `split_storage` again after a restamp, in place: when C's nonzero
+/// entries are where they were (same count, each old one still nonzero),
+/// only their values are copied, which is the same split for a tract whose
+/// areas move (a contour changes values, not which entries are zero);
+/// otherwise the full split. Allocates nothing (every buffer has room for nnz).
+fn refresh_storage(circuit: &Circuit, split: &mut StorageSplit) {
+    let c = &circuit.c[..circuit.nnz()];
+    let same = c.iter().filter(|v| **v != 0.0).count() == split.diag_pos.len() + split.off_pos.len()
+        && split.diag_pos.iter().all(|&(k, _)| c[k as usize] != 0.0)
+        && split.off_pos.iter().all(|&k| c[k as usize] != 0.0);
+    if !same {
+        return split_storage(circuit, split);
+    }
+    for &(k, r) in &split.diag_pos {
+        split.diag[r as usize] = c[k as usize];
+    }
+    for (e, &k) in split.off.iter_mut().zip(&split.off_pos) {
+        e.2 = c[k as usize];
+    }
+}
+
+/// C split for the history pass: its diagonal by unknown (most storage sits
+/// on one unknown: a capacitance to ground, an inertance) and its other
+/// nonzero entries (row, col, value), so Q = C·x is one vectorized pass plus
+/// a short scatter; and where each came from in the value arrays.
+pub(crate) struct StorageSplit {
+    pub(crate) diag: Vec<f64>,
+    pub(crate) off: Vec<(u32, u32, f64)>,
+    diag_pos: Vec<(u32, u32)>,
+    off_pos: Vec<u32>,
 }
 
 /// The time-stepping engine of one circuit. Allocation-free after construction.
@@ -91,12 +132,8 @@ pub struct Transient {
     low_rank: Option<LowRank>,
     /// The contours and what each element last received.
     params: ParamPhase,
-    /// The linear storage C split into its diagonal (by unknown; most
-    /// storage sits on one unknown: a capacitance to ground, an inertance)
-    /// and its other nonzero entries (row, col, value), so Q = C·x is one
-    /// vectorized pass plus a short scatter.
-    c_diag: Vec<f64>,
-    c_off: Vec<(u32, u32, f64)>,
+    /// The linear storage C split for the history pass.
+    c_split: StorageSplit,
     /// G and C changed since the main matrix was last factored.
     linear_changed: bool,
     inv_scale: Vec<f64>,
@@ -153,11 +190,11 @@ impl Transient {
                 fill[r] += 1;
             }
         }
-        let mut c_diag = vec![0.0; n];
         // Whether a contour reaches the linear stamps (found at t = 0): then
-        // every off-diagonal entry has room, so a restamp never allocates.
-        let mut c_off = Vec::with_capacity(if linear_controls { nnz } else { 0 });
-        split_storage(&circuit, &mut c_diag, &mut c_off);
+        // every entry has room, so a restamp never allocates.
+        let room = if linear_controls { nnz } else { 0 };
+        let mut c_split = StorageSplit { diag: vec![0.0; n], off: Vec::with_capacity(room), diag_pos: Vec::with_capacity(room), off_pos: Vec::with_capacity(room) };
+        split_storage(&circuit, &mut c_split);
         Ok(Transient {
             dt,
             step_index: 0,
@@ -187,8 +224,7 @@ impl Transient {
             x_prev2: vec![0.0; n],
             low_rank: LowRank::new(&circuit, n),
             params,
-            c_diag,
-            c_off,
+            c_split,
             linear_changed: false,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
@@ -310,7 +346,7 @@ impl Transient {
     /// compiled kernel's structure, when it holds the factors). Allocates nothing.
     fn linear_values_changed(&mut self) {
         self.circuit.restamp_linear();
-        split_storage(&self.circuit, &mut self.c_diag, &mut self.c_off);
+        refresh_storage(&self.circuit, &mut self.c_split);
         self.linear_changed = true;
         // The nonlinear paths: G + αC by rows again, and a new A0.
         self.lin_alpha = f64::NAN;

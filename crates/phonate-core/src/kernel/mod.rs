@@ -24,6 +24,10 @@
 //! against faer's at every build; a mismatch disables the kernel, and faer's
 //! solve is used instead.
 
+mod elimination;
+
+use elimination::{Elimination, Structure};
+
 /// L (unit lower) and U = D·Ũ (Ũ unit upper) of P·A·Q, stored by rows in
 /// the order the substitutions visit them (L top-down, Ũ bottom-up), each
 /// row's columns ordered oldest first. Each unknown is then one dot product
@@ -61,15 +65,12 @@ pub struct CompiledLu {
     sym_l: Vec<u32>,
     sym_u_ptr: Vec<u32>,
     sym_u: Vec<u32>,
-    /// U's values beside `sym_u` (not divided by D) and the pivots D, which
-    /// the next rows' elimination reads.
-    u_fact: Vec<f64>,
-    diag: Vec<f64>,
+    /// The numeric refactor, compiled for this structure.
+    elimination: Elimination,
     /// Row i of P·A·Q as (index into the CSC values, pivot column).
     a_row_ptr: Vec<u32>,
     a_row: Vec<(u32, u32)>,
-    /// A dense row of work (zero between rows), and the analysis's marks and counts.
-    w: Vec<f64>,
+    /// The analysis's marks and counts.
     mark: Vec<bool>,
     count: Vec<u32>,
     /// The CSC pattern the structure was analysed for (a rebuild with the
@@ -314,11 +315,9 @@ impl CompiledLu {
             sym_l: Vec::new(),
             sym_u_ptr: vec![0; m + 1],
             sym_u: Vec::new(),
-            u_fact: Vec::new(),
-            diag: vec![0.0; m],
+            elimination: Elimination::default(),
             a_row_ptr: vec![0; m + 1],
             a_row: Vec::new(),
-            w: vec![0.0; m],
             mark: vec![false; m],
             count: vec![0; m + 1],
             analysed_nnz: usize::MAX,
@@ -333,7 +332,7 @@ impl CompiledLu {
             v.reserve(4 * (nl + nu) + m);
         }
         c.l_val.reserve(4 * (nl + nu) + m);
-        c.u_fact.reserve(4 * (nl + nu) + m);
+        c.elimination.reserve(m, 4 * (nl + nu) + m, 16 * (nl + nu) + m);
         c.l_runs.reserve(m);
         c.u_runs.reserve(m);
         c.u_val.reserve(4 * (nl + nu) + m);
@@ -430,57 +429,29 @@ impl CompiledLu {
         self.l_val.resize(self.l_col.len(), 0.0);
         self.u_val.clear();
         self.u_val.resize(self.u_col.len(), 0.0);
-        self.u_fact.clear();
-        self.u_fact.resize(self.sym_u.len(), 0.0);
         runs_of(&self.l_ptr, &mut self.l_runs);
         runs_of(&self.u_ptr, &mut self.u_runs);
+        self.elimination.compile(&Structure {
+            m,
+            a_row_ptr: &self.a_row_ptr,
+            a_row: &self.a_row,
+            sym_l_ptr: &self.sym_l_ptr,
+            sym_l: &self.sym_l,
+            sym_u_ptr: &self.sym_u_ptr,
+            sym_u: &self.sym_u,
+            u_ptr: &self.u_ptr,
+        });
         self.analysed_nnz = row_idx.len();
     }
 
     /// Recomputes the factors' values for new values of the analysed matrix
-    /// (same pattern, same orders), in O(flops of the sparse elimination) with
-    /// no allocation; false when a pivot vanishes. Row by row (Doolittle), each
-    /// entry receives the same operations in the same order as a dense
-    /// right-looking elimination, so the factors are those of a fresh build,
-    /// bit for bit.
+    /// (same pattern, same orders) by the compiled elimination program
+    /// ([`Elimination::run`]): O(flops), no allocation; false when a pivot
+    /// vanishes. A fresh build runs the same
+    /// program, so a refactor equals a fresh build bit for bit.
     pub fn refactor(&mut self, vals: &[f64]) -> bool {
-        let m = self.m;
-        for i in 0..m {
-            for &(k, j) in &self.a_row[self.a_row_ptr[i] as usize..self.a_row_ptr[i + 1] as usize] {
-                self.w[j as usize] = vals[k as usize];
-            }
-            let (l0, l1) = (self.sym_l_ptr[i] as usize, self.sym_l_ptr[i + 1] as usize);
-            for e in l0..l1 {
-                let k = self.sym_l[e] as usize;
-                let f = self.w[k] / self.diag[k];
-                self.l_val[e] = f;
-                self.w[k] = 0.0;
-                if f == 0.0 {
-                    continue;
-                }
-                for u in self.sym_u_ptr[k] as usize..self.sym_u_ptr[k + 1] as usize {
-                    self.w[self.sym_u[u] as usize] -= f * self.u_fact[u];
-                }
-            }
-            let d = self.w[i];
-            self.w[i] = 0.0;
-            if !(d != 0.0 && d.is_finite()) {
-                return false;
-            }
-            self.diag[i] = d;
-            self.inv_diag[self.dst[i] as usize] = 1.0 / d;
-            // Ũ row i is stored at visiting row m − 1 − i, columns descending.
-            let (u0, u1) = (self.sym_u_ptr[i] as usize, self.sym_u_ptr[i + 1] as usize);
-            let at = self.u_ptr[m - 1 - i] as usize + (u1 - u0);
-            for u in u0..u1 {
-                let j = self.sym_u[u] as usize;
-                let v = self.w[j];
-                self.w[j] = 0.0;
-                self.u_fact[u] = v;
-                self.u_val[at - 1 - (u - u0)] = v / d;
-            }
-        }
-        true
+        assert!(vals.len() >= self.analysed_nnz, "values for the analysed pattern");
+        self.elimination.run(vals, &self.dst, &mut self.l_val, &mut self.u_val, &mut self.inv_diag)
     }
 
     /// Nonzeros of L plus U (diagonal included).
