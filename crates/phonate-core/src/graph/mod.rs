@@ -79,7 +79,7 @@ pub struct SolverSettings {
     /// of refactoring at every Newton iteration.
     pub fast_path: bool,
     /// Solve constant matrices with the compiled triangular kernel
-    /// (`kernel.rs`) instead of faer's general sparse solve.
+    /// (`kernel/`) instead of faer's general sparse solve.
     pub compiled_kernel: bool,
     /// How often contours are evaluated, Hz (None: at every step).
     pub control_rate_hz: Option<f64>,

@@ -1,6 +1,6 @@
 //! The linear-solver backend: faer's sparse LU on the circuit's frozen pattern
 //! (one symbolic analysis per graph, shared with AC) and the compiled kernel of
-//! `kernel.rs`, used only while it reproduces faer's solve.
+//! `kernel/`, used only while it reproduces faer's solve.
 
 use std::marker::PhantomData;
 

@@ -276,7 +276,7 @@ impl Transient {
     pub fn probe_values(&self) -> &[f64] {
         &self.probe_vals
     }
-    /// Whether the compiled kernel (`kernel.rs`) holds the current
+    /// Whether the compiled kernel (`kernel/`) holds the current
     /// factorization, i.e. it reproduced faer's solve and is being used.
     pub fn uses_compiled_kernel(&self) -> bool {
         self.solver.uses_compiled_kernel()
