@@ -180,6 +180,30 @@ fn when_the_tract_moves_expect_the_lips_and_the_glottis_to_follow_its_end_areas(
 }
 
 #[test]
+fn when_the_tract_moves_expect_a_rigid_orifice_to_follow_its_first_area() {
+    // The rigid orifice takes its pressure-recovery area from the tube at
+    // `out` as the two-mass glottis does: frozen after the morph it is /i/'s
+    // first section, unless the graph gives `tract_area_cm2`, which then holds.
+    let ii = table_column("ii");
+    let inlet = |glottis: &str| -> f64 {
+        // two_mass_a.ron with this glottis, the morph, and a probe it has.
+        let mut t = std::fs::read_to_string(graph_path("two_mass_a.ron")).unwrap().replace(r#"{"two_mass": (tension_q: 1.0, rest_area_cm2: 0.05)}"#, glottis);
+        let start = t.find("    probes: [").unwrap();
+        let end = start + t[start..].find("\n    ],\n").unwrap() + "\n    ],\n".len();
+        t.replace_range(
+            start..end,
+            &format!("    controls: [(path: \"tract.areas_file\", points: [(0.0, \"../{TABLE}#aa\"), (0.1, \"../{TABLE}#ii\")])],\n    probes: [(name: \"flow\", node: \"glottis\", output: \"flow\")],\n"),
+        );
+        let mut c = Circuit::build(&graph_from_text(&t, &[])).unwrap();
+        c.freeze_controls_at(0.2).unwrap();
+        let e = c.element(c.element_index("glottis").unwrap());
+        e.metadata().into_iter().find(|(k, _)| *k == "tract_inlet_area_cm2").unwrap().1.parse().unwrap()
+    };
+    assert_eq!(inlet(r#"{"orifice": (area1_cm2: 0.05)}"#), ii[0]);
+    assert_eq!(inlet(r#"{"orifice": (area1_cm2: 0.05, tract_area_cm2: 3.0)}"#), 3.0);
+}
+
+#[test]
 fn when_refactoring_numerically_expect_a_fresh_faer_factorization_on_every_graph() {
     // At ten random instants of every graph in graphs/ (contours frozen
     // there), the compiled kernel's numeric refactor of the step's matrix

@@ -14,8 +14,9 @@ use super::orifice::{orifice_terms, OrificeGeometry};
 /// p_in − p_out = dp(U; A1, A2) + (L_g1 + L_g2)·dU/dt (IF72 eqs. 5–10).
 /// Defaults of length and thicknesses: IF72's l_g, d1, d2.
 /// Every field may follow a contour (a chink that narrows, say): the geometry
-/// is re-derived from the fields, with the tract area the build found at `out`
-/// unless `tract_area_cm2` is given.
+/// is re-derived from the fields, with the tract area of the tube at `out`
+/// (which follows that tube's first area when a contour moves it) unless
+/// `tract_area_cm2` is given.
 #[phonate_core::node(
     kind = "orifice",
     summary = "Rigid glottal orifice with the Ishizaka-Flanagan flow law (kinetic + viscous + inertance)",
@@ -73,7 +74,8 @@ struct FixedOrifice {
     /// The fields with the contours' current values, and as built.
     spec: FixedOrificeSpec,
     built: FixedOrificeSpec,
-    /// The tract area found at build (given, or the tube's at `out`).
+    /// The area of the tube at `out` (at build, then as a contour moves it),
+    /// or the given `tract_area_cm2` when there is no tube.
     adjacent_area_cm2: f64,
     a1: f64,
     a2: f64,
@@ -93,6 +95,17 @@ impl FixedOrifice {
 }
 
 impl Element for FixedOrifice {
+    fn set_adjacent_area(&mut self, port: usize, area_cm2: f64) -> ParamEffect {
+        // The pressure recovery follows the tract's first area (port `out`).
+        if port == 1 {
+            self.adjacent_area_cm2 = area_cm2;
+            self.derive();
+        }
+        ParamEffect::Local
+    }
+    fn metadata(&self) -> Vec<(&'static str, String)> {
+        vec![("tract_inlet_area_cm2", format!("{}", self.geometry.tract_area_cm2))]
+    }
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
         let (s, v) = (&mut self.spec, u.scalar());
         match u.field() {
