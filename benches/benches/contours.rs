@@ -2,7 +2,8 @@
 //! `graphs` bench runs past its graphs' contours): the diphthong's tract
 //! (areas, hence G, C, the lips' load and a numeric refactor at every step)
 //! against the static vowel_a_tract.ron, and f0_glide.ron with tension and
-//! lung pressure changing at every step against the static two_mass_a.ron.
+//! lung pressure changing at every step against the static two_mass_a.ron,
+//! and (no target) f0_glide.ron's voice with its tract moving instead.
 //! Each contour is a ramp over 10⁴ s, so every step sees a new value and the
 //! run stays near the static graph's operating point. The issue's targets:
 //! at most 2× and 1.3× the static graphs' per-step costs.
@@ -41,6 +42,9 @@ fn benches(c: &mut Criterion) {
         ("vowel_a_tract", graph("vowel_a_tract.ron", None)),
         ("diphthong_ai_moving", graph("diphthong_ai.ron", Some(&format!("(path: \"tract.areas_file\", points: [(0.0, \"{table}#aa\"), (1e4, \"{table}#ii\")])")))),
         ("two_mass_a", graph("two_mass_a.ron", None)),
+        // Not an issue target: a nonlinear graph whose tract moves, so each
+        // step also refactors the fast path's A0 and rebuilds its port matrix.
+        ("two_mass_a_tract_moving", graph("f0_glide.ron", Some(&format!("(path: \"tract.areas_file\", points: [(0.0, \"{table}#aa\"), (1e4, \"{table}#ii\")])")))),
         (
             "f0_glide_moving",
             graph("f0_glide.ron", Some("(path: \"glottis.tension_q\", points: [(0.0, 1.0), (1e4, 1.6)]), (path: \"lungs.pressure_cmh2o\", points: [(0.0, 8.0), (1e4, 10.0)])")),
