@@ -40,12 +40,34 @@ fn when_walls_have_stiffness_expect_mean_lip_flow_equal_to_mean_glottal_flow() {
     }
 }
 
+/// vowel_a_tract.ron with its tract's wall given by `wall` and, when
+/// `contour` holds, a contour on the wall that keeps that value.
+fn vowel_with_wall(wall: &str, contour: bool) -> phonate_core::Graph {
+    let text = std::fs::read_to_string(graph_path("vowel_a_tract.ron")).unwrap();
+    let text = if contour { text.replacen("    probes: [", &format!("    controls: [(path: \"tract.wall\", points: [(0.0, {wall}), (1.0, {wall})])],\n    probes: ["), 1) } else { text };
+    graph_from_text(&text, &[("tract.wall", wall)])
+}
+
 #[test]
-fn when_wall_stiffness_is_zero_expect_the_same_matrix_pattern() {
-    // Contours (and sweeps) change values, never the pattern: a zero stiffness
-    // is a zero elastance in the same entries.
-    let stiff = Circuit::build(&load_graph("vowel_a_tract.ron", &[])).unwrap();
-    let soft = Circuit::build(&load_graph("vowel_a_tract.ron", &[("tract.wall", NO_STIFFNESS)])).unwrap();
-    assert_eq!(stiff.n_unknowns(), soft.n_unknowns());
-    assert_eq!(stiff.nnz(), soft.nnz());
+fn when_a_wall_may_vary_expect_its_pattern_not_to_depend_on_the_stiffness_value() {
+    // The pattern follows structure, never a value: a wall that follows a
+    // contour carries its displacement ξ_w even at zero stiffness, the same
+    // pattern as a stiff wall, while a static wall without stiffness is
+    // R_w-L_w alone: one unknown (ξ_w) and three entries (U_w·E_w, ξ_w·U_w,
+    // ξ_w·ξ_w) fewer per walled shunt, 45 shunts on the 44-section Pi ladder.
+    const STIFF: &str = "(mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1060.0, stiffness_dyn_cm3: 33300.0)";
+    let stiff = Circuit::build(&vowel_with_wall(STIFF, false)).unwrap();
+    let soft = Circuit::build(&vowel_with_wall(NO_STIFFNESS, false)).unwrap();
+    let soft_varying = Circuit::build(&vowel_with_wall(NO_STIFFNESS, true)).unwrap();
+    assert_eq!((stiff.n_unknowns(), stiff.nnz()), (soft.n_unknowns() + 45, soft.nnz() + 3 * 45));
+    assert_eq!((soft_varying.n_unknowns(), soft_varying.nnz()), (stiff.n_unknowns(), stiff.nnz()));
+    // At E_w = 0 the extra ξ_w only integrates U_w and feeds nothing back, so
+    // the runs agree to rounding (a different elimination of the same
+    // equations): 1e-9 of each probe's peak.
+    let (a, b) = (run_probes(&vowel_with_wall(NO_STIFFNESS, true)), run_probes(&vowel_with_wall(NO_STIFFNESS, false)));
+    for (x, y) in a.iter().zip(&b) {
+        let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = x.iter().zip(y).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        assert!(worst <= 1e-9 * peak, "{worst} of peak {peak}");
+    }
 }

@@ -26,11 +26,13 @@ pub struct BuildCtx<'a> {
     /// Fields given on the command line (`--set`) and the directory their
     /// relative paths resolve against.
     command_line: Option<(&'a Path, &'a [String])>,
+    /// Fields of this node that follow a contour in the load.
+    contour_fields: &'a [String],
 }
 
 impl<'a> BuildCtx<'a> {
     pub fn new(constants: &'a PhysicalConstants, base_dir: &'a Path, sample_rate_hz: f64, node_name: &'a str, adjacent_area_cm2: &'a [Option<f64>]) -> Self {
-        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None }
+        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None, contour_fields: &[] }
     }
     /// Reads files through `files` (one read per file per load).
     pub fn with_files(self, files: &'a FileCache) -> Self {
@@ -39,6 +41,17 @@ impl<'a> BuildCtx<'a> {
     /// `fields` were given on the command line: their relative paths resolve against `dir`.
     pub fn with_command_line_fields(self, dir: &'a Path, fields: &'a [String]) -> Self {
         BuildCtx { command_line: Some((dir, fields)), ..self }
+    }
+    /// `fields` of this node follow contours in the load.
+    pub fn with_contour_fields(self, fields: &'a [String]) -> Self {
+        BuildCtx { contour_fields: fields, ..self }
+    }
+    /// Whether top-level field `field` follows a contour in the load. A node
+    /// whose structure would otherwise depend on the field's value (a wall
+    /// without stiffness has no displacement unknown) builds the structure
+    /// any value needs, so the pattern never depends on a value.
+    pub fn follows_contour(&self, field: &str) -> bool {
+        self.contour_fields.iter().any(|f| f == field)
     }
     /// The path that `path`, written in top-level field `field` of this node,
     /// names: relative paths resolve against the graph file's directory, or

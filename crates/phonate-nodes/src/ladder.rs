@@ -3,10 +3,12 @@
 //! atmosphere (Childers Fig. A10.26/A10.27; Flanagan 1972 §3.8). Tube sections
 //! and area-function tracts both expand into one of these.
 //!
-//! The wall's unknowns are its flow U_w and its volume displacement ξ_w
-//! (dξ_w/dt = U_w), with the stiffness as an elastance E_w = 1/C_w: a wall of
-//! zero stiffness keeps the same unknowns and entries with E_w = 0, so the
-//! matrix pattern never depends on a value.
+//! The wall's unknowns are its flow U_w and, when it has a stiffness or its
+//! parameters follow a contour, its volume displacement ξ_w (dξ_w/dt = U_w),
+//! with the stiffness as an elastance E_w = 1/C_w. A varying wall keeps ξ_w
+//! even at E_w = 0, so the matrix pattern never depends on a value; a wall
+//! without stiffness that never changes is R_w-L_w alone (its ξ_w would only
+//! integrate U_w, a third more unknowns on a walled tract for nothing).
 
 use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View, AcOutput, Complex};
 
@@ -42,6 +44,9 @@ pub struct LadderSpec {
     pub n_nodes: usize,
     pub series: Vec<SeriesBranch>,
     pub shunts: Vec<Shunt>,
+    /// Walls carry the displacement ξ_w (a wall with stiffness, or one that
+    /// may vary); false: R_w-L_w branches, whose elastance must stay 0.
+    pub wall_displacement: bool,
 }
 
 struct SeriesHandles {
@@ -55,10 +60,14 @@ struct SeriesHandles {
 
 struct WallHandles {
     u: Unknown,
-    xi: Unknown,
     e_p_u: Entry,
     e_u_p: Entry,
     e_uu: Entry,
+    xi: Option<DisplacementHandles>,
+}
+
+struct DisplacementHandles {
+    xi: Unknown,
     e_u_xi: Entry,
     e_xi_u: Entry,
     e_xi_xi: Entry,
@@ -96,19 +105,14 @@ impl Element for Ladder {
         for (i, sh) in self.spec.shunts.iter().enumerate() {
             let p = self.nodes[i];
             self.shunt_diag.push(s.entry(p, p));
+            let displacement = self.spec.wall_displacement;
             let w = sh.wall.as_ref().map(|_| {
                 let u = s.unknown(format!("u_wall[{i}]"), Quantity::Flow);
-                let xi = s.unknown(format!("xi_wall[{i}]"), Quantity::Volume);
-                WallHandles {
-                    u,
-                    xi,
-                    e_p_u: s.entry(p, u),
-                    e_u_p: s.entry(u, p),
-                    e_uu: s.entry(u, u),
-                    e_u_xi: s.entry(u, xi),
-                    e_xi_u: s.entry(xi, u),
-                    e_xi_xi: s.entry(xi, xi),
-                }
+                let xi = displacement.then(|| {
+                    let xi = s.unknown(format!("xi_wall[{i}]"), Quantity::Volume);
+                    DisplacementHandles { xi, e_u_xi: s.entry(u, xi), e_xi_u: s.entry(xi, u), e_xi_xi: s.entry(xi, xi) }
+                });
+                WallHandles { u, e_p_u: s.entry(p, u), e_u_p: s.entry(u, p), e_uu: s.entry(u, u), xi }
             });
             self.walls.push(w);
         }
@@ -133,9 +137,11 @@ impl Element for Ladder {
                 s.g(h.e_u_p, -1.0);
                 s.g(h.e_uu, w.r);
                 s.c(h.e_uu, w.l);
-                s.g(h.e_u_xi, w.elastance);
-                s.g(h.e_xi_u, -1.0);
-                s.c(h.e_xi_xi, 1.0);
+                if let Some(d) = &h.xi {
+                    s.g(d.e_u_xi, w.elastance);
+                    s.g(d.e_xi_u, -1.0);
+                    s.c(d.e_xi_xi, 1.0);
+                }
             }
         }
     }
@@ -175,7 +181,7 @@ impl Element for Ladder {
         for (i, sh) in self.spec.shunts.iter().enumerate() {
             e += 0.5 * sh.c * v.x(self.nodes[i]).powi(2);
             if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
-                e += 0.5 * w.l * v.x(h.u).powi(2) + 0.5 * w.elastance * v.x(h.xi).powi(2);
+                e += 0.5 * w.l * v.x(h.u).powi(2) + h.xi.as_ref().map_or(0.0, |d| 0.5 * w.elastance * v.x(d.xi).powi(2));
             }
         }
         e

@@ -48,7 +48,8 @@ pub enum SectionTopology {
 pub struct WallSpec {
     pub mass_g_cm2: f64,
     pub resistance_dyn_s_cm3: f64,
-    /// 0 means no stiffness (the wall branch keeps its entries with zero elastance).
+    /// 0 means no stiffness: an R-L wall branch, or, when `wall` follows a
+    /// contour, the same entries as a stiff wall with zero elastance.
     #[serde(default)]
     pub stiffness_dyn_cm3: f64,
 }
@@ -111,17 +112,22 @@ fn wall_branch(w: &WallSpec, wall_area_cm2: f64) -> WallBranch {
 pub fn build_ladder(k: &PhysicalConstants, losses: &Losses, topology: SectionTopology, lengths_cm: &[f64], areas_cm2: &[f64]) -> LadderSpec {
     let n = lengths_cm.len();
     let walled = || Shunt { wall: losses.wall.as_ref().map(|_| WallBranch { r: 0.0, l: 0.0, elastance: 0.0 }), ..Shunt::default() };
+    // A wall with stiffness needs its displacement; `Tract::new` adds it for
+    // a wall that follows a contour.
+    let wall_displacement = losses.wall.as_ref().is_some_and(|w| w.stiffness_dyn_cm3 > 0.0);
     let mut spec = match topology {
         SectionTopology::Pi => LadderSpec {
             n_nodes: n + 1,
             series: (0..n).map(|i| SeriesBranch { from: i, to: i + 1, r: 0.0, l: 0.0 }).collect(),
             shunts: (0..=n).map(|_| walled()).collect(),
+            wall_displacement,
         },
         // Nodes: 0 = in, 1..=n = section midpoints, n+1 = out.
         SectionTopology::T => LadderSpec {
             n_nodes: n + 2,
             series: (0..=n).map(|j| SeriesBranch { from: j, to: j + 1, r: 0.0, l: 0.0 }).collect(),
             shunts: std::iter::once(Shunt::default()).chain((0..n).map(|_| walled())).chain(std::iter::once(Shunt::default())).collect(),
+            wall_displacement,
         },
     };
     fill_ladder(&mut spec, k, losses, topology, lengths_cm, areas_cm2);
@@ -457,7 +463,8 @@ struct Tract {
 
 impl Tract {
     fn new(ctx: &BuildCtx, losses: Losses, topology: SectionTopology, geometry: Geometry, source: String) -> Tract {
-        let spec = build_ladder(ctx.constants, &losses, topology, &geometry.lengths_cm, &geometry.areas_cm2);
+        let mut spec = build_ladder(ctx.constants, &losses, topology, &geometry.lengths_cm, &geometry.areas_cm2);
+        spec.wall_displacement |= losses.wall.is_some() && ctx.follows_contour("wall");
         let length_cm = geometry.lengths_cm.iter().sum();
         Tract { ladder: Ladder::new(spec), source, file_warnings: Vec::new(), length_cm, constants: ctx.constants.clone(), losses, topology, geometry }
     }
@@ -555,7 +562,8 @@ impl Element for Tract {
                 self.geometry.areas_cm2.copy_from_slice(v);
             }
             "wall" => match (self.losses.wall.as_mut(), v) {
-                (Some(w), &[m, r, k]) => (w.mass_g_cm2, w.resistance_dyn_s_cm3, w.stiffness_dyn_cm3) = (m, r, k),
+                // A wall that follows a contour was built with its displacement.
+                (Some(w), &[m, r, k]) if self.ladder.spec.wall_displacement || k == 0.0 => (w.mass_g_cm2, w.resistance_dyn_s_cm3, w.stiffness_dyn_cm3) = (m, r, k),
                 _ => return Err("a wall value is (mass_g_cm2, resistance_dyn_s_cm3, stiffness_dyn_cm3) on a tract built with a wall".into()),
             },
             "loss_frequency_hz" => self.losses.loss_frequency_hz = u.scalar(),

@@ -3,6 +3,7 @@
 //! the probe check and for [`crate::circuit::Circuit::build`], so a load
 //! builds each node once and reads each file once.
 
+use std::collections::HashMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -117,14 +118,37 @@ pub(crate) fn file_warnings(src: &Src, nodes: &[RawNode], built: &Built) -> Vec<
 
 /// Builds every node that loaded; problems are located at their field.
 #[allow(clippy::too_many_arguments)] // the load's parts, each owned by an earlier phase
-pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[NodeText], specs: &[LoadedSpec], junctions: &[Vec<PortRef>], adjacent: &[Vec<Option<f64>>], diags: &mut Vec<Diagnostic>) -> Built {
+/// The fields of each node that a control names (`controls:` paths and the
+/// load's own contours), read before the build so a node can build the
+/// structure a varying field needs ([`BuildCtx::follows_contour`]). Paths
+/// that name no node are left to the controls phase to report.
+pub(crate) fn contour_fields(raw: &[&ron::value::RawValue], inputs: &[String], names: &HashMap<String, usize>, n_nodes: usize) -> Vec<Vec<String>> {
+    // Only `path` is read; the controls phase checks the rest.
+    #[derive(serde::Deserialize)]
+    struct PathOnly {
+        path: String,
+    }
+    let mut out = vec![Vec::new(); n_nodes];
+    let paths = raw.iter().filter_map(|r| r.into_rust::<PathOnly>().ok().map(|p| p.path)).chain(inputs.iter().cloned());
+    for path in paths {
+        if let Some((node, field)) = path.split_once('.') {
+            if let Some(&i) = names.get(node) {
+                out[i].push(field.to_string());
+            }
+        }
+    }
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[NodeText], specs: &[LoadedSpec], junctions: &[Vec<PortRef>], adjacent: &[Vec<Option<f64>>], contours: &[Vec<String>], diags: &mut Vec<Diagnostic>) -> Built {
     let built = Built::new(nodes.len());
     let mut problems: Vec<Vec<FieldProblem>> = vec![Vec::new(); specs.len()];
     {
         let mut elements = built.elements();
         for (i, s) in specs.iter().enumerate() {
             let Some((spec, _)) = s else { continue };
-            match built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &adjacent[i])) {
+            match built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &adjacent[i]).with_contour_fields(&contours[i])) {
                 Ok(el) => elements[i] = Some(el),
                 Err(p) => problems[i] = p,
             }
@@ -162,7 +186,7 @@ pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[No
                 }
             }
         }
-        if stand_in != adjacent[i] && built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &stand_in)).is_ok() {
+        if stand_in != adjacent[i] && built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &stand_in).with_contour_fields(&contours[i])).is_ok() {
             problems[i].clear();
         }
     }

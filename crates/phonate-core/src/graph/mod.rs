@@ -131,6 +131,9 @@ pub struct GraphNode {
     /// Fields given by `--set`; their relative paths resolve against
     /// [`Graph::set_base_dir`].
     pub set_fields: Vec<String>,
+    /// Fields that follow contours in the load (the build saw them,
+    /// [`BuildCtx::follows_contour`]).
+    pub contour_fields: Vec<String>,
     /// Where the node's kind starts in the graph file (1-based; 0 when
     /// not in a file), for problems found after loading.
     pub line: usize,
@@ -221,7 +224,9 @@ impl Graph {
         let files = FileCache::default();
         let env = LoadEnv { constants: &constants, base_dir, set_base_dir: &set_base_dir, sample_rate_hz: solver.sample_rate_hz, files: &files };
         let adjacent = adjacency::adjacent_areas(&env, &raw.nodes, &texts, &specs, &junctions.junctions);
-        let built = build::build_all(&src, &env, &raw.nodes, &texts, &specs, &junctions.junctions, &adjacent, &mut diags);
+        let inputs: Vec<String> = opts.controls.iter().map(|c| c.path.clone()).collect();
+        let contour_fields = build::contour_fields(&raw.controls, &inputs, &names, raw.nodes.len());
+        let built = build::build_all(&src, &env, &raw.nodes, &texts, &specs, &junctions.junctions, &adjacent, &contour_fields, &mut diags);
         topology::dangling_ports(&src, &raw.nodes, &infos, &junctions, &mut diags);
         if diags.is_empty() {
             topology::check_paths_to_ground(&src, &raw.nodes, &raw.connections, &infos, &junctions, &mut diags);
@@ -241,10 +246,11 @@ impl Graph {
             .zip(specs)
             .zip(texts)
             .zip(adjacent)
-            .map(|(((n, s), t), adjacent_area_cm2)| {
+            .zip(contour_fields)
+            .map(|((((n, s), t), adjacent_area_cm2), contour_fields)| {
                 let (spec, info) = s.expect("no diagnostics means every spec loaded");
                 let (line, col) = src.line_col(src.offset_of(n.kind.get_ron()));
-                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields, line, col }
+                GraphNode { name: n.name.clone(), spec, info, ron: t.text, adjacent_area_cm2, set_fields: t.set_fields, contour_fields, line, col }
             })
             .collect();
         let junctions = junctions.junctions;
@@ -268,7 +274,7 @@ impl Graph {
     pub fn build_ctx(&self, i: usize) -> BuildCtx<'_> {
         let n = &self.nodes[i];
         let env = LoadEnv { constants: &self.constants, base_dir: &self.base_dir, set_base_dir: &self.set_base_dir, sample_rate_hz: self.solver.sample_rate_hz, files: &self.files };
-        env.ctx(&n.name, &n.set_fields, &n.adjacent_area_cm2)
+        env.ctx(&n.name, &n.set_fields, &n.adjacent_area_cm2).with_contour_fields(&n.contour_fields)
     }
 
     /// Node `i`'s element: the one the load built, the first time it is asked
