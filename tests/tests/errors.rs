@@ -69,9 +69,9 @@ fn when_field_missing_expect_node_and_field_named() {
 fn when_values_out_of_range_expect_every_one_reported() {
     // Two problems in one node and a non-finite value in another, all at once.
     let t = GOOD
-        .replace("areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0", "areas_cm2: [1.0, 0.0, 3.0], section_length_cm: -1.0")
+        .replace("areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0", "areas_cm2: [1.0, -0.5, 3.0], section_length_cm: -1.0")
         .replace(r#"{"flanagan_radiation": ()}"#, r#"{"flanagan_radiation": (mic_distance_cm: inf)}"#);
-    expect_bad("range", &t, &["g.ron:5:50: node `tract`: field `areas_cm2`: section 1: area must be > 0, got 0", "g.ron:5:78: node `tract`: field `section_length_cm`: must be > 0, got -1", "node `lips`: field `mic_distance_cm`: must be finite"]);
+    expect_bad("range", &t, &["g.ron:5:50: node `tract`: field `areas_cm2`: section 1: area must be >= 0 (0 closes the section), got -0.5", "g.ron:5:78: node `tract`: field `section_length_cm`: must be > 0, got -1", "node `lips`: field `mic_distance_cm`: must be finite"]);
 }
 
 #[test]
@@ -297,7 +297,7 @@ fn when_a_tract_contour_value_is_bad_expect_exit_two_located_at_its_point() {
     let table = repo_root().join("data/story1996_letalker_44sections.csv").display().to_string();
     let cases: [(&str, String, &[&str]); 6] = [
         ("wrong_length", r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, 2.0, 3.0]), (0.1, [1.0, 2.0])])"#.into(), &["g.ron:9:", "node `tract`", "field `areas_cm2`", "point 2: 2 areas, but the tract has 3 sections", "fixed for the run"]),
-        ("negative_area", r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, -2.0, 3.0])])"#.into(), &["g.ron:9:", "field `areas_cm2`", "point 1:", "section 1: area must be > 0, got -2"]),
+        ("negative_area", r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, -2.0, 3.0])])"#.into(), &["g.ron:9:", "field `areas_cm2`", "point 1:", "section 1: area must be >= 0 (0 closes the section), got -2"]),
         ("missing_table", r#"(path: "tract.areas_file", points: [(0.0, "no_such_table.csv#aa")])"#.into(), &["g.ron:9:", "field `areas_file`", "point 1: cannot read", "no_such_table.csv"]),
         ("missing_column", format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#zz")])"#), &["g.ron:9:", "field `areas_file`", "no column `zz`; columns:"]),
         ("hard_walls", r#"(path: "tract.wall", points: [(0.0, (mass_g_cm2: 1.5, resistance_dyn_s_cm3: 1000.0))])"#.into(), &["g.ron:9:", "field `wall`", "built with hard walls"]),
@@ -319,4 +319,25 @@ fn when_a_tract_fails_to_build_and_has_a_table_contour_expect_exit_two_not_a_pan
     let table = repo_root().join("data/story1996_letalker_44sections.csv").display().to_string();
     let text = with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)).replace("section_length_cm: 1.0", "section_length_cm: -1.0");
     expect_bad("contour_on_unbuilt_tract", &text, &["node `tract`", "section_length_cm"]);
+}
+
+/// A negative velopharyngeal port area (issue 20): in the file it is
+/// located at the node's line, in a contour at the controls line, and with
+/// `--set` named by the option; nothing runs. Zero is a closed port and loads.
+#[test]
+fn when_a_port_area_is_negative_expect_exit_two_located() {
+    let graph = std::fs::read_to_string(graph_path("nasal_a.ron")).unwrap();
+    let table = repo_root().join("data").display().to_string();
+    // Absolute table paths: the graph is checked from a scratch directory.
+    let graph = graph.replace("../data", &table);
+    let in_file = graph.replace("area_cm2: 0.3)", "area_cm2: -0.3)");
+    let line = graph.lines().position(|l| l.contains(r#"(name: "velum""#)).unwrap() + 1;
+    expect_bad("port_area_file", &in_file, &[&format!("g.ron:{line}:"), "node `velum`", "field `area_cm2`", "must be >= 0, got -0.3"]);
+    let contour = graph.replacen("    probes: [", "    controls: [(path: \"velum.area_cm2\", points: [(0.0, 0.3), (0.1, -0.2)])],\n    probes: [", 1);
+    let controls_line = contour.lines().position(|l| l.contains("controls: [")).unwrap() + 1;
+    expect_bad("port_area_contour", &contour, &[&format!("g.ron:{controls_line}:"), "node `velum`", "field `area_cm2`", "point 2", "-0.2"]);
+    let nasal = graph_path("nasal_a.ron");
+    expect_exit(&["check", nasal.to_str().unwrap(), "--set", "velum.area_cm2=-1.0"], 2, "area_cm2");
+    let (code, _, err) = cli(&["check", nasal.to_str().unwrap(), "--set", "velum.area_cm2=0.0"]);
+    assert_eq!(code, 0, "a closed port loads: {err}");
 }

@@ -53,10 +53,10 @@ pub struct Circuit {
     /// included (sorted): where the fast path checks its residual.
     pub(crate) nonlinear_element_rows: Vec<usize>,
     pub probes: Vec<Probe>,
-    /// (tube, its port) → (neighbour, its port): the neighbour took its area
-    /// at that port from the tube at build (`graph/adjacency.rs`), so it
-    /// follows the tube's end area when a contour moves it.
-    pub(crate) area_links: Vec<((usize, usize), (usize, usize))>,
+    /// (neighbour, its port) ← the (tube, port)s it took its area from at
+    /// build, summed (`graph/adjacency.rs`), so it follows their end areas
+    /// when a contour moves one of them.
+    pub(crate) area_links: Vec<AreaLink>,
     /// Fields that follow contours (the transient's parameter phase applies them).
     pub controls: Vec<crate::controls::Control>,
     pub constants: PhysicalConstants,
@@ -177,12 +177,12 @@ impl Circuit {
     /// that took theirs from it; allocates nothing.
     pub(crate) fn hand_off_areas(&mut self, tube: usize) -> ParamEffect {
         let mut effect = ParamEffect::Local;
-        for &((from, port), (to, to_port)) in &self.area_links {
-            if from != tube {
+        for link in &self.area_links {
+            if !link.from.iter().any(|&(from, _)| from == tube) {
                 continue;
             }
-            if let Some(a) = self.elements[from].port_area_cm2(port) {
-                effect = effect.and(self.elements[to].set_adjacent_area(to_port, a));
+            if let Some(a) = summed_area(&self.elements, &link.from) {
+                effect = effect.and(self.elements[link.to.0].set_adjacent_area(link.to.1, a));
             }
         }
         effect
@@ -357,20 +357,37 @@ impl Pattern {
     }
 }
 
-/// For each port, the tube across its junction it takes its area from: the
-/// first other port there whose element offers an area, in the junction's
+/// A port and the tube ends whose areas it sees, summed (every other port
+/// of its junction that offers an area; one at a two-port junction).
+#[derive(Clone, Debug)]
+pub(crate) struct AreaLink {
+    pub(crate) to: (usize, usize),
+    pub(crate) from: Vec<(usize, usize)>,
+}
+
+/// The sum of the end areas `from` offer, the first taken as it is (a
+/// two-port junction keeps its bits); allocates nothing.
+fn summed_area(elements: &[Box<dyn Element>], from: &[(usize, usize)]) -> Option<f64> {
+    from.iter().filter_map(|&(e, p)| elements[e].port_area_cm2(p)).fold(None, |s, a| Some(s.map_or(a, |s: f64| s + a)))
+}
+
+/// For each port, the tubes across its junction it takes its area from:
+/// every other port there whose element offers an area, in the junction's
 /// order (the rule of `graph/adjacency.rs`, on the built elements).
-fn area_links(graph: &Graph, elements: &[Box<dyn Element>]) -> Vec<((usize, usize), (usize, usize))> {
+fn area_links(graph: &Graph, elements: &[Box<dyn Element>]) -> Vec<AreaLink> {
     let mut links = Vec::new();
     for junction in &graph.junctions {
         for p in junction {
             let PortRef::Port { node, port } = *p else { continue };
-            let from = junction.iter().find_map(|q| match *q {
-                PortRef::Port { node: qn, port: qp } if qn != node && elements[qn].port_area_cm2(qp).is_some() => Some((qn, qp)),
-                _ => None,
-            });
-            if let Some(from) = from {
-                links.push((from, (node, port)));
+            let from: Vec<(usize, usize)> = junction
+                .iter()
+                .filter_map(|q| match *q {
+                    PortRef::Port { node: qn, port: qp } if qn != node && elements[qn].port_area_cm2(qp).is_some() => Some((qn, qp)),
+                    _ => None,
+                })
+                .collect();
+            if !from.is_empty() {
+                links.push(AreaLink { to: (node, port), from });
             }
         }
     }

@@ -7,10 +7,20 @@
 //! (dξ_w/dt = U_w), with the stiffness as an elastance E_w = 1/C_w: a wall of
 //! zero stiffness keeps the same unknowns and entries with E_w = 0, so the
 //! matrix pattern never depends on a value.
+//!
+//! A closed branch (a tube section of zero area, where the inertance ρl/A
+//! is infinite, or a wall of zero area) is written with `l = ∞` and keeps its
+//! entries: its row becomes U = 0. That is the limit of the branch row
+//! multiplied by A^{3/2}/k_v (k_v·U + ρl·√A·dU/dt − A^{3/2}·Δp = 0 with the
+//! viscous R = k_v/A^{3/2}) as A → 0, so the flow through a closing section
+//! falls continuously to zero; without viscous loss the decision is the
+//! same (a closed tube passes no volume velocity). Branches of finite
+//! inertance are stamped as before, bit for bit.
 
 use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, Quantity, Setup, SpiceWriter, Unknown, View, AcOutput, Complex};
 
-/// A series branch between ladder nodes `from` and `to`: p_from − p_to = R·U + L·dU/dt.
+/// A series branch between ladder nodes `from` and `to`: p_from − p_to = R·U + L·dU/dt;
+/// `l = ∞` is a closed branch (U = 0).
 #[derive(Clone, Debug)]
 pub struct SeriesBranch {
     pub from: usize,
@@ -20,7 +30,8 @@ pub struct SeriesBranch {
 }
 
 /// A yielding-wall branch to the atmosphere: p = R_w·U_w + L_w·dU_w/dt + E_w·ξ_w,
-/// dξ_w/dt = U_w; E_w = 1/C_w (dyn/cm⁵) is 0 for a wall without stiffness.
+/// dξ_w/dt = U_w; E_w = 1/C_w (dyn/cm⁵) is 0 for a wall without stiffness;
+/// `l = ∞` is a wall of zero area (U_w = 0, ξ_w holds).
 #[derive(Clone, Debug)]
 pub struct WallBranch {
     pub r: f64,
@@ -119,6 +130,11 @@ impl Element for Ladder {
             // KCL: U leaves `from`, enters `to`. Branch row: R·U + L·dU/dt − p_from + p_to = 0.
             s.g(h.e_from_u, 1.0);
             s.g(h.e_to_u, -1.0);
+            if b.l.is_infinite() {
+                // Closed (zero area): the row is U = 0, same entries.
+                s.g(h.e_uu, 1.0);
+                continue;
+            }
             s.g(h.e_u_from, -1.0);
             s.g(h.e_u_to, 1.0);
             s.g(h.e_uu, b.r);
@@ -128,6 +144,14 @@ impl Element for Ladder {
             s.g(self.shunt_diag[i], sh.g);
             s.c(self.shunt_diag[i], sh.c);
             if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
+                if w.l.is_infinite() {
+                    // A wall of zero area moves no air: U_w = 0, and dξ_w/dt = U_w holds ξ_w.
+                    s.g(h.e_p_u, 1.0);
+                    s.g(h.e_uu, 1.0);
+                    s.g(h.e_xi_u, -1.0);
+                    s.c(h.e_xi_xi, 1.0);
+                    continue;
+                }
                 // Wall row: R_w·U_w + L_w·dU_w/dt + E_w·ξ_w − p = 0; displacement row: dξ_w/dt − U_w = 0.
                 s.g(h.e_p_u, 1.0);
                 s.g(h.e_u_p, -1.0);
@@ -169,12 +193,13 @@ impl Element for Ladder {
 
     fn stored_energy(&self, v: &View) -> f64 {
         let mut e = 0.0;
-        for (b, h) in self.spec.series.iter().zip(&self.series) {
+        // A closed branch carries no flow and stores nothing (∞·0 is not a number).
+        for (b, h) in self.spec.series.iter().zip(&self.series).filter(|(b, _)| b.l.is_finite()) {
             e += 0.5 * b.l * v.x(h.u).powi(2);
         }
         for (i, sh) in self.spec.shunts.iter().enumerate() {
             e += 0.5 * sh.c * v.x(self.nodes[i]).powi(2);
-            if let (Some(w), Some(h)) = (&sh.wall, &self.walls[i]) {
+            if let (Some(w), Some(h)) = (sh.wall.as_ref().filter(|w| w.l.is_finite()), &self.walls[i]) {
                 e += 0.5 * w.l * v.x(h.u).powi(2) + 0.5 * w.elastance * v.x(h.xi).powi(2);
             }
         }
@@ -183,7 +208,8 @@ impl Element for Ladder {
 
     fn netlist(&self, w: &mut SpiceWriter) -> bool {
         let names: Vec<String> = self.nodes.iter().enumerate().map(|(i, &u)| if i == 0 || i == self.nodes.len() - 1 { w.node(u) } else { w.internal("n") }).collect();
-        for b in &self.spec.series {
+        // A closed branch is an open circuit: nothing is written for it.
+        for b in self.spec.series.iter().filter(|b| b.l.is_finite()) {
             let (f, t) = (names[b.from].clone(), names[b.to].clone());
             if b.r > 0.0 {
                 let mid = w.internal("s");
@@ -201,7 +227,7 @@ impl Element for Ladder {
             if sh.g > 0.0 {
                 w.resistor(&p, "0", 1.0 / sh.g);
             }
-            if let Some(wall) = &sh.wall {
+            if let Some(wall) = sh.wall.as_ref().filter(|w| w.l.is_finite()) {
                 let m1 = w.internal("w");
                 w.resistor(&p, &m1, wall.r);
                 // SPICE has no zero elastance: a wall without stiffness is R-L to ground.

@@ -18,6 +18,17 @@
 //!
 //! Sections are symmetric: Π (half shunts at both ends, the default) or T (half
 //! series arms on both sides); plain L-then-C sections shift F1 by about 1.5%.
+//!
+//! Zero area (a closed velopharyngeal port, closed lips): at A = 0 the
+//! section's inertance ρl/A and viscous R are infinite and its series branch
+//! is closed (U = 0, `ladder.rs` gives the limit), while its compliance
+//! A·l/(ρc²), heat conduction G ∝ S and wall area S·l are 0, the limits of
+//! their formulas (a wall of zero area moves no air). The pattern is that of
+//! any area, so a contour may close and reopen a section; sections of
+//! positive area keep their values bit for bit. A node must still hold some
+//! air: zero areas need the Π form (a T section's midpoint would have no
+//! shunt) and two neighbouring sections may not both be 0. A zero end
+//! section leaves its port to the junction's other elements.
 
 use std::path::Path;
 
@@ -87,6 +98,10 @@ pub struct SectionValues {
 
 /// Childers Fig. A10.27 values for one section (totals, not half-arms).
 pub fn section_values(k: &PhysicalConstants, losses: &Losses, length_cm: f64, area_cm2: f64) -> SectionValues {
+    if area_cm2 == 0.0 {
+        // Closed: infinite inertance (the ladder's U = 0 row), no air, no wall.
+        return SectionValues { r: 0.0, l: f64::INFINITY, c: 0.0, g: 0.0, wall_area_cm2: 0.0 };
+    }
     let s = 2.0 * losses.shape_factor * (std::f64::consts::PI * area_cm2).sqrt();
     let omega = 2.0 * std::f64::consts::PI * losses.loss_frequency_hz;
     let rho = k.rho_g_cm3;
@@ -100,11 +115,31 @@ pub fn section_values(k: &PhysicalConstants, losses: &Losses, length_cm: f64, ar
 }
 
 fn wall_branch(w: &WallSpec, wall_area_cm2: f64) -> WallBranch {
+    if wall_area_cm2 == 0.0 {
+        // Zero wall area (a closed single section): the ladder's closed wall.
+        return WallBranch { r: 0.0, l: f64::INFINITY, elastance: 0.0 };
+    }
     WallBranch {
         r: w.resistance_dyn_s_cm3 / wall_area_cm2,
         l: w.mass_g_cm2 / wall_area_cm2,
         elastance: w.stiffness_dyn_cm3 / wall_area_cm2,
     }
+}
+
+/// Why a set of section areas cannot be built, if it cannot: a negative or
+/// non-finite area, a zero area in the T form, or two neighbouring zeros
+/// (the node between them would hold no air and its pressure would be
+/// undefined).
+pub fn area_problem(topology: SectionTopology, areas_cm2: &[f64]) -> Option<String> {
+    if let Some(i) = areas_cm2.iter().position(|a| !(a.is_finite() && *a >= 0.0)) {
+        return Some(format!("section {i}: area must be >= 0 (0 closes the section), got {}", areas_cm2[i]));
+    }
+    let zero = areas_cm2.iter().position(|&a| a == 0.0)?;
+    if topology == SectionTopology::T {
+        return Some(format!("section {zero}: a zero area needs topology Pi (a closed T section leaves its midpoint node without air)"));
+    }
+    let pair = areas_cm2.windows(2).position(|w| w[0] == 0.0 && w[1] == 0.0)?;
+    Some(format!("sections {pair} and {}: both 0 cm^2, so the node between them holds no air; close one section", pair + 1))
 }
 
 /// Expands sections into a ladder of the chosen topology.
@@ -200,7 +235,7 @@ pub struct TubeSectionSpec {
     #[param(unit = "cm", range = positive)]
     pub length_cm: f64,
     /// cross-sectional area
-    #[param(unit = "cm^2", range = positive, typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
+    #[param(unit = "cm^2", range = non_negative, typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8); 0 closes the section
     pub area_cm2: f64,
     /// symmetric section form
     #[param(unit = "-", range = "Pi | T", default, default_text = "Pi")]
@@ -235,6 +270,9 @@ impl BuildElement for TubeSectionSpec {
     fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let losses = self.losses();
         losses.check(&mut c);
+        if self.area_cm2 == 0.0 && self.topology == SectionTopology::T {
+            c.push("topology", "a zero area needs topology Pi (a closed T section leaves its midpoint node without air)");
+        }
         c.into_result()?;
         let geometry = Geometry { lengths_cm: vec![self.length_cm], areas_cm2: vec![self.area_cm2], area_field: "area_cm2", section_length_cm: None };
         Ok(Box::new(Tract::new(ctx, losses, self.topology, geometry, "inline".into())))
@@ -262,7 +300,7 @@ impl BuildElement for TubeSectionSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub struct AreaFunctionSpec {
     /// areas glottis → lips (with section_length_cm)
-    #[param(unit = "cm^2", range = "each > 0", typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
+    #[param(unit = "cm^2", range = "each >= 0, no two neighbours 0", typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
     pub areas_cm2: Option<Vec<f64>>,
     /// length of every section
     #[param(unit = "cm", range = "> 0", default_text = "None (0.396825 for tables)")]
@@ -359,10 +397,8 @@ impl AreaFunctionSpec {
                 if a.is_empty() {
                     c.push("areas_cm2", "needs at least one section");
                 }
-                for (i, &v) in a.iter().enumerate() {
-                    if !(v.is_finite() && v > 0.0) {
-                        c.push("areas_cm2", format!("section {i}: area must be > 0, got {v}"));
-                    }
+                if let Some(m) = area_problem(self.topology, a) {
+                    c.push("areas_cm2", m);
                 }
                 match self.section_length_cm {
                     None => c.push("section_length_cm", "required with areas_cm2"),
@@ -401,7 +437,7 @@ impl BuildElement for AreaFunctionSpec {
             (None, None) => return None,
         };
         let v = if port == 0 { *a.first()? } else { *a.last()? };
-        (v.is_finite() && v > 0.0).then_some(v)
+        (v.is_finite() && v >= 0.0).then_some(v)
     }
     fn build_element(&self, ctx: &BuildCtx, mut c: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
         let losses = self.losses();
@@ -466,16 +502,14 @@ impl Tract {
         self.geometry.areas_cm2.len()
     }
 
-    /// An area array for this tract: one positive area per section (the
-    /// section count is fixed for the run: it sets the unknowns).
+    /// An area array for this tract: one area >= 0 per section, under the
+    /// rules of [`area_problem`] (the section count is fixed for the run: it
+    /// sets the unknowns).
     fn check_areas(&self, field: &str, v: &[f64]) -> Result<(), String> {
         if v.len() != self.n_sections() {
             return Err(format!("{} areas, but the tract has {} sections (a section count shapes the system and is fixed for the run)", v.len(), self.n_sections()));
         }
-        match v.iter().position(|a| !(a.is_finite() && *a > 0.0)) {
-            Some(i) => Err(format!("`{field}` section {i}: area must be > 0, got {}", v[i])),
-            None => Ok(()),
-        }
+        area_problem(self.topology, v).map_or(Ok(()), |m| Err(format!("`{field}` {m}")))
     }
 
     /// An area table point: the file read (relative to the graph file) and

@@ -97,6 +97,8 @@ pub struct Transient {
     /// vectorized pass plus a short scatter.
     c_diag: Vec<f64>,
     c_off: Vec<(u32, u32, f64)>,
+    /// Scratch of `forget_algebraic_history`: whether each row stores anything.
+    row_stores: Vec<bool>,
     /// G and C changed since the main matrix was last factored.
     linear_changed: bool,
     inv_scale: Vec<f64>,
@@ -189,6 +191,7 @@ impl Transient {
             params,
             c_diag,
             c_off,
+            row_stores: vec![false; n],
             linear_changed: false,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
@@ -311,11 +314,39 @@ impl Transient {
     fn linear_values_changed(&mut self) {
         self.circuit.restamp_linear();
         split_storage(&self.circuit, &mut self.c_diag, &mut self.c_off);
+        self.forget_algebraic_history();
         self.linear_changed = true;
         // The nonlinear paths: G + αC by rows again, and a new A0.
         self.lin_alpha = f64::NAN;
         if let Some(lr) = self.low_rank.as_mut() {
             lr.restart();
+        }
+    }
+
+    /// A row whose storage a contour removed (a tube section closed to zero
+    /// area: its row is U = 0 now) keeps no history: a row without Q has
+    /// dQ/dt = 0, so the trapezoidal rule's carried h, and the Q backward
+    /// Euler and BDF2 build h from, are set to 0 there. Otherwise the old
+    /// h would stay in the algebraic row (a Nyquist-rate flow under the
+    /// trapezoidal rule, a two-sample click under BDF2). Rows that never
+    /// stored anything already have h = 0 and are left as they are, so
+    /// graphs whose storage never vanishes keep their samples. Allocates nothing.
+    fn forget_algebraic_history(&mut self) {
+        let stores = &mut self.row_stores;
+        stores.iter_mut().for_each(|v| *v = false);
+        for (r, &c) in self.c_diag.iter().enumerate() {
+            stores[r] |= c != 0.0;
+        }
+        for &(r, _, _) in &self.c_off {
+            stores[r as usize] = true;
+        }
+        for &r in &self.circuit.nonlinear_element_rows {
+            stores[r] = true;
+        }
+        for r in 1..self.n {
+            if !stores[r] && (self.hist[r] != 0.0 || self.q_prev[r] != 0.0 || self.q_prev2[r] != 0.0) {
+                (self.hist[r], self.base_rhs[r], self.q_prev[r], self.q_prev2[r]) = (0.0, 0.0, 0.0, 0.0);
+            }
         }
     }
 

@@ -3,12 +3,14 @@
 //! Time-domain loads: [`flanagan`] (parallel R-L) and [`stevens`] (the
 //! four-element network). AC-only reference: [`piston`] (the exact baffled
 //! piston, J1 and Struve H1 from [`bessel`]). Reference curve for plots:
-//! [`sphere`] (a piston in a 9 cm sphere, tabulated). All loads share the field
+//! [`sphere`] (a piston in a 9 cm sphere, tabulated). [`microphone`] adds the
+//! lip and nostril flows into one far-field pressure. All loads share the field
 //! names `area_cm2` and `mic_distance_cm` and the outputs `flow`,
 //! `radiated_pressure` and `pressure`, so a graph swaps them by the kind tag.
 
 pub mod bessel;
 pub mod flanagan;
+pub mod microphone;
 pub mod piston;
 pub mod sphere;
 pub mod stevens;
