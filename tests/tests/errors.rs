@@ -71,7 +71,7 @@ fn when_values_out_of_range_expect_every_one_reported() {
     let t = GOOD
         .replace("areas_cm2: [1.0, 2.0, 3.0], section_length_cm: 1.0", "areas_cm2: [1.0, -0.5, 3.0], section_length_cm: -1.0")
         .replace(r#"{"flanagan_radiation": ()}"#, r#"{"flanagan_radiation": (mic_distance_cm: inf)}"#);
-    expect_bad("range", &t, &["g.ron:5:50: node `tract`: field `areas_cm2`: section 1: area must be >= 0 (0 closes the section), got -0.5", "g.ron:5:78: node `tract`: field `section_length_cm`: must be > 0, got -1", "node `lips`: field `mic_distance_cm`: must be finite"]);
+    expect_bad("range", &t, &["g.ron:5:50: node `tract`: field `areas_cm2`: section 1: area must be >= 0 (0 closes the section), got -0.5", "g.ron:5:79: node `tract`: field `section_length_cm`: must be > 0, got -1", "node `lips`: field `mic_distance_cm`: must be finite"]);
 }
 
 #[test]
@@ -139,6 +139,8 @@ fn when_set_replaces_tract_geometry_expect_new_file_and_lip_area_used() {
     let mut graphs: Vec<String> = std::fs::read_dir(repo_root().join("graphs")).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.ends_with(".ron")).collect();
     graphs.sort();
     assert!(graphs.len() >= 8);
+    // A branched tract (nasal_a, ama) has no one node `tract` to replace.
+    graphs.retain(|g| std::fs::read_to_string(graph_path(g)).unwrap().contains(r#"(name: "tract""#));
     for graph in graphs.iter().map(String::as_str) {
         let out = dir.join(graph);
         let (code, _, err) = cli(&["run", graph_path(graph).to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01", "--set", &format!("tract.areas_file={v}")]);

@@ -224,7 +224,7 @@ fn when_every_linear_graph_netlist_in_ngspice_expect_phonate_lip_flow_over_the_w
     }
     let names: Vec<&str> = linear.iter().map(|l| l.0.as_str()).collect();
     // The graphs without a glottis; a new one joins this check by itself.
-    assert_eq!(names, ["uniform_tube.ron", "vowel_a_flanagan.ron", "vowel_a_stevens.ron", "vowel_a_tract.ron"]);
+    assert_eq!(names, ["nasal_a.ron", "uniform_tube.ron", "vowel_a_flanagan.ron", "vowel_a_stevens.ron", "vowel_a_tract.ron"]);
     std::thread::scope(|s| {
         for (name, text) in &linear {
             s.spawn(move || check_whole_run(name, text));

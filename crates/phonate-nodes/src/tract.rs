@@ -234,7 +234,7 @@ pub struct TubeSectionSpec {
     /// section length
     #[param(unit = "cm", range = positive)]
     pub length_cm: f64,
-    /// cross-sectional area
+    /// cross-sectional area (0 closes the section)
     #[param(unit = "cm^2", range = non_negative, typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8); 0 closes the section
     pub area_cm2: f64,
     /// symmetric section form
@@ -299,7 +299,7 @@ impl BuildElement for TubeSectionSpec {
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct AreaFunctionSpec {
-    /// areas glottis → lips (with section_length_cm)
+    /// areas glottis → lips (with section_length_cm; 0 closes a section)
     #[param(unit = "cm^2", range = "each >= 0, no two neighbours 0", typical = between(0.0, 20.0), varies)] // Fant (1960) quantises tract areas to 0.16-16 cm² (REFERENCE.md §8)
     pub areas_cm2: Option<Vec<f64>>,
     /// length of every section

@@ -110,13 +110,13 @@ impl Element for Microphone {
         }
         true
     }
+    /// Two zero-volt sources (SPICE's ammeters); the sum is left to the reader.
     fn netlist(&self, w: &mut SpiceWriter) -> bool {
         let names: Vec<String> = self.ports.iter().map(|&p| w.node(p)).collect();
         let mouth = w.voltage_source(&names[0], &names[1], "0");
         let nose = w.voltage_source(&names[2], &names[3], "0");
         w.measure("mouth_flow", format!("i({mouth})"));
         w.measure("nose_flow", format!("i({nose})"));
-        w.measure("flow", format!("i({mouth})+i({nose})"));
         true
     }
 }
