@@ -496,12 +496,13 @@ pub trait Element: Send {
     }
     /// The cross-sectional area this element offers at `port` now, cm²
     /// (tubes only): after a change of its linear stamps the solver hands it
-    /// to the element across the junction ([`Element::set_adjacent_area`]).
+    /// to the other elements of the junction ([`Element::set_adjacent_area`]).
     fn port_area_cm2(&self, _port: usize) -> Option<f64> {
         None
     }
-    /// The tube across the junction of `port` now offers `area_cm2` (the
-    /// lip area a radiation load takes, the inlet area of a glottis). An
+    /// The tubes across the junction of `port` now offer `area_cm2` in all
+    /// (summed at a junction of three or more ports: `graph/adjacency.rs`;
+    /// the lip area a radiation load takes, the inlet area of a glottis). An
     /// element that took that area from its own field, or never reads one,
     /// keeps what it has.
     fn set_adjacent_area(&mut self, _port: usize, _area_cm2: f64) -> ParamEffect {

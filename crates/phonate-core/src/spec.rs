@@ -17,8 +17,8 @@ pub struct BuildCtx<'a> {
     pub base_dir: &'a Path,
     pub sample_rate_hz: f64,
     pub node_name: &'a str,
-    /// For each port, the cross-sectional area (cm²) offered by a tube on the
-    /// other side of its junction, if any (radiation loads and glottis models
+    /// For each port, the cross-sectional area (cm²) offered by the tubes on
+    /// the other side of its junction, summed, if any (radiation loads and glottis models
     /// read the lip and tract-inlet areas from here).
     pub adjacent_area_cm2: &'a [Option<f64>],
     /// The load's cache, so each file is read once per load; None reads directly.

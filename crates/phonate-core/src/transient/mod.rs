@@ -383,8 +383,8 @@ impl Transient {
         for &r in &self.circuit.nonlinear_element_rows {
             stores[r] = true;
         }
-        for r in 1..self.n {
-            if !stores[r] && (self.hist[r] != 0.0 || self.q_prev[r] != 0.0 || self.q_prev2[r] != 0.0) {
+        for (r, _) in stores.iter().enumerate().skip(1).filter(|(_, s)| !**s) {
+            if self.hist[r] != 0.0 || self.q_prev[r] != 0.0 || self.q_prev2[r] != 0.0 {
                 (self.hist[r], self.base_rhs[r], self.q_prev[r], self.q_prev2[r]) = (0.0, 0.0, 0.0, 0.0);
             }
         }
