@@ -343,3 +343,18 @@ fn when_a_port_area_is_negative_expect_exit_two_located() {
     let (code, _, err) = cli(&["check", nasal.to_str().unwrap(), "--set", "velum.area_cm2=0.0"]);
     assert_eq!(code, 0, "a closed port loads: {err}");
 }
+
+/// Zero areas a ladder cannot hold (issue 20): two neighbouring closed
+/// sections leave the node between them without air, and a closed T section
+/// its midpoint; both exit 2 at the tract's field, in the file and in a
+/// contour. One closed section in the Π form loads.
+#[test]
+fn when_closed_sections_leave_a_node_without_air_expect_exit_two_located() {
+    let two = GOOD.replace("areas_cm2: [1.0, 2.0, 3.0]", "areas_cm2: [1.0, 0.0, 0.0]");
+    expect_bad("zero_pair", &two, &["g.ron:5:50: node `tract`: field `areas_cm2`", "sections 1 and 2: both 0 cm^2", "holds no air"]);
+    let t_form = GOOD.replace("section_length_cm: 1.0", "section_length_cm: 1.0, topology: T").replace("[1.0, 2.0, 3.0]", "[1.0, 0.0, 3.0]");
+    expect_bad("zero_t", &t_form, &["node `tract`", "field `areas_cm2`", "section 1: a zero area needs topology Pi"]);
+    expect_bad("zero_pair_contour", &with_control(r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, 2.0, 3.0]), (0.1, [0.0, 0.0, 3.0])])"#), &["g.ron:9:", "field `areas_cm2`", "point 2", "sections 0 and 1: both 0 cm^2"]);
+    let (code, err) = check_text("zero_one", &GOOD.replace("[1.0, 2.0, 3.0]", "[1.0, 0.0, 3.0]"));
+    assert_eq!(code, 0, "{err}");
+}
