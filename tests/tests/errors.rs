@@ -358,3 +358,16 @@ fn when_closed_sections_leave_a_node_without_air_expect_exit_two_located() {
     let (code, err) = check_text("zero_one", &GOOD.replace("[1.0, 2.0, 3.0]", "[1.0, 0.0, 3.0]"));
     assert_eq!(code, 0, "{err}");
 }
+
+/// A contour that closes the last section under a radiation load that takes
+/// its area from it would leave the lip junction without any element: the
+/// run stops with exit 2 naming the load and the tube (issue 20).
+#[test]
+fn when_a_contour_closes_the_end_a_load_follows_expect_exit_two_naming_both() {
+    let text = with_control(r#"(path: "tract.areas_cm2", points: [(0.0, [1.0, 2.0, 3.0]), (0.001, [1.0, 2.0, 0.0])])"#);
+    let dir = scratch("errors_closed_end");
+    let p = dir.join("g.ron");
+    std::fs::write(&p, &text).unwrap();
+    let out = dir.join("out");
+    expect_exit(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01"], 2, "node `lips`: port `in` takes its area from `tract`, which a contour closed to 0 cm^2");
+}

@@ -164,7 +164,7 @@ impl Circuit {
             c.contour.eval_into(t_s, &mut v);
             let e = apply_control(c, &v, self.elements[c.node].as_mut(), &self.element_names[c.node])?;
             if e == ParamEffect::Linear {
-                effect = ParamEffect::Linear.and(self.hand_off_areas(self.controls[k].node));
+                effect = ParamEffect::Linear.and(self.hand_off_areas(self.controls[k].node)?);
             }
         }
         if effect == ParamEffect::Linear {
@@ -174,18 +174,28 @@ impl Circuit {
     }
 
     /// Hands the end areas of `tube` (whose stamps changed) to the elements
-    /// that took theirs from it; allocates nothing.
-    pub(crate) fn hand_off_areas(&mut self, tube: usize) -> ParamEffect {
+    /// that took theirs from it; allocates nothing. An element that follows
+    /// a sum that closed to 0 (a closed end section under a radiation load)
+    /// would leave its junction without any element: refused, naming both.
+    pub(crate) fn hand_off_areas(&mut self, tube: usize) -> Result<ParamEffect, crate::error::SimError> {
         let mut effect = ParamEffect::Local;
         for link in &self.area_links {
             if !link.from.iter().any(|&(from, _)| from == tube) {
                 continue;
             }
             if let Some(a) = summed_area(&self.elements, &link.from) {
-                effect = effect.and(self.elements[link.to.0].set_adjacent_area(link.to.1, a));
+                let e = self.elements[link.to.0].set_adjacent_area(link.to.1, a);
+                if a == 0.0 && e == ParamEffect::Linear {
+                    let (to, port) = (&self.element_names[link.to.0], self.element_port_names[link.to.0][link.to.1]);
+                    return Err(crate::error::SimError::Unsupported(format!(
+                        "node `{to}`: port `{port}` takes its area from `{}`, which a contour closed to 0 cm^2: give `{to}` its own area_cm2, or close an inner section",
+                        self.element_names[tube]
+                    )));
+                }
+                effect = effect.and(e);
             }
         }
-        effect
+        Ok(effect)
     }
 
     /// G and C stamped again from every element, in the build's order, so

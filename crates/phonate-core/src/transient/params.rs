@@ -62,7 +62,7 @@ impl ParamPhase {
             }
             let e = apply_control(c, &self.now[a..b], circuit.elements[c.node].as_mut(), &circuit.element_names[c.node])?;
             if e == ParamEffect::Linear {
-                effect = ParamEffect::Linear.and(circuit.hand_off_areas(c.node));
+                effect = ParamEffect::Linear.and(circuit.hand_off_areas(c.node)?);
             }
             self.last[a..b].copy_from_slice(&self.now[a..b]);
         }
