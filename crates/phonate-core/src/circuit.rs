@@ -53,10 +53,10 @@ pub struct Circuit {
     /// included (sorted): where the fast path checks its residual.
     pub(crate) nonlinear_element_rows: Vec<usize>,
     pub probes: Vec<Probe>,
-    /// (tube, its port) → (neighbour, its port): the neighbour took its area
-    /// at that port from the tube at build (`graph/adjacency.rs`), so it
-    /// follows the tube's end area when a contour moves it.
-    pub(crate) area_links: Vec<((usize, usize), (usize, usize))>,
+    /// (neighbour, its port) ← the (tube, port)s it took its area from at
+    /// build, summed (`graph/adjacency.rs`), so it follows their end areas
+    /// when a contour moves one of them.
+    pub(crate) area_links: Vec<AreaLink>,
     /// Fields that follow contours (the transient's parameter phase applies them).
     pub controls: Vec<crate::controls::Control>,
     pub constants: PhysicalConstants,
@@ -164,7 +164,7 @@ impl Circuit {
             c.contour.eval_into(t_s, &mut v);
             let e = apply_control(c, &v, self.elements[c.node].as_mut(), &self.element_names[c.node])?;
             if e == ParamEffect::Linear {
-                effect = ParamEffect::Linear.and(self.hand_off_areas(self.controls[k].node));
+                effect = ParamEffect::Linear.and(self.hand_off_areas(self.controls[k].node)?);
             }
         }
         if effect == ParamEffect::Linear {
@@ -174,18 +174,28 @@ impl Circuit {
     }
 
     /// Hands the end areas of `tube` (whose stamps changed) to the elements
-    /// that took theirs from it; allocates nothing.
-    pub(crate) fn hand_off_areas(&mut self, tube: usize) -> ParamEffect {
+    /// that took theirs from it; allocates nothing. An element that follows
+    /// a sum that closed to 0 (a closed end section under a radiation load)
+    /// would leave its junction without any element: refused, naming both.
+    pub(crate) fn hand_off_areas(&mut self, tube: usize) -> Result<ParamEffect, crate::error::SimError> {
         let mut effect = ParamEffect::Local;
-        for &((from, port), (to, to_port)) in &self.area_links {
-            if from != tube {
+        for link in &self.area_links {
+            if !link.from.iter().any(|&(from, _)| from == tube) {
                 continue;
             }
-            if let Some(a) = self.elements[from].port_area_cm2(port) {
-                effect = effect.and(self.elements[to].set_adjacent_area(to_port, a));
+            if let Some(a) = summed_area(&self.elements, &link.from) {
+                let e = self.elements[link.to.0].set_adjacent_area(link.to.1, a);
+                if a == 0.0 && e == ParamEffect::Linear {
+                    let (to, port) = (&self.element_names[link.to.0], self.element_port_names[link.to.0][link.to.1]);
+                    return Err(crate::error::SimError::Unsupported(format!(
+                        "node `{to}`: port `{port}` takes its area from `{}`, which a contour closed to 0 cm^2: give `{to}` its own area_cm2, or close an inner section",
+                        self.element_names[tube]
+                    )));
+                }
+                effect = effect.and(e);
             }
         }
-        effect
+        Ok(effect)
     }
 
     /// G and C stamped again from every element, in the build's order, so
@@ -357,20 +367,37 @@ impl Pattern {
     }
 }
 
-/// For each port, the tube across its junction it takes its area from: the
-/// first other port there whose element offers an area, in the junction's
+/// A port and the tube ends whose areas it sees, summed (every other port
+/// of its junction that offers an area; one at a two-port junction).
+#[derive(Clone, Debug)]
+pub(crate) struct AreaLink {
+    pub(crate) to: (usize, usize),
+    pub(crate) from: Vec<(usize, usize)>,
+}
+
+/// The sum of the end areas `from` offer, the first taken as it is (a
+/// two-port junction keeps its bits); allocates nothing.
+fn summed_area(elements: &[Box<dyn Element>], from: &[(usize, usize)]) -> Option<f64> {
+    from.iter().filter_map(|&(e, p)| elements[e].port_area_cm2(p)).fold(None, |s, a| Some(s.map_or(a, |s: f64| s + a)))
+}
+
+/// For each port, the tubes across its junction it takes its area from:
+/// every other port there whose element offers an area, in the junction's
 /// order (the rule of `graph/adjacency.rs`, on the built elements).
-fn area_links(graph: &Graph, elements: &[Box<dyn Element>]) -> Vec<((usize, usize), (usize, usize))> {
+fn area_links(graph: &Graph, elements: &[Box<dyn Element>]) -> Vec<AreaLink> {
     let mut links = Vec::new();
     for junction in &graph.junctions {
         for p in junction {
             let PortRef::Port { node, port } = *p else { continue };
-            let from = junction.iter().find_map(|q| match *q {
-                PortRef::Port { node: qn, port: qp } if qn != node && elements[qn].port_area_cm2(qp).is_some() => Some((qn, qp)),
-                _ => None,
-            });
-            if let Some(from) = from {
-                links.push((from, (node, port)));
+            let from: Vec<(usize, usize)> = junction
+                .iter()
+                .filter_map(|q| match *q {
+                    PortRef::Port { node: qn, port: qp } if qn != node && elements[qn].port_area_cm2(qp).is_some() => Some((qn, qp)),
+                    _ => None,
+                })
+                .collect();
+            if !from.is_empty() {
+                links.push(AreaLink { to: (node, port), from });
             }
         }
     }

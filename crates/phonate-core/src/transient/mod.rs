@@ -60,14 +60,16 @@ fn split_storage(circuit: &Circuit, split: &mut StorageSplit) {
 /// entries are where they were (same count, each old one still nonzero),
 /// only their values are copied, which is the same split for a tract whose
 /// areas move (a contour changes values, not which entries are zero);
-/// otherwise the full split. Allocates nothing (every buffer has room for nnz).
-fn refresh_storage(circuit: &Circuit, split: &mut StorageSplit) {
+/// otherwise the full split, and true (which entries store changed).
+/// Allocates nothing (every buffer has room for nnz).
+fn refresh_storage(circuit: &Circuit, split: &mut StorageSplit) -> bool {
     let c = &circuit.c[..circuit.nnz()];
     let same = c.iter().filter(|v| **v != 0.0).count() == split.diag_pos.len() + split.off_pos.len()
         && split.diag_pos.iter().all(|&(k, _)| c[k as usize] != 0.0)
         && split.off_pos.iter().all(|&k| c[k as usize] != 0.0);
     if !same {
-        return split_storage(circuit, split);
+        split_storage(circuit, split);
+        return true;
     }
     for &(k, r) in &split.diag_pos {
         split.diag[r as usize] = c[k as usize];
@@ -75,6 +77,7 @@ fn refresh_storage(circuit: &Circuit, split: &mut StorageSplit) {
     for (e, &k) in split.off.iter_mut().zip(&split.off_pos) {
         e.2 = c[k as usize];
     }
+    false
 }
 
 /// C split for the history pass: its diagonal by unknown (most storage sits
@@ -134,6 +137,8 @@ pub struct Transient {
     params: ParamPhase,
     /// The linear storage C split for the history pass.
     c_split: StorageSplit,
+    /// Scratch of `forget_algebraic_history`: whether each row stores anything.
+    row_stores: Vec<bool>,
     /// G and C changed since the main matrix was last factored.
     linear_changed: bool,
     inv_scale: Vec<f64>,
@@ -225,6 +230,7 @@ impl Transient {
             low_rank: LowRank::new(&circuit, n),
             params,
             c_split,
+            row_stores: vec![false; n],
             linear_changed: false,
             inv_scale: (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 / circuit.scale(i) }).collect(),
             scale: (0..n).map(|i| if i == 0 { 1.0 } else { circuit.scale(i) }).collect(),
@@ -346,12 +352,41 @@ impl Transient {
     /// compiled kernel's structure, when it holds the factors). Allocates nothing.
     fn linear_values_changed(&mut self) {
         self.circuit.restamp_linear();
-        refresh_storage(&self.circuit, &mut self.c_split);
+        if refresh_storage(&self.circuit, &mut self.c_split) {
+            self.forget_algebraic_history();
+        }
         self.linear_changed = true;
         // The nonlinear paths: G + αC by rows again, and a new A0.
         self.lin_alpha = f64::NAN;
         if let Some(lr) = self.low_rank.as_mut() {
             lr.restart();
+        }
+    }
+
+    /// A row whose storage a contour removed (a tube section closed to zero
+    /// area: its row is U = 0 now) keeps no history: a row without Q has
+    /// dQ/dt = 0, so the trapezoidal rule's carried h, and the Q backward
+    /// Euler and BDF2 build h from, are set to 0 there. Otherwise the old
+    /// h would stay in the algebraic row (a Nyquist-rate flow under the
+    /// trapezoidal rule, a two-sample click under BDF2). Rows that never
+    /// stored anything already have h = 0 and are left as they are, so
+    /// graphs whose storage never vanishes keep their samples. Allocates nothing.
+    fn forget_algebraic_history(&mut self) {
+        let stores = &mut self.row_stores;
+        stores.iter_mut().for_each(|v| *v = false);
+        for (r, &c) in self.c_split.diag.iter().enumerate() {
+            stores[r] |= c != 0.0;
+        }
+        for &(r, _, c) in &self.c_split.off {
+            stores[r as usize] |= c != 0.0;
+        }
+        for &r in &self.circuit.nonlinear_element_rows {
+            stores[r] = true;
+        }
+        for (r, _) in stores.iter().enumerate().skip(1).filter(|(_, s)| !**s) {
+            if self.hist[r] != 0.0 || self.q_prev[r] != 0.0 || self.q_prev2[r] != 0.0 {
+                (self.hist[r], self.base_rhs[r], self.q_prev[r], self.q_prev2[r]) = (0.0, 0.0, 0.0, 0.0);
+            }
         }
     }
 
