@@ -320,3 +320,44 @@ fn when_a_tract_fails_to_build_and_has_a_table_contour_expect_exit_two_not_a_pan
     let text = with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)).replace("section_length_cm: 1.0", "section_length_cm: -1.0");
     expect_bad("contour_on_unbuilt_tract", &text, &["node `tract`", "section_length_cm"]);
 }
+
+/// fricative_s.ron with its relative data paths made absolute, so a variant
+/// of it can be checked from a scratch directory.
+fn fricative_text() -> String {
+    let data = repo_root().join("data").display().to_string();
+    std::fs::read_to_string(graph_path("fricative_s.ron")).unwrap().replace("../data", &data)
+}
+
+#[test]
+fn when_a_noise_node_has_no_flow_through_it_expect_exit_two_naming_node_and_junction() {
+    // A second noise node hung from the lips' junction into a closed end:
+    // nothing else at `noise2.out` conducts, so no flow can run through it.
+    let text = fricative_text()
+        .replace(
+            r#"(name: "lips", kind: {"flanagan_radiation": (mic_distance_cm: 25.0)}),"#,
+            r#"(name: "lips", kind: {"flanagan_radiation": (mic_distance_cm: 25.0)}),
+        (name: "end", kind: {"closed_end": ()}),
+        (name: "noise2", kind: {"turbulence_noise": (constriction_area_cm2: 0.1)}),"#,
+        )
+        .replace(r#"["teeth.out", "lips.in"],"#, r#"["teeth.out", "lips.in", "noise2.in"], ["noise2.out", "end.in"],"#);
+    // The node's line (31 of the file, where noise2 is declared) and its column.
+    expect_bad("noise_without_flow", &text, &["g.ron:31:", "node `noise2`", "no flow can run through the noise source", "`noise2.out`"]);
+    // The same node in series with the flow loads.
+    let (code, err) = check_text("noise_with_flow", &fricative_text());
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn when_a_noise_seed_is_outside_u64_expect_exit_two_located_at_the_field() {
+    // seed is a u64: −1 and 2^64 are refused at the field, in the file and on the command line.
+    for bad in ["-1", "18446744073709551616"] {
+        let text = fricative_text().replace("seed: 1)", &format!("seed: {bad})"));
+        expect_bad(&format!("seed_{}", bad.len()), &text, &["g.ron:27:", "node `noise`", "field `seed`", "out of bounds"]);
+        let set = format!("noise.seed={bad}");
+        expect_exit(&["check", graph_path("fricative_s.ron").to_str().unwrap(), "--set", &set], 2, "field `seed`");
+    }
+    // The largest u64 is a seed.
+    let text = fricative_text().replace("seed: 1)", "seed: 18446744073709551615)");
+    let (code, err) = check_text("seed_max", &text);
+    assert_eq!(code, 0, "{err}");
+}

@@ -124,6 +124,9 @@ fn when_ribbon_f0_glides_expect_the_static_motion_at_the_integrated_phase() {
         egg_k1_cm2: 1.0,
         egg_k2_cm2: 1.0,
         tract_area_cm2: None,
+        gap_area_cm2: 0.0,
+        gap_length_cm: 0.3,
+        aspiration: None,
     };
     let (kin, grid, contact, _) = s.glottograph().unwrap();
     let mut worst: f64 = 0.0;

@@ -5,6 +5,7 @@
 
 pub mod bandlimit;
 pub mod f0_track;
+pub mod hnr;
 pub mod per_second;
 pub mod resonance;
 pub mod spectrogram;

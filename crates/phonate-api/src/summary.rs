@@ -20,6 +20,10 @@ pub const VOICE_OUTPUTS: &[&str] = &["flow", "ag1", "ag2", "min_area"];
 /// The node whose probes feed the `voice` metrics of summary.json.
 pub const GLOTTIS_NODE: &str = "glottis";
 
+/// The probe (of any node) whose signal gives the voice's `hnr_db` and
+/// `spectral_centroid_hz`; [`voice_summary`] asks for it as output `speech`.
+pub const SPEECH_PROBE: &str = "speech";
+
 /// A node fact as JSON: a number, boolean or list of numbers stays one
 /// (`"5.0273"` → `5.0273`, `"[0.125, 0.025]"` → an array); anything else
 /// (a model name, a file, "4 x 8") is a string.
@@ -125,6 +129,16 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
     let per_second = phonate_analysis::per_second::per_second(&ws, &track, t0_s, &voice::VoiceConfig::default());
     // A measure that came out non-finite (a zero-length closing phase) is null with that reason.
     let measures = [("f0_hz", m.f0_hz), ("open_quotient", m.open_quotient), ("speed_quotient", m.speed_quotient), ("peak_flow_cm3_s", m.peak_flow_cm3_s), ("min_flow_cm3_s", m.min_flow_cm3_s), ("max_flow_declination", m.max_flow_declination), ("phase_lag_deg", m.phase_lag_deg)];
+    // Measures of the radiated sound, on the same steady half (docs/voice-measures.md).
+    let speech = probe_of(SPEECH_PROBE).map(half);
+    let hnr = speech.as_deref().and_then(|x| phonate_analysis::hnr::hnr_db(x, fs, &phonate_analysis::hnr::HnrConfig::default()));
+    let centroid = speech.as_deref().and_then(|x| phonate_analysis::spectrum::spectral_centroid_hz(x, fs));
+    if speech.is_none() {
+        for k in ["hnr_db", "spectral_centroid_hz"] {
+            reasons.insert(k.into(), json!(format!("no probe named `{SPEECH_PROBE}`: these measure the radiated sound")));
+        }
+    }
+    let measures = [measures.as_slice(), &[("hnr_db", hnr), ("spectral_centroid_hz", centroid)]].concat();
     for (k, v) in measures.iter().filter(|(_, v)| num(*v).is_null()) {
         let why = v.map_or("the analysis could not define it on this run".to_string(), |x| format!("it came out non-finite ({})", phonate_core::error::fmt_value(x)));
         reasons.entry(k.to_string()).or_insert(json!(why));
@@ -137,6 +151,8 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
         "min_flow_cm3_s": num(m.min_flow_cm3_s),
         "max_flow_declination": num(m.max_flow_declination),
         "phase_lag_deg": num(m.phase_lag_deg),
+        "hnr_db": num(hnr),
+        "spectral_centroid_hz": num(centroid),
         "cycles": m.n_cycles,
         "steady_from_s": (flow_all.len() / 2) as f64 / fs,
         "null_reasons": reasons,
@@ -153,8 +169,11 @@ pub fn warnings(g: &phonate_core::Graph) -> Value {
 
 /// (output, probe name) of each probe of `g`'s glottis that
 /// [`voice_summary`] reads ([`VOICE_OUTPUTS`]).
+/// The probe named [`SPEECH_PROBE`] comes as output `speech`.
 pub fn voice_probes(g: &phonate_core::Graph) -> Vec<(String, String)> {
-    g.probes.iter().filter(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).map(|p| (p.output.clone(), p.name.clone())).collect()
+    let mut v: Vec<(String, String)> = g.probes.iter().filter(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).map(|p| (p.output.clone(), p.name.clone())).collect();
+    v.extend(g.probes.iter().filter(|p| p.name == SPEECH_PROBE).map(|p| (SPEECH_PROBE.to_string(), p.name.clone())));
+    v
 }
 
 /// Extra summary.json keys of a run of `g` (the `voice` object when there

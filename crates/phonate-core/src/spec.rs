@@ -26,11 +26,15 @@ pub struct BuildCtx<'a> {
     /// Fields given on the command line (`--set`) and the directory their
     /// relative paths resolve against.
     command_line: Option<(&'a Path, &'a [String])>,
+    /// For each port, whether anything else at its junction conducts flow
+    /// (ground, a grounded port, or a port of a conducting node); None when
+    /// the build was not given the junctions.
+    junction_conducts: Option<&'a [bool]>,
 }
 
 impl<'a> BuildCtx<'a> {
     pub fn new(constants: &'a PhysicalConstants, base_dir: &'a Path, sample_rate_hz: f64, node_name: &'a str, adjacent_area_cm2: &'a [Option<f64>]) -> Self {
-        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None }
+        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None, junction_conducts: None }
     }
     /// Reads files through `files` (one read per file per load).
     pub fn with_files(self, files: &'a FileCache) -> Self {
@@ -39,6 +43,16 @@ impl<'a> BuildCtx<'a> {
     /// `fields` were given on the command line: their relative paths resolve against `dir`.
     pub fn with_command_line_fields(self, dir: &'a Path, fields: &'a [String]) -> Self {
         BuildCtx { command_line: Some((dir, fields)), ..self }
+    }
+    /// Per port, whether anything else at its junction conducts ([`Self::port_junction_conducts`]).
+    pub fn with_junction_conducts(self, flags: &'a [bool]) -> Self {
+        BuildCtx { junction_conducts: Some(flags), ..self }
+    }
+    /// Whether anything other than this port at the junction of `port`
+    /// conducts flow: false when only closed ends or flow sources share it,
+    /// None when unknown (a build outside a graph load).
+    pub fn port_junction_conducts(&self, port: usize) -> Option<bool> {
+        self.junction_conducts.and_then(|f| f.get(port).copied())
     }
     /// The path that `path`, written in top-level field `field` of this node,
     /// names: relative paths resolve against the graph file's directory, or

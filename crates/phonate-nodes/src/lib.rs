@@ -7,6 +7,7 @@
 pub mod ends;
 pub mod glottis;
 pub mod ladder;
+pub mod noise;
 pub mod primitives;
 pub mod radiation;
 pub mod sources;

@@ -56,7 +56,8 @@ fn progress_bar(g: &phonate_core::Graph, progress: bool) -> Option<indicatif::Pr
 pub fn simulate_streamed(g: &phonate_core::Graph, progress: bool, od: &OutDir, wav: output::WavFormat) -> Result<(RunOutput, Map<String, Value>), CliError> {
     let steps = phonate_api::run::steps_of(g);
     let first_kept = steps.saturating_sub(VOICE_WINDOW_STEPS);
-    let keep: Vec<bool> = g.probes.iter().map(|p| p.node == GLOTTIS_NODE && VOICE_OUTPUTS.contains(&p.output.as_str())).collect();
+    let voice = phonate_api::summary::voice_probes(g);
+    let keep: Vec<bool> = g.probes.iter().map(|p| voice.iter().any(|(_, name)| *name == p.name)).collect();
     let mut windows: Vec<Vec<f64>> = keep.iter().map(|k| if *k { Vec::with_capacity((steps - first_kept) as usize) } else { Vec::new() }).collect();
     let mut streams: Option<Streams> = None;
     let bar = progress_bar(g, progress);

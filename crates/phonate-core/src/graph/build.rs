@@ -115,16 +115,38 @@ pub(crate) fn file_warnings(src: &Src, nodes: &[RawNode], built: &Built) -> Vec<
     w
 }
 
+/// Per node and port, whether anything else at the port's junction conducts
+/// (ground, a grounded port, a port of a conducting node); a node that did
+/// not load counts as conducting, so its neighbours are not blamed for it.
+fn junction_conducts(specs: &[LoadedSpec], junctions: &[Vec<PortRef>]) -> Vec<Vec<bool>> {
+    let mut flags: Vec<Vec<bool>> = specs.iter().map(|s| s.as_ref().map_or(Vec::new(), |(_, i)| vec![true; i.ports.len()])).collect();
+    for junction in junctions {
+        let carries = |q: &PortRef| match q {
+            PortRef::Port { node, port } => specs[*node].as_ref().is_none_or(|(_, i)| i.ports_conduct || i.ports[*port].grounded),
+            _ => true,
+        };
+        for p in junction {
+            if let PortRef::Port { node, port } = p {
+                if let Some(f) = flags[*node].get_mut(*port) {
+                    *f = junction.iter().any(|q| q != p && carries(q));
+                }
+            }
+        }
+    }
+    flags
+}
+
 /// Builds every node that loaded; problems are located at their field.
 #[allow(clippy::too_many_arguments)] // the load's parts, each owned by an earlier phase
 pub(crate) fn build_all(src: &Src, env: &LoadEnv, nodes: &[RawNode], texts: &[NodeText], specs: &[LoadedSpec], junctions: &[Vec<PortRef>], adjacent: &[Vec<Option<f64>>], diags: &mut Vec<Diagnostic>) -> Built {
     let built = Built::new(nodes.len());
     let mut problems: Vec<Vec<FieldProblem>> = vec![Vec::new(); specs.len()];
+    let conducts = junction_conducts(specs, junctions);
     {
         let mut elements = built.elements();
         for (i, s) in specs.iter().enumerate() {
             let Some((spec, _)) = s else { continue };
-            match built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &adjacent[i])) {
+            match built.build(i, spec.as_ref(), &env.ctx(&nodes[i].name, &texts[i].set_fields, &adjacent[i]).with_junction_conducts(&conducts[i])) {
                 Ok(el) => elements[i] = Some(el),
                 Err(p) => problems[i] = p,
             }

@@ -14,6 +14,7 @@ use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
 use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
+use super::gap::GlottalLeak;
 use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 
 pub(crate) const GLOTTIS_PORTS: &[PortInfo] = &[
@@ -194,6 +195,8 @@ pub struct MassGlottis {
     /// Whether A_1 is the tube's at `out` (so it follows a moving tract's
     /// first area) rather than the node's `tract_inlet_area_cm2`.
     inlet_from_tube: bool,
+    /// The posterior gap and aspiration source (`gap.rs`); none by default.
+    pub leak: GlottalLeak,
 }
 
 /// The spec side of a mass model: its fields, and the Q-scaled fold
@@ -224,6 +227,7 @@ impl MassGlottis {
             kind,
             source: None,
             inlet_from_tube: false,
+            leak: GlottalLeak::default(),
         };
         g.reset_contact();
         g
@@ -338,6 +342,10 @@ impl MassGlottis {
         };
         let t = orifice_terms_for(&self.geometry, ar, u);
         l.f[U] = t.dp - ps + p1;
+        if !self.leak.is_none() {
+            // The aspiration source at the exit, in series with the flow (gap.rs).
+            l.f[U] += self.leak.exit_pressure_dyn_cm2();
+        }
         l.df[U][U] += t.ddp_du;
         l.df[U][IN] -= 1.0;
         l.df[U][OUT] += 1.0;
@@ -469,12 +477,14 @@ impl Element for MassGlottis {
                 self.entries.push((r, c, s.entry(a, b)));
             }
         }
+        self.leak.setup(s, self.unknowns[IN], self.unknowns[OUT]);
     }
     fn stamp_linear(&self, s: &mut LinearStamp) {
         for &(e, df, dq) in &self.linear_entries {
             s.g(e, df);
             s.c(e, dq);
         }
+        self.leak.stamp_linear(s);
     }
     fn is_nonlinear(&self) -> bool {
         true
@@ -494,6 +504,7 @@ impl Element for MassGlottis {
             ctx.df(e, l.df[r][c]);
             ctx.dq(e, l.dq[r][c]);
         }
+        self.leak.load(ctx);
     }
     fn accept(&mut self, view: &View) {
         let s = self.state(view);
@@ -501,9 +512,14 @@ impl Element for MassGlottis {
         self.contact = [s[X1] <= self.params.x_min_cm(0), x2 <= self.params.x_min_cm(if self.params.n_masses == 2 { 1 } else { 0 })];
         self.predictor.accept([s[X1], x2]);
         self.predict_step();
+        if !self.leak.is_none() {
+            let (a1, a2) = self.areas(s[X1], x2);
+            self.leak.accept(view, s[U], a1.min(a2));
+        }
     }
     fn reset(&mut self) {
         self.reset_contact();
+        self.leak.reset();
     }
     fn outputs(&self) -> Vec<OutputInfo> {
         vec![
@@ -517,6 +533,8 @@ impl Element for MassGlottis {
             OutputInfo::instant("contact2", "flag"),
             OutputInfo::instant("contact_area", "cm2"),
             OutputInfo::instant("egg", "rel"),
+            OutputInfo::instant("gap_flow", "cm3_s"),
+            OutputInfo::instant("transglottal_pressure", "dyn_cm2"),
         ]
     }
     fn output(&self, idx: usize, view: &View) -> f64 {
@@ -528,11 +546,15 @@ impl Element for MassGlottis {
             0 => a1.max(0.0),
             1 => a2.max(0.0),
             2 => a1.min(a2).max(0.0),
-            3 => s[U],
+            // The tract receives the membranous and the gap flow.
+            3 if self.leak.is_none() => s[U],
+            3 => s[U] + self.leak.gap_flow(view),
             4 => s[X1],
             5 => x2,
             6 => f64::from(u8::from(self.contact[0])),
             7 => f64::from(u8::from(self.contact[1])),
+            10 => self.leak.gap_flow(view),
+            11 => s[IN] - s[OUT],
             _ => {
                 // The masses as two panels along the length (Childers A10.5.4), with
                 // the ribbon's incompressibility correction and EGG constants.
@@ -549,7 +571,7 @@ impl Element for MassGlottis {
     }
     fn metadata(&self) -> Vec<(&'static str, String)> {
         let p = &self.params;
-        vec![
+        let mut m = vec![
             ("model", self.kind.to_string()),
             ("scaled_mass_g", format!("{:?}", &p.mass_g[..p.n_masses])),
             ("scaled_thickness_cm", format!("{:?}", &p.thickness_cm[..p.n_masses])),
@@ -557,7 +579,9 @@ impl Element for MassGlottis {
             ("scaled_kc_dyn_cm", format!("{}", p.kc_dyn_cm)),
             ("tract_inlet_area_cm2", format!("{}", self.geometry.tract_area_cm2)),
             ("explicit", "contact flags, damping switch, closure table and glottal-element areas at the step's midpoint, predicted from the last two accepted steps".into()),
-        ]
+        ];
+        m.extend(self.leak.metadata());
+        m
     }
 }
 

@@ -4,6 +4,7 @@
 pub mod body_cover;
 pub mod body_cover_rules;
 pub mod fixed;
+pub mod gap;
 pub mod mass_model;
 pub mod orifice;
 pub mod ribbon;

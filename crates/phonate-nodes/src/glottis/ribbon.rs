@@ -17,7 +17,9 @@ use phonate_glottogram::glottogram::GridEvaluator;
 use phonate_glottogram::{areas_at, AreasAt, ContactCorrection, EggParams, FoldDisplacement, FoldKinematics, Grid, RibbonParams, TitzeParams};
 use serde::{Deserialize, Serialize};
 
+use super::gap::GlottalLeak;
 use super::orifice::{orifice_terms, positive_area, OrificeGeometry};
+use crate::noise::NoiseLaw;
 use crate::sources::PhaseClock;
 
 /// Area below which the flow row is scaled by (A/A_ref)³, cm² (a tenth of a
@@ -140,6 +142,15 @@ pub struct RibbonGlottisSpec {
     /// tract inlet area A_t (pressure recovery)
     #[param(unit = "cm^2", range = "> 0", default_text = "area of the tube at out", varies)]
     pub tract_area_cm2: Option<f64>,
+    /// posterior glottal gap: a parallel leak area beside the folds (0: none)
+    #[param(unit = "cm^2", range = non_negative, default = 0.0, typical = between(0.0, 0.3))] // chink areas 0-0.25 cm² (data/glottal_leak_areas.csv)
+    pub gap_area_cm2: f64,
+    /// length T of the gap duct along the flow
+    #[param(unit = "cm", range = positive, default = 0.3)]
+    pub gap_length_cm: f64,
+    /// aspiration noise at the glottal exit (the turbulence_noise law)
+    #[param(unit = "-", range = "None | (gain_dyn_cm2, critical_reynolds, cutoff_hz, seed)")]
+    pub aspiration: Option<NoiseLaw>,
 }
 
 impl RibbonGlottisSpec {
@@ -200,7 +211,10 @@ impl RibbonGlottisSpec {
 
 impl BuildElement for RibbonGlottisSpec {
     fn build_element(&self, ctx: &BuildCtx, checks: Checks) -> Result<Box<dyn Element>, Vec<FieldProblem>> {
+        let mut leak_checks = Checks::default();
+        let leak = GlottalLeak::build(ctx, &mut leak_checks, self.gap_area_cm2, self.gap_length_cm, self.aspiration.as_ref());
         let mut problems = checks.problems;
+        problems.extend(leak_checks.problems);
         if let Err(p) = self.glottograph() {
             problems.extend(p);
         }
@@ -234,6 +248,7 @@ impl BuildElement for RibbonGlottisSpec {
             w: Unknown::GROUND,
             e: None,
             cache: Cell::new((f64::NAN, AreasAt::default())),
+            leak,
         }))
     }
 }
@@ -295,6 +310,8 @@ pub struct RibbonGlottis {
     /// Areas at the last time asked for: Newton loads and the probes of one
     /// step share one grid evaluation.
     cache: Cell<(f64, AreasAt)>,
+    /// The posterior gap and aspiration source (`gap.rs`).
+    leak: GlottalLeak,
 }
 
 impl RibbonGlottis {
@@ -353,6 +370,10 @@ impl Element for RibbonGlottis {
     }
     fn accept(&mut self, v: &View) {
         self.clock.accept(v.t_s());
+        if !self.leak.is_none() {
+            let a = self.areas(v.t_s()).minimum_area_cm2;
+            self.leak.accept(v, v.x(self.u), a);
+        }
     }
     fn reset(&mut self) {
         if self.spec != self.built.0 {
@@ -362,6 +383,7 @@ impl Element for RibbonGlottis {
         }
         self.clock = self.built.1.clone();
         self.cache.set((f64::NAN, AreasAt::default()));
+        self.leak.reset();
     }
     fn setup(&mut self, s: &mut Setup) {
         self.p_in = s.port(0);
@@ -378,6 +400,7 @@ impl Element for RibbonGlottis {
             u_u: s.entry(self.u, self.u),
             u_w: s.entry(self.u, self.w),
         });
+        self.leak.setup(s, self.p_in, self.p_out);
     }
     fn stamp_linear(&self, s: &mut LinearStamp) {
         let e = self.e.expect("setup before stamp");
@@ -388,6 +411,7 @@ impl Element for RibbonGlottis {
         s.g(e.w_w, 1.0);
         s.c(e.w_u, -1.0);
         // The flow row is stamped whole in `load` (it is scaled by the area).
+        self.leak.stamp_linear(s);
     }
     fn is_nonlinear(&self) -> bool {
         true
@@ -404,11 +428,17 @@ impl Element for RibbonGlottis {
         // solver's low-rank update well conditioned through closure.
         let ap = positive_area(a).0;
         let sigma = ap.powi(3) / (ap.powi(3) + ROW_SCALE_AREA_CM2.powi(3));
-        ctx.f(self.u, sigma * (o.dp + o.inertance * w - ctx.x(self.p_in) + ctx.x(self.p_out)));
+        let mut row = o.dp + o.inertance * w - ctx.x(self.p_in) + ctx.x(self.p_out);
+        if !self.leak.is_none() {
+            // The aspiration source at the exit, in series with the flow (gap.rs).
+            row += self.leak.exit_pressure_dyn_cm2();
+        }
+        ctx.f(self.u, sigma * row);
         ctx.df(e.u_u, sigma * o.ddp_du);
         ctx.df(e.u_w, sigma * o.inertance);
         ctx.df(e.u_in, -sigma);
         ctx.df(e.u_out, sigma);
+        self.leak.load(ctx);
     }
     fn outputs(&self) -> Vec<OutputInfo> {
         vec![
@@ -417,11 +447,18 @@ impl Element for RibbonGlottis {
             OutputInfo::instant("min_area", "cm2"),
             OutputInfo::instant("contact_area", "cm2"),
             OutputInfo::instant("egg", "rel"),
+            OutputInfo::instant("gap_flow", "cm3_s"),
+            OutputInfo::instant("transglottal_pressure", "dyn_cm2"),
         ]
     }
     fn output(&self, idx: usize, v: &View) -> f64 {
-        if idx == 0 {
-            return v.x(self.u);
+        match idx {
+            // The tract receives the membranous and the gap flow.
+            0 if self.leak.is_none() => return v.x(self.u),
+            0 => return v.x(self.u) + self.leak.gap_flow(v),
+            5 => return self.leak.gap_flow(v),
+            6 => return v.x(self.p_in) - v.x(self.p_out),
+            _ => {}
         }
         let a = self.areas(v.t_s());
         match idx {
@@ -446,6 +483,9 @@ impl Element for RibbonGlottis {
             ("tract_area_cm2", format!("{}", self.d.geometry.tract_area_cm2)),
             ("f0_hz", format!("{}", self.d.kin.f0_hz())),
         ]
+        .into_iter()
+        .chain(self.leak.metadata())
+        .collect()
     }
 }
 
@@ -472,6 +512,9 @@ mod tests {
             egg_k1_cm2: 1.0,
             egg_k2_cm2: 1.0,
             tract_area_cm2: Some(2.0),
+            gap_area_cm2: 0.0,
+            gap_length_cm: 0.3,
+            aspiration: None,
         }
     }
 

@@ -100,7 +100,9 @@ use phonate_core::element::Element;
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
 use super::mass_model::{FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
+use super::gap::GlottalLeak;
 use super::orifice::OrificeGeometry;
+use crate::noise::NoiseLaw;
 
 /// The two-mass glottis of Ishizaka & Flanagan (1972); see the module docs.
 #[phonate_core::node(
@@ -181,6 +183,15 @@ pub struct TwoMassSpec {
     /// A_1 for the pressure recovery (default: tube at `out`)
     #[param(unit = "cm^2", range = "> 0")]
     pub tract_inlet_area_cm2: Option<f64>,
+    /// posterior glottal gap: a parallel leak area beside the folds (0: none)
+    #[param(unit = "cm^2", range = non_negative, default = 0.0, typical = between(0.0, 0.3))] // chink areas 0-0.25 cm² (data/glottal_leak_areas.csv: Hanson 1995, VocalTractLab)
+    pub gap_area_cm2: f64,
+    /// length T of the gap duct along the flow
+    #[param(unit = "cm", range = positive, default = 0.3)]
+    pub gap_length_cm: f64,
+    /// aspiration noise at the glottal exit (the turbulence_noise law)
+    #[param(unit = "-", range = "None | (gain_dyn_cm2, critical_reynolds, cutoff_hz, seed)")]
+    pub aspiration: Option<NoiseLaw>,
 }
 
 impl BuildElement for TwoMassSpec {
@@ -192,8 +203,11 @@ impl BuildElement for TwoMassSpec {
 impl TwoMassSpec {
     /// Builds the concrete element (Q scaling applied); `c` holds the problems
     /// of the declared ranges ([`TwoMassSpec::param_checks`]).
-    pub fn build_glottis(&self, ctx: &BuildCtx, c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
-        MassGlottis::build("two_mass", Box::new(self.clone()), ctx, c, self.tract_inlet_area_cm2)
+    pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
+        let leak = GlottalLeak::build(ctx, &mut c, self.gap_area_cm2, self.gap_length_cm, self.aspiration.as_ref());
+        let mut g = MassGlottis::build("two_mass", Box::new(self.clone()), ctx, c, self.tract_inlet_area_cm2)?;
+        g.leak = leak;
+        Ok(g)
     }
 }
 
