@@ -138,3 +138,43 @@ fn when_breathy_a_folds_close_expect_the_gap_to_carry_the_bernoulli_flow() {
     assert!(rel(raise, bernoulli_mean_drop) < 0.1, "DC raise {raise} against Bernoulli {bernoulli_mean_drop}");
     assert!(rel(raise, bernoulli_per_sample) < 0.1, "DC raise {raise} against per-sample Bernoulli {bernoulli_per_sample}");
 }
+
+#[test]
+fn when_one_mass_and_ribbon_have_a_gap_expect_its_closed_phase_flow_to_be_bernoulli() {
+    // The gap is the same branch on every glottis model: one_mass_a.ron and
+    // ribbon_a.ron with gap_area_cm2 = 0.03 and two more probes. While the
+    // folds are closed the flow is the gap's, against A·sqrt(2ΔP̄/ρ) on the
+    // mean measured drop (10 %, as for breathy_a; the viscous part is ≈ 1 %).
+    // Measured: one_mass_a 125.8 against 122.7, ribbon_a 107.0 against 108.4 cm³/s.
+    for graph in ["one_mass_a.ron", "ribbon_a.ron"] {
+        let text = std::fs::read_to_string(graph_path(graph)).unwrap().replacen(
+            "    probes: [",
+            "    probes: [\n        (name: \"gap\", node: \"glottis\", output: \"gap_flow\"),\n        (name: \"dp\", node: \"glottis\", output: \"transglottal_pressure\"),\n        (name: \"total\", node: \"glottis\", output: \"flow\"),\n        (name: \"closed_area\", node: \"glottis\", output: \"min_area\"),",
+            1,
+        );
+        let g = graph_from_text(&text, &[("glottis.gap_area_cm2", "0.03")]);
+        let all = run_probes(&g);
+        let col = |name: &str| &all[g.probes.iter().position(|p| p.name == name).unwrap()];
+        let (gap, dp, total, area) = (col("gap"), col("dp"), col("total"), col("closed_area"));
+        let closed: Vec<usize> = (area.len() / 2..area.len()).filter(|&i| area[i] == 0.0).collect();
+        assert!(closed.len() > 500, "{graph}: {} closed samples", closed.len());
+        let mean = |x: &[f64]| closed.iter().map(|&i| x[i]).sum::<f64>() / closed.len() as f64;
+        let bernoulli = 0.03 * (2.0 * mean(dp) / g.constants.rho_g_cm3).sqrt();
+        assert!(rel(mean(total), bernoulli) < 0.1, "{graph}: {} against {bernoulli}", mean(total));
+        assert!(rel(mean(total), mean(gap)) < 1e-3, "{graph}: the closed glottis passes only the gap's flow");
+    }
+}
+
+#[test]
+fn when_one_mass_and_ribbon_aspirate_expect_their_hnr_to_fall() {
+    // The aspiration source on the other two models, with the law's defaults
+    // (G = 2e-5 dyn/cm², Re_c = 1700, 4 kHz): the HNR of the speech falls by
+    // more than the 6 dB breathy_a must show. Measured: one_mass_a 36.3 → 12.3 dB,
+    // ribbon_a 96.7 → 18.2 dB.
+    for graph in ["one_mass_a.ron", "ribbon_a.ron"] {
+        let (quiet, _) = run(graph, &format!("quiet_{graph}"), &[]);
+        let (noisy, _) = run(graph, &format!("noisy_{graph}"), &["--set", "glottis.aspiration=(seed: 3)"]);
+        let hnr = |s: &Value| s["voice"]["hnr_db"].as_f64().unwrap();
+        assert!(hnr(&noisy) <= hnr(&quiet) - 6.0, "{graph}: {} dB with aspiration, {} without", hnr(&noisy), hnr(&quiet));
+    }
+}
