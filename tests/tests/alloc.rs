@@ -50,8 +50,9 @@ fn when_stepping_linear_and_nonlinear_graphs_expect_no_allocation() {
     for fast in [true, false] {
         assert_eq!(allocations_in_steps(&nonlinear, fast), 0, "fast path {fast}");
     }
-    // Self-oscillating glottis graphs, through closures (low-rank refreshes included).
-    for graph in ["two_mass_a.ron", "ribbon_a.ron"] {
+    // Self-oscillating glottis graphs, through closures (low-rank refreshes
+    // included), and the noise sources (turbulence_noise, aspiration and gap).
+    for graph in ["two_mass_a.ron", "ribbon_a.ron", "fricative_s.ron", "breathy_a.ron"] {
         let g = load_graph(graph, &[]);
         assert_eq!(allocations_in_steps(&g, true), 0, "{graph}");
     }

@@ -339,9 +339,9 @@ fn when_a_noise_node_has_no_flow_through_it_expect_exit_two_naming_node_and_junc
         (name: "end", kind: {"closed_end": ()}),
         (name: "noise2", kind: {"turbulence_noise": (constriction_area_cm2: 0.1)}),"#,
         )
-        .replace(r#"["teeth.out", "lips.in"],"#, r#"["teeth.out", "lips.in", "noise2.in"], ["noise2.out", "end.in"],"#);
-    // The node's line (31 of the file, where noise2 is declared) and its column.
-    expect_bad("noise_without_flow", &text, &["g.ron:31:", "node `noise2`", "no flow can run through the noise source", "`noise2.out`"]);
+        .replace(r#"["tract.out", "lips.in"],"#, r#"["tract.out", "lips.in", "noise2.in"], ["noise2.out", "end.in"],"#);
+    // The node's line (32 of the file, where noise2 is declared) and its column.
+    expect_bad("noise_without_flow", &text, &["g.ron:32:", "node `noise2`", "no flow can run through the noise source", "`noise2.out`"]);
     // The same node in series with the flow loads.
     let (code, err) = check_text("noise_with_flow", &fricative_text());
     assert_eq!(code, 0, "{err}");
@@ -352,7 +352,7 @@ fn when_a_noise_seed_is_outside_u64_expect_exit_two_located_at_the_field() {
     // seed is a u64: −1 and 2^64 are refused at the field, in the file and on the command line.
     for bad in ["-1", "18446744073709551616"] {
         let text = fricative_text().replace("seed: 1)", &format!("seed: {bad})"));
-        expect_bad(&format!("seed_{}", bad.len()), &text, &["g.ron:27:", "node `noise`", "field `seed`", "out of bounds"]);
+        expect_bad(&format!("seed_{}", bad.len()), &text, &["g.ron:28:", "node `noise`", "field `seed`", "out of bounds"]);
         let set = format!("noise.seed={bad}");
         expect_exit(&["check", graph_path("fricative_s.ron").to_str().unwrap(), "--set", &set], 2, "field `seed`");
     }

@@ -64,7 +64,7 @@ fn when_plot_writes_svg_expect_large_text_units_f0_panel_and_colour_scale() {
     let svg = std::fs::read_to_string(out.join("voice.svg")).unwrap();
     let t = texts(&svg);
     check_text(&t, "voice.svg");
-    for label in ["glottal area (cm²)", "glottal flow (cm³/s)", "radiated pressure (dyn/cm²)", "F0 (Hz)", "frequency (Hz)", "dB re max"] {
+    for label in ["glottal area (cm²)", "glottal flow (cm³/s)", "radiated pressure (dyn/cm²)", "F0 (Hz)", "frequency (Hz)", "dB re max", "spectrum (dB re max)"] {
         assert!(t.iter().any(|x| x.text == label), "voice.svg has no `{label}`");
     }
     // The two edge areas have a legend, drawn right of every data curve.
@@ -86,9 +86,10 @@ fn when_plot_is_given_dpi_expect_the_png_scaled_by_it() {
     let graph = graph_path("two_mass_a.ron");
     run_ok(&["plot", graph.to_str().unwrap(), "--out", a.to_str().unwrap(), "--duration-s", "0.1"]);
     run_ok(&["plot", graph.to_str().unwrap(), "--out", b.to_str().unwrap(), "--duration-s", "0.1", "--dpi", "250"]);
-    // The default is 1000 × 1300 px at 100 dpi; 250 dpi is 2.5 times each side.
-    assert_eq!(size(&a), (1000, 1300));
-    assert_eq!(size(&b), (2500, 3250));
+    // The default is 1000 × 1550 px at 100 dpi (six panels with the
+    // long-term spectrum); 250 dpi is 2.5 times each side.
+    assert_eq!(size(&a), (1000, 1550));
+    assert_eq!(size(&b), (2500, 3875));
 }
 
 #[test]

@@ -181,6 +181,12 @@ fn check_cutoff(c: &mut Checks, field: &str, cutoff_hz: f64, sample_rate_hz: f64
 /// its constants and the decisions. The node is an ideal pressure source
 /// p_in − p_out = P_n(t) with its own flow unknown; in AC analysis it is a
 /// short (P_n has no small-signal part) and it has no SPICE form.
+///
+/// The registered example is disabled: the conformance harness holds a
+/// linear element's impulse response to its AC twin (here the short), which
+/// the enabled source leaves by design (its amplitude grows as Re² of the
+/// impulse's flow). The enabled source's law, stream and reset are checked
+/// by this module's tests and `tests/tests/noise.rs`.
 #[phonate_core::node(
     kind = "turbulence_noise",
     summary = "Turbulence noise: a seeded random pressure source in series with the flow, rms G(Re^2 - Re_c^2) above Re_c, low-passed",
@@ -189,7 +195,7 @@ fn check_cutoff(c: &mut Checks, field: &str, cutoff_hz: f64, sample_rate_hz: f64
         PortInfo { name: "in", doc: "upstream side (the constriction the jet leaves); positive flow runs in → out", grounded: false },
         PortInfo { name: "out", doc: "downstream side; p_in − p_out = P_n", grounded: false },
     ],
-    example = r#"{"turbulence_noise": (constriction_area_cm2: 0.1, seed: 7)}"#
+    example = r#"{"turbulence_noise": (constriction_area_cm2: 0.1, seed: 7, enabled: false)}"#
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct NoiseSpec {

@@ -33,6 +33,9 @@ pub struct VoiceFigure<'a> {
     /// Formant tracks over the spectrogram: (t_ms, resonance frequencies in
     /// Hz, lowest first) per frame (none drawn when empty).
     pub formants: &'a [(f64, Vec<f64>)],
+    /// The long-term spectrum of the speech, (f_hz, dB re its maximum) per
+    /// bin to f_s/2, so noise above the spectrogram's 5 kHz shows (no panel when empty).
+    pub spectrum: &'a [(f64, f64)],
 }
 
 /// A waveform panel: y-axis label and (legend label, samples) series.
@@ -60,7 +63,8 @@ fn draw_voice<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Canvas, f: 
     root.fill(&WHITE).map_err(PlotError::from_any)?;
     let root = root.titled(f.title, ("sans-serif", c.font(CAPTION_PX))).map_err(PlotError::from_any)?;
     let with_f0 = !f.f0_track.is_empty();
-    let rows = root.split_evenly((if with_f0 { 5 } else { 4 }, 1));
+    let with_spectrum = !f.spectrum.is_empty();
+    let rows = root.split_evenly((4 + usize::from(with_f0) + usize::from(with_spectrum), 1));
     let (t0, t1) = (f.t_ms.first().copied().unwrap_or(0.0), f.t_ms.last().copied().unwrap_or(1.0).max(f.t_ms.first().copied().unwrap_or(0.0) + 1e-9));
     let colors = [BLUE, RED, RGBColor(0, 140, 0)];
     let panels: [WavePanel; 3] = [
@@ -86,7 +90,23 @@ fn draw_voice<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Canvas, f: 
     if with_f0 {
         f0_panel(&rows[3], c, f)?;
     }
-    spectrogram_panel(&rows[rows.len() - 1], c, f)?;
+    let last = rows.len() - 1 - usize::from(with_spectrum);
+    spectrogram_panel(&rows[last], c, f)?;
+    if with_spectrum {
+        spectrum_panel(&rows[last + 1], c, f)?;
+    }
+    Ok(())
+}
+
+/// The long-term spectrum of the speech, dB re its maximum, to f_s/2 (60 dB shown).
+fn spectrum_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &Canvas, f: &VoiceFigure) -> Result<(), PlotError> {
+    let (plot, _) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(c.px(STRIP_PX)));
+    let f_max = f.spectrum.last().map_or(1.0, |p| p.0).max(1e-9);
+    let (y0, y1) = (-80.0, 5.0);
+    let mut chart = ChartBuilder::on(&plot).margin(c.px(8)).x_label_area_size(c.px(48)).y_label_area_size(c.px(84)).build_cartesian_2d(0.0..f_max, y0..y1).map_err(PlotError::from_any)?;
+    mesh(&mut chart, c, "frequency (Hz)", "spectrum (dB re max)", (0.0, f_max), (y0, y1))?;
+    let pts = f.spectrum.iter().map(|&(fr, db)| (fr, db.max(y0)));
+    chart.draw_series(LineSeries::new(pts, BLUE.stroke_width(c.px(1)))).map_err(PlotError::from_any)?;
     Ok(())
 }
 
@@ -226,6 +246,7 @@ mod tests {
             spec_range_db: 50.0,
             f0_track: &[(1.0, 120.0), (9.0, 125.0)],
             formants: &[(0.0, vec![700.0, 1200.0]), (18.0, vec![750.0, 1100.0])],
+            spectrum: &[(0.0, -20.0), (1000.0, 0.0), (22050.0, -60.0)],
         };
         let dir = std::env::temp_dir().join("phonate_voice_figure_test");
         std::fs::create_dir_all(&dir).unwrap();

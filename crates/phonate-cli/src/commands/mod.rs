@@ -70,7 +70,7 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Join the sweep.csv files of a sharded sweep's directories into the one a single sweep writes.
     SweepMerge(sweep_merge::SweepMergeArgs),
-    /// Run a voiced graph and draw glottal area, flow, speech and a spectrogram (Fig. A10.29).
+    /// Run a voiced graph and draw glottal area, flow, speech, a spectrogram (Fig. A10.29) and the long-term spectrum.
     Plot(plot::PlotArgs),
     /// Fit the ribbon model to a measured glottal area (and EGG) by simulated annealing.
     Fit(fit::FitArgs),

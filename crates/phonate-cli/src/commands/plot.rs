@@ -1,6 +1,6 @@
 //! `phonate plot GRAPH --out DIR`: runs a voiced graph and draws Childers
 //! Fig. A10.29 (glottal area, glottal flow, speech waveform, wideband
-//! spectrogram) into `DIR/voice.png` (or `voice.svg`), next to the run's
+//! spectrogram, and the speech's long-term spectrum to f_s/2) into `DIR/voice.png` (or `voice.svg`), next to the run's
 //! signals and summary, with the run's F0 contour (summary.json's
 //! `voice.f0_track`) and, when a contour moves a linear part of the circuit
 //! between the glottis and the lips, formant tracks over the spectrogram.
@@ -118,6 +118,7 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
     let track_signal = probe(&g, &r, glottis, "min_area").or(probe(&g, &r, glottis, "ag1")).unwrap_or(flow);
     let f0_track: Vec<(f64, f64)> = phonate_analysis::f0_track::f0_track(track_signal, fs).into_iter().map(|(t, f)| (t * 1e3, f)).collect();
     let formants = formant_tracks(&g, FORMANT_FRAME_S)?;
+    let spectrum = long_term_spectrum(&speech[n / 2..], fs);
     let fig = phonate_plot::voice_figure::VoiceFigure {
         title: &title,
         t_ms: &t_ms,
@@ -131,14 +132,26 @@ pub fn run(a: &PlotArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<()
         spec_range_db: 60.0,
         f0_track: &f0_track,
         formants: &formants,
+        spectrum: &spectrum,
     };
     let canvas = a.figure.canvas(od.path(), "voice")?;
     let name = format!("voice.{}", canvas.format.extension());
-    phonate_plot::voice_figure::voice_figure(&canvas, &fig, 1000, 1300).map_err(|e| od.failed(&format!("cannot write {name}: {e}")))?;
+    phonate_plot::voice_figure::voice_figure(&canvas, &fig, 1000, 1550).map_err(|e| od.failed(&format!("cannot write {name}: {e}")))?;
     let file = od.final_path(&name);
     od.commit()?;
     let _ = writeln!(out, "{}: {} steps -> {}", g.file, r.steps, file.display());
     Ok(())
+}
+
+/// The Welch power spectrum of `x` (2048-sample Hann frames, the one
+/// `voice.spectral_centroid_hz` is taken of), (f_hz, dB re its maximum) to f_s/2.
+fn long_term_spectrum(x: &[f64], fs: f64) -> Vec<(f64, f64)> {
+    let p = phonate_analysis::spectrum::welch_power(x, 2048);
+    let max = p.iter().copied().fold(0.0f64, f64::max);
+    if !(max > 0.0) {
+        return Vec::new();
+    }
+    p.iter().enumerate().map(|(k, v)| (k as f64 * fs / 2048.0, 10.0 * (v / max).max(1e-30).log10())).collect()
 }
 
 /// Frame spacing of the formant tracks, s.

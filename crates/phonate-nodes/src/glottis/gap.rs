@@ -75,7 +75,7 @@ impl GlottalLeak {
             law.check(c, "aspiration", ctx.sample_rate_hz);
         }
         let (rho_g_cm3, mu_poise) = (ctx.constants.rho_g_cm3, ctx.constants.mu_poise);
-        let gap = (gap_area_cm2 > 0.0).then(|| Gap { area_cm2: gap_area_cm2, length_cm: gap_length_cm, rho_g_cm3, mu_poise, u: Unknown::GROUND, linear: None, diagonal: None });
+        let gap = (gap_area_cm2 > 0.0).then_some(Gap { area_cm2: gap_area_cm2, length_cm: gap_length_cm, rho_g_cm3, mu_poise, u: Unknown::GROUND, linear: None, diagonal: None });
         GlottalLeak { gap, aspiration: aspiration.map(|l| TurbulenceNoise::new(l, STREAM_ASPIRATION, ctx.sample_rate_hz)), rho_g_cm3, mu_poise }
     }
 

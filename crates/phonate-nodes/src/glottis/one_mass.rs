@@ -43,6 +43,16 @@
 //! `in` (subglottal, P_s) and `out` (tract inlet, P_1); positive U runs in → out.
 //! Probes are those of the two-mass node, with ag1 = ag2 and x1 = x2.
 //!
+//! # Posterior gap and aspiration (optional)
+//!
+//! `gap_area_cm2` > 0 adds a parallel chink with its own flow between `in`
+//! and `out` (Cranen & Schroeter 1996; Bernoulli, Poiseuille and inertance
+//! terms, [`super::gap`]); `flow` is then the membranous plus the gap flow,
+//! `gap_flow` the leak alone. `aspiration: (…)` adds the turbulence-noise law
+//! of [`crate::noise`] as a pressure source at the glottal exit, in series
+//! with that flow. The defaults (0, None) add no unknown and no term, so a
+//! graph without them runs exactly as before.
+//!
 //! # Parameters
 //!
 //! The table with units, ranges and defaults is on [`OneMassSpec`] and in

@@ -91,6 +91,16 @@
 //! tube connected at `out` (so `--set tract.areas_file=…` updates it), unless
 //! `tract_inlet_area_cm2` is given.
 //!
+//! # Posterior gap and aspiration (optional)
+//!
+//! `gap_area_cm2` > 0 adds a parallel chink with its own flow between `in`
+//! and `out` (Cranen & Schroeter 1996; Bernoulli, Poiseuille and inertance
+//! terms, [`super::gap`]); `flow` is then the membranous plus the gap flow,
+//! `gap_flow` the leak alone. `aspiration: (…)` adds the turbulence-noise law
+//! of [`crate::noise`] as a pressure source at the glottal exit, in series
+//! with that flow. The defaults (0, None) add no unknown and no term, so a
+//! graph without them runs exactly as before.
+//!
 //! # Parameters
 //!
 //! Defaults are IF72's "Fig. 6b" set (p.1250; REFERENCE §2.8); the table with
