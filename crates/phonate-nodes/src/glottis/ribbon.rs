@@ -148,7 +148,7 @@ pub struct RibbonGlottisSpec {
     /// length T of the gap duct along the flow
     #[param(unit = "cm", range = positive, default = 0.3)]
     pub gap_length_cm: f64,
-    /// aspiration noise at the glottal exit (the turbulence_noise law)
+    /// aspiration noise at the glottal exit: the turbulence_noise law, each field defaulting to that node's (2e-5, 1700, 4000 Hz, seed 1)
     #[param(unit = "-", range = "None | (gain_dyn_cm2, critical_reynolds, cutoff_hz, seed)")]
     pub aspiration: Option<NoiseLaw>,
 }
