@@ -371,3 +371,44 @@ fn when_a_contour_closes_the_end_a_load_follows_expect_exit_two_naming_both() {
     let out = dir.join("out");
     expect_exit(&["run", p.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01"], 2, "node `lips`: port `in` takes its area from `tract`, which a contour closed to 0 cm^2");
 }
+
+/// fricative_s.ron with its relative data paths made absolute, so a variant
+/// of it can be checked from a scratch directory.
+fn fricative_text() -> String {
+    let data = repo_root().join("data").display().to_string();
+    std::fs::read_to_string(graph_path("fricative_s.ron")).unwrap().replace("../data", &data)
+}
+
+#[test]
+fn when_a_noise_node_has_no_flow_through_it_expect_exit_two_naming_node_and_junction() {
+    // A second noise node hung from the lips' junction into a closed end:
+    // nothing else at `noise2.out` conducts, so no flow can run through it.
+    let text = fricative_text()
+        .replace(
+            r#"(name: "lips", kind: {"flanagan_radiation": (mic_distance_cm: 25.0)}),"#,
+            r#"(name: "lips", kind: {"flanagan_radiation": (mic_distance_cm: 25.0)}),
+        (name: "end", kind: {"closed_end": ()}),
+        (name: "noise2", kind: {"turbulence_noise": (constriction_area_cm2: 0.1)}),"#,
+        )
+        .replace(r#"["tract.out", "lips.in"],"#, r#"["tract.out", "lips.in", "noise2.in"], ["noise2.out", "end.in"],"#);
+    // The node's line (32 of the file, where noise2 is declared) and its column.
+    expect_bad("noise_without_flow", &text, &["g.ron:32:", "node `noise2`", "no flow can run through the noise source", "`noise2.out`"]);
+    // The same node in series with the flow loads.
+    let (code, err) = check_text("noise_with_flow", &fricative_text());
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn when_a_noise_seed_is_outside_u64_expect_exit_two_located_at_the_field() {
+    // seed is a u64: −1 and 2^64 are refused at the field, in the file and on the command line.
+    for bad in ["-1", "18446744073709551616"] {
+        let text = fricative_text().replace("seed: 1)", &format!("seed: {bad})"));
+        expect_bad(&format!("seed_{}", bad.len()), &text, &["g.ron:28:", "node `noise`", "field `seed`", "out of bounds"]);
+        let set = format!("noise.seed={bad}");
+        expect_exit(&["check", graph_path("fricative_s.ron").to_str().unwrap(), "--set", &set], 2, "field `seed`");
+    }
+    // The largest u64 is a seed.
+    let text = fricative_text().replace("seed: 1)", "seed: 18446744073709551615)");
+    let (code, err) = check_text("seed_max", &text);
+    assert_eq!(code, 0, "{err}");
+}

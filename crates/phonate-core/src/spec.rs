@@ -28,11 +28,15 @@ pub struct BuildCtx<'a> {
     command_line: Option<(&'a Path, &'a [String])>,
     /// Fields of this node that follow a contour in the load.
     contour_fields: &'a [String],
+    /// For each port, whether anything else at its junction conducts flow
+    /// (ground, a grounded port, or a port of a conducting node); None when
+    /// the build was not given the junctions.
+    junction_conducts: Option<&'a [bool]>,
 }
 
 impl<'a> BuildCtx<'a> {
     pub fn new(constants: &'a PhysicalConstants, base_dir: &'a Path, sample_rate_hz: f64, node_name: &'a str, adjacent_area_cm2: &'a [Option<f64>]) -> Self {
-        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None, contour_fields: &[] }
+        BuildCtx { constants, base_dir, sample_rate_hz, node_name, adjacent_area_cm2, files: None, command_line: None, contour_fields: &[], junction_conducts: None }
     }
     /// Reads files through `files` (one read per file per load).
     pub fn with_files(self, files: &'a FileCache) -> Self {
@@ -52,6 +56,16 @@ impl<'a> BuildCtx<'a> {
     /// any value needs, so the pattern never depends on a value.
     pub fn follows_contour(&self, field: &str) -> bool {
         self.contour_fields.iter().any(|f| f == field)
+    }
+    /// Per port, whether anything else at its junction conducts ([`Self::port_junction_conducts`]).
+    pub fn with_junction_conducts(self, flags: &'a [bool]) -> Self {
+        BuildCtx { junction_conducts: Some(flags), ..self }
+    }
+    /// Whether anything other than this port at the junction of `port`
+    /// conducts flow: false when only closed ends or flow sources share it,
+    /// None when unknown (a build outside a graph load).
+    pub fn port_junction_conducts(&self, port: usize) -> Option<bool> {
+        self.junction_conducts.and_then(|f| f.get(port).copied())
     }
     /// The path that `path`, written in top-level field `field` of this node,
     /// names: relative paths resolve against the graph file's directory, or

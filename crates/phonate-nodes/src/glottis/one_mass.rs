@@ -43,6 +43,16 @@
 //! `in` (subglottal, P_s) and `out` (tract inlet, P_1); positive U runs in → out.
 //! Probes are those of the two-mass node, with ag1 = ag2 and x1 = x2.
 //!
+//! # Posterior gap and aspiration (optional)
+//!
+//! `gap_area_cm2` > 0 adds a parallel chink with its own flow between `in`
+//! and `out` (Cranen & Schroeter 1996; Bernoulli, Poiseuille and inertance
+//! terms, [`super::gap`]); `flow` is then the membranous plus the gap flow,
+//! `gap_flow` the leak alone. `aspiration: (…)` adds the turbulence-noise law
+//! of [`crate::noise`] as a pressure source at the glottal exit, in series
+//! with that flow. The defaults (0, None) add no unknown and no term, so a
+//! graph without them runs exactly as before.
+//!
 //! # Parameters
 //!
 //! The table with units, ranges and defaults is on [`OneMassSpec`] and in
@@ -52,7 +62,9 @@ use phonate_core::element::Element;
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
 use super::mass_model::{FoldParams, FoldSource, MassGlottis, GLOTTIS_PORTS};
+use super::gap::GlottalLeak;
 use super::orifice::OrificeGeometry;
+use crate::noise::NoiseLaw;
 
 /// The one-mass glottis (kc → ∞ limit of IF72); see the module docs.
 #[phonate_core::node(
@@ -102,13 +114,25 @@ pub struct OneMassSpec {
     /// tract's first area is the tract's contour)
     #[param(unit = "cm^2", range = "> 0")]
     pub tract_inlet_area_cm2: Option<f64>,
+    /// posterior glottal gap: a parallel leak area beside the folds (0: none)
+    #[param(unit = "cm^2", range = non_negative, default = 0.0, typical = between(0.0, 0.3))] // chink areas 0-0.25 cm² (data/glottal_leak_areas.csv: Hanson 1995, VocalTractLab)
+    pub gap_area_cm2: f64,
+    /// length T of the gap duct along the flow
+    #[param(unit = "cm", range = positive, default = 0.3)]
+    pub gap_length_cm: f64,
+    /// aspiration noise at the glottal exit: the turbulence_noise law, each field defaulting to that node's (2e-5, 1700, 4000 Hz, seed 1)
+    #[param(unit = "-", range = "None | (gain_dyn_cm2, critical_reynolds, cutoff_hz, seed)")]
+    pub aspiration: Option<NoiseLaw>,
 }
 
 impl OneMassSpec {
     /// Builds the concrete element (Q scaling applied); `c` holds the problems
     /// of the declared ranges ([`OneMassSpec::param_checks`]).
-    pub fn build_glottis(&self, ctx: &BuildCtx, c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
-        MassGlottis::build("one_mass", Box::new(self.clone()), ctx, c, self.tract_inlet_area_cm2)
+    pub fn build_glottis(&self, ctx: &BuildCtx, mut c: Checks) -> Result<MassGlottis, Vec<FieldProblem>> {
+        let leak = GlottalLeak::build(ctx, &mut c, self.gap_area_cm2, self.gap_length_cm, self.aspiration.as_ref());
+        let mut g = MassGlottis::build("one_mass", Box::new(self.clone()), ctx, c, self.tract_inlet_area_cm2)?;
+        g.leak = leak;
+        Ok(g)
     }
 }
 
