@@ -320,3 +320,26 @@ fn when_a_tract_fails_to_build_and_has_a_table_contour_expect_exit_two_not_a_pan
     let text = with_control(&format!(r#"(path: "tract.areas_file", points: [(0.0, "{table}#ii")])"#)).replace("section_length_cm: 1.0", "section_length_cm: -1.0");
     expect_bad("contour_on_unbuilt_tract", &text, &["node `tract`", "section_length_cm"]);
 }
+
+/// Perturbation generators (`generators:` of a control): each bad one is
+/// reported at its place on line 9 with the node and the field, and nothing runs.
+#[test]
+fn when_a_generator_is_on_a_non_numeric_field_or_out_of_range_expect_exit_two_located() {
+    let cases: [(&str, &str, &[&str]); 6] = [
+        // A field of three areas: generators scale one number.
+        ("generator_on_areas", r#"(path: "tract.areas_cm2", generators: [Shimmer(percent: 1.0, seed: 1, period_s: 0.01)])"#, &["g.ron:9:", "node `tract`", "field `areas_cm2`", "multiply a field of one number; `areas_cm2` takes 3 numbers"]),
+        // A waveform is a choice of form: no contour, no generator.
+        ("generator_on_waveform", r#"(path: "glottis.waveform", generators: [Flutter(amplitude_percent: 25.0)])"#, &["g.ron:9:", "node `glottis`", "field `waveform`", "cannot follow a contour"]),
+        // Column 63: the generator itself (15 columns of `    controls: [` and 47 of the control before it).
+        ("negative_percent", r#"(path: "glottis.amplitude_scale", generators: [Shimmer(percent: -1.0, seed: 1, period_s: 0.01)])"#, &["g.ron:9:63:", "field `amplitude_scale`", "Shimmer: `percent` must be from 0 to 10, got -1"]),
+        ("jitter_without_cycle", r#"(path: "glottis.amplitude_scale", generators: [Jitter(percent: 1.0, seed: 1)])"#, &["g.ron:9:", "Jitter on `amplitude_scale` (-) needs `period_s`"]),
+        ("two_shimmers", r#"(path: "glottis.amplitude_scale", generators: [Shimmer(percent: 1.0, seed: 1, period_s: 0.01), Shimmer(percent: 2.0, seed: 2, period_s: 0.01)])"#, &["g.ron:9:", "a second Shimmer on `amplitude_scale`"]),
+        ("unknown_generator", r#"(path: "glottis.amplitude_scale", generators: [Wobble(percent: 1.0)])"#, &["g.ron:9:", "a generator is Flutter(amplitude_percent: …)", "Wobble"]),
+    ];
+    for (name, control, pieces) in cases {
+        expect_bad(&format!("generator_{name}"), &with_control(control), pieces);
+    }
+    // Generators without points multiply the field's own value: a valid graph.
+    let (code, err) = check_text("generator_ok", &with_control(r#"(path: "glottis.amplitude_scale", generators: [Shimmer(percent: 1.0, seed: 1, period_s: 0.01)])"#));
+    assert_eq!(code, 0, "{err}");
+}

@@ -196,3 +196,44 @@ fn when_vibration_slow_expect_flow_to_obey_orifice_law_at_minimum_area() {
     println!("orifice law at the minimum area: {checked} samples, worst relative flow error {worst:.2e}");
     assert!(checked > 500 && worst < 1e-3, "{checked} samples, worst {worst}");
 }
+
+/// Titze (1984) with Qa = Qs = 0 (graphs/ribbon_titze_a.ron): ξ = ξm sin(πy/L)
+/// sin(θ − 2πQp z/T), θ = 2πft, so both the projected and the minimum area
+/// are (4ξmL/π)·max(0, min(sin θ, sin(θ − 2πQp))) (the minimum of a sine over
+/// a phase interval shorter than π lies at an end): open while θ ∈ (2πQp, π),
+/// an open quotient of 1/2 − Qp, and a peak of (4ξmL/π)cos(πQp) at
+/// θ = π/2 + πQp. Evaluated here, independently of the glottogram code.
+#[test]
+fn when_titze_1984_rectangular_glottis_runs_expect_open_quotient_half_minus_qp_and_closed_form_peak() {
+    let graph = repo_root().join("graphs/ribbon_titze_a.ron");
+    let out = scratch("ribbon-titze_a");
+    let (code, _, err) = cli(&["run", graph.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let s = signals(&out);
+    let (xi_m, l, qp, fs) = (0.12, 1.4, 0.2, 44100.0);
+    let peak = 4.0 * xi_m * l / std::f64::consts::PI * (std::f64::consts::PI * qp).cos();
+    for probe in ["min_area_cm2", "projected_area_cm2"] {
+        // Whole cycles from 50 ms to the end (30 of them at 120 Hz, 367.5 samples each).
+        let a = &column(&s, probe)[(0.05 * fs) as usize..(0.05 * fs + 30.0 * fs / 120.0) as usize];
+        let oq = a.iter().filter(|&&v| v > 0.0).count() as f64 / a.len() as f64;
+        let max = a.iter().cloned().fold(0.0, f64::max);
+        println!("ribbon_titze_a {probe}: open quotient {oq:.4} (1/2 − Qp = {}), peak {max:.5} cm² (closed form {peak:.5})", 0.5 - qp);
+        // Each opening and closing falls within a sample of the formula's:
+        // ±2 samples a cycle of 367.5 is 0.005.
+        assert!((oq - (0.5 - qp)).abs() < 0.005, "{probe}: OQ {oq}");
+        // The peak is the kink of two sines, sampled every 1/367.5 cycle: the
+        // largest sample is below it by at most sin(πQp)·(π/367.5)/cos(πQp)
+        // = 0.6%; the sum over 40 ducts adds 0.03%. So 1%.
+        assert!(max <= peak * 1.0005 && max > peak * 0.99, "{probe}: peak {max} against {peak}");
+    }
+    // The same glottis reached from ribbon_a by `--set`: setting the variant
+    // removes the φ fields Titze's form refuses; the areas are those of the graph.
+    let out2 = scratch("ribbon-titze_by_set");
+    let ribbon_a = repo_root().join("graphs/ribbon_a.ron");
+    let (code, _, err) = cli(&[
+        "run", ribbon_a.to_str().unwrap(), "--out", out2.to_str().unwrap(),
+        "--set", "glottis.variant=Titze1984(qb: 0.0, qp: 0.2)", "--set", "glottis.qs=0.0", "--set", "glottis.xi_m_cm=0.12",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(column(&signals(&out2), "min_area_cm2"), column(&s, "min_area_cm2"));
+}

@@ -78,7 +78,8 @@ pub fn summary(path: &Path) -> Result<Value> {
     if let Some(voice) = full.get("voice").and_then(Value::as_object) {
         // The per-cycle F0 track is a signal, not a summary, and the per-second
         // measures repeat the measures on parts of the run: the goldens keep the measures.
-        let rounded: Map<String, Value> = voice.iter().filter(|(k, _)| !matches!(k.as_str(), "f0_track" | "per_second")).map(|(k, v)| (k.clone(), v.as_f64().map_or(v.clone(), |x| json!(round_sig(x, 4))))).collect();
+        // Jitter and shimmer of a constant graph are rounding-level noise: tests/tests/perturbation.rs checks them.
+        let rounded: Map<String, Value> = voice.iter().filter(|(k, _)| !matches!(k.as_str(), "f0_track" | "per_second" | "perturbation")).map(|(k, v)| (k.clone(), v.as_f64().map_or(v.clone(), |x| json!(round_sig(x, 4))))).collect();
         out["voice"] = Value::Object(rounded);
     }
     Ok(out)

@@ -1,11 +1,12 @@
 //! phonate-analysis: measures on simulated signals and responses: resonance
 //! picking with −3 dB bandwidths, spectra and spectrograms, band-limited
 //! interpolation, and (for voiced runs) F0, glottal-flow quotients and the
-//! phase lag (docs/voice-measures.md).
+//! phase lag, and jitter and shimmer by Praat's definitions (docs/voice-measures.md).
 
 pub mod bandlimit;
 pub mod f0_track;
 pub mod per_second;
+pub mod perturbation;
 pub mod resonance;
 pub mod spectrogram;
 pub mod spectrum;

@@ -142,7 +142,24 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
         "null_reasons": reasons,
         "f0_track": f0_track,
         "per_second": serde_json::to_value(per_second).expect("measures serialize"),
+        "perturbation": perturbation_json(&signals),
     }))
+}
+
+/// `voice.perturbation`: local jitter and shimmer by Praat's definitions on
+/// the steady flow (docs/voice-measures.md), with its own null reasons.
+fn perturbation_json(signals: &phonate_analysis::voice::VoiceSignals) -> Value {
+    use phonate_analysis::perturbation::{measure, PraatLimits};
+    let p = measure(signals, &phonate_analysis::voice::VoiceConfig::default(), &PraatLimits::default());
+    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
+    let reasons: Map<String, Value> = p.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
+    json!({
+        "jitter_local_percent": num(p.jitter_local_percent),
+        "shimmer_local_percent": num(p.shimmer_local_percent),
+        "shimmer_local_db": num(p.shimmer_local_db),
+        "pulses": p.n_pulses,
+        "null_reasons": reasons,
+    })
 }
 
 /// summary.json's `warnings`: values outside the physiological range a

@@ -83,7 +83,10 @@ pub enum RibbonVariant {
         PortInfo { name: "in", doc: "subglottal (trachea) side; flow U leaves here", grounded: false },
         PortInfo { name: "out", doc: "supraglottal side (tract inlet); flow U enters here", grounded: false },
     ],
-    example = r#"{"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}"#
+    example = r#"{"ribbon_glottis": (f0_hz: 120.0, xi_m_cm: 0.1, qa: 0.0, qs: 0.5, phi_v_rad: 1.5708, phi_h_rad: 0.5236, phi_m_rad: 0.7854, length_cm: 1.4, thickness_cm: 0.3, tract_area_cm2: 2.0)}"#,
+    // `--set glottis.variant=Titze1984(qb: …, qp: …)` on a Childers–Wu graph
+    // removes the φ fields Titze's model refuses (its vertical phase is 2π·qp).
+    set_replaces = &[("variant", &["phi_v_rad", "phi_h_rad", "phi_m_rad"])]
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct RibbonGlottisSpec {
