@@ -22,18 +22,25 @@
 //! contact increment Δζ = 1.0 is a-TBCM's (the ST95 notes are inconsistent,
 //! REFERENCE §5 ⚠).
 //!
-//! **Flow and driving pressures: the Ishizaka-Flanagan law, shared code.** The
-//! glottal flow obeys the orifice law of [`super::orifice`] and the cover masses
-//! are driven by the mean pressures of IF72 eq. (13) with the closure table of
-//! [`super::two_mass`] (`mass_model::mass_pressures_for`), with d1 = z_n and
-//! d2 = T − z_n. pyLeTalker / LeTalker instead drive the masses with Titze's
-//! (2002) force table (REFERENCE_NEXT §3.3, with the nodal and contact points)
-//! and Titze's interactive flow; this is a difference of the model, stated
-//! here and not hidden.
+//! **Flow and driving pressures.** `driving_pressures` and `flow_law` choose
+//! between two published laws. `IshizakaFlanagan1972` (the default for both)
+//! is the orifice law of [`super::orifice`] and the mean pressures of IF72
+//! eq. (13) with the closure table of [`super::two_mass`]
+//! (`mass_model::mass_pressures_for`), with d1 = z_n and d2 = T − z_n: shared
+//! code with the two-mass node. `Titze2002` is Titze's (2002) appendix as
+//! LeTalker and pyLeTalker code it ([`super::titze2002`]): the force table with
+//! the nodal, detachment and contact points, and the quasi-steady flow through
+//! the smaller of the two areas with pressure recovery (no inertance). Its
+//! forces depend on P_s and P_e (the `in` and `out` pressures), its geometry
+//! is that of the step's midpoint. With both set to `Titze2002`,
+//! `eta_per_cm2: 0`, `contact_stiffness_ratio: 0` and `contact_zeta_increment: 0`
+//! the node is LeTalker's linear three-mass model (`eom_3m.m`), which is how
+//! `graphs/body_cover_letalker.ron` reproduces pyLeTalker.
 //!
 //! **Explicit decision** (the same as the two-mass node, see there for why):
-//! the contact flags and the areas inside the glottal elements are those of
-//! the step's midpoint, x_j,n+½ = x_j,n + ½(x_j,n − x_j,n−1). The collision
+//! the contact flags, the areas inside the glottal elements and the Titze
+//! (2002) geometry are those of the step's midpoint,
+//! x_j,n+½ = x_j,n + ½(x_j,n − x_j,n−1). The collision
 //! springs are evaluated at the current iterate (continuous force).
 //!
 //! # Parameters
@@ -45,8 +52,6 @@
 //! prephonatory half widths are inputs in both cases, as in LeTalker's
 //! "constant convergence" rules (default pyLeTalker's x0 = [0.011, 0.010] cm).
 
-use serde::{Deserialize, Serialize};
-
 use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, ParamEffect, ParamUpdate, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
@@ -54,27 +59,12 @@ use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
 use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
+pub use super::body_cover_rules::BodyCoverRules;
 use super::body_cover_rules::titze_story_2002;
 use super::mass_model::{mass_pressures_for, tract_inlet_area, MidpointPredictor, PressureTerm, GLOTTIS_PORTS};
-use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
-
-/// Where the mechanical parameters come from.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub enum BodyCoverRules {
-    /// Titze & Story (2002) from the cricothyroid, thyroarytenoid and lateral
-    /// cricoarytenoid activations, each 0–1.
-    TitzeStory2002 { act: f64, ata: f64, alc: f64 },
-    /// Every mechanical field given explicitly.
-    Explicit,
-}
-
-impl Default for BodyCoverRules {
-    fn default() -> Self {
-        // pyLeTalker 0.1.0's default activations (REFERENCE_NEXT §3.2).
-        BodyCoverRules::TitzeStory2002 { act: 0.2, ata: 0.2, alc: 0.5 }
-    }
-}
+use super::orifice::{orifice_areas, orifice_terms_for, positive_area, OrificeAreas, OrificeGeometry};
+pub use super::titze2002::AeroLaw;
+use super::titze2002::{titze_forces, titze_kinetic_coefficient, TitzeForces, TitzeGeometry};
 
 /// The body-cover glottis of Story & Titze (1995); see the module docs.
 #[phonate_core::node(
@@ -146,6 +136,12 @@ pub struct BodyCoverSpec {
     /// cubic hardening of the collision springs
     #[param(unit = "1/cm^2", range = non_negative, default = 500.0)]
     pub eta_contact_per_cm2: f64,
+    /// law of the pressures that drive the cover masses
+    #[param(unit = "-", range = "IshizakaFlanagan1972 | Titze2002", default, default_text = "IshizakaFlanagan1972")]
+    pub driving_pressures: AeroLaw,
+    /// law of the glottal flow
+    #[param(unit = "-", range = "IshizakaFlanagan1972 | Titze2002", default, default_text = "IshizakaFlanagan1972")]
+    pub flow_law: AeroLaw,
     /// A_1 for the pressure recovery (default: tube at `out`)
     #[param(unit = "cm^2", range = "> 0")]
     pub tract_inlet_area_cm2: Option<f64>,
@@ -165,6 +161,8 @@ pub struct BodyCoverParams {
     pub contact_stiffness_ratio: f64,
     pub eta_contact_per_cm2: f64,
     pub rest_half_width_cm: [f64; 2],
+    pub driving_pressures: AeroLaw,
+    pub flow_law: AeroLaw,
 }
 
 /// The derived fields, in the order of [`BodyCoverSpec::derived`].
@@ -221,6 +219,8 @@ impl BodyCoverSpec {
             contact_stiffness_ratio: self.contact_stiffness_ratio,
             eta_contact_per_cm2: self.eta_contact_per_cm2,
             rest_half_width_cm: [self.rest_half_width1_cm, self.rest_half_width2_cm],
+            driving_pressures: self.driving_pressures,
+            flow_law: self.flow_law,
         }
     }
 
@@ -279,6 +279,10 @@ pub struct BodyCover {
     /// Predicts the step's midpoint from the last two accepted steps.
     predictor: MidpointPredictor,
     step_orifice: OrificeAreas,
+    /// Titze (2002) forces at the step's midpoint, as coefficients of (P_s, P_e).
+    step_forces: TitzeForces,
+    /// Titze (2002) flow law at the step's midpoint: (kinetic k, viscous R).
+    step_titze_flow: (f64, f64),
     unknowns: [Unknown; N],
     entries: Vec<(usize, usize, Entry)>,
     linear_entries: Vec<(Entry, f64, f64)>,
@@ -297,6 +301,8 @@ impl BodyCover {
             area_step_cm2: [0.0; 2],
             predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
+            step_forces: TitzeForces::default(),
+            step_titze_flow: (0.0, 0.0),
             unknowns: [Unknown::GROUND; N],
             entries: Vec::new(),
             linear_entries: Vec::new(),
@@ -319,6 +325,15 @@ impl BodyCover {
         self.step_contact = self.area_step_cm2.map(|a| a <= 0.0);
         let [a1, a2] = self.area_step_cm2.map(|a| a.max(0.0));
         self.step_orifice = orifice_areas(&self.geometry, a1, a2);
+        let p = &self.params;
+        let g = &self.geometry;
+        let tg = TitzeGeometry { length_cm: p.length_cm, thickness_cm: p.thickness_cm[0] + p.thickness_cm[1], nodal_point_cm: p.thickness_cm[0], tract_area_cm2: g.tract_area_cm2 };
+        self.step_forces = titze_forces(&tg, p.rest_half_width_cm[0] + x_mid[0], p.rest_half_width_cm[1] + x_mid[1]);
+        // Titze's a_g = min(a1, a2), through the orifice code's smooth positive part;
+        // the Poiseuille term over the whole thickness (see titze2002, "Flow").
+        let (ag, _) = positive_area(self.area_step_cm2[0].min(self.area_step_cm2[1]));
+        let rv = 12.0 * g.mu_poise * p.length_cm * p.length_cm * tg.thickness_cm / (ag * ag * ag);
+        self.step_titze_flow = (titze_kinetic_coefficient(g.rho_g_cm3, ag, g.tract_area_cm2), rv);
     }
 
     /// Raw area 2 L (ξ0j + x) of cover mass j, cm².
@@ -340,12 +355,19 @@ impl BodyCover {
         // Flow row: Δp(U, A) + d/dt(L(A)·U) − (P_s − P_1) = 0 at the step's areas.
         let ar = &self.step_orifice;
         let t = orifice_terms_for(&self.geometry, ar, u);
-        l.f[U] = t.dp - ps + p1;
-        l.df[U][U] += t.ddp_du;
         l.df[U][IN] -= 1.0;
         l.df[U][OUT] += 1.0;
-        l.q[U] = t.inertance * u;
-        l.dq[U][U] += t.inertance;
+        if p.flow_law == AeroLaw::Titze2002 {
+            // Quasi-steady Bernoulli with recovery, no inertance (Titze 2002).
+            let (k, rv) = self.step_titze_flow;
+            l.f[U] = k * u * u.abs() + rv * u - ps + p1;
+            l.df[U][U] += 2.0 * k * u.abs() + rv;
+        } else {
+            l.f[U] = t.dp - ps + p1;
+            l.df[U][U] += t.ddp_du;
+            l.q[U] = t.inertance * u;
+            l.dq[U][U] += t.inertance;
+        }
 
         // Driving pressures with the two-mass closure table (IF72 eq. 14).
         let (pm1, pm2) = mass_pressures_for(&self.geometry, ar, ps, u);
@@ -357,6 +379,7 @@ impl BodyCover {
             (false, true) => (sub, sub),
         };
         let open = !contact[0] && !contact[1];
+        let titze = p.driving_pressures == AeroLaw::Titze2002;
         // Inertive parts of P_m1, P_m2 as storage terms (coefficients of L_g1, L_g2).
         let inertive = [(0.5, 0.0), (1.0, 0.5)];
         let (xb, vb) = (s[XB], s[VB]);
@@ -379,19 +402,27 @@ impl BodyCover {
             } else {
                 (0.0, 0.0)
             };
-            let fa = p.length_cm * p.thickness_cm[j];
-            let pr = if j == 0 { f1 } else { f2 };
             l.q[vr] = m * v;
             l.dq[vr][vr] = m;
-            l.f[vr] = d * (v - vb) + sk + p.kc_dyn_cm * (x - s[xo]) + col - fa * pr.value;
+            l.f[vr] = d * (v - vb) + sk + p.kc_dyn_cm * (x - s[xo]) + col;
             l.df[vr][vr] += d;
             l.df[vr][VB] -= d;
             l.df[vr][xr] += dsk + p.kc_dyn_cm + dcol;
             l.df[vr][XB] -= dsk;
             l.df[vr][xo] -= p.kc_dyn_cm;
-            l.df[vr][IN] -= fa * pr.d_ps;
-            l.df[vr][U] -= fa * pr.d_u;
-            if open {
+            let fa = p.length_cm * p.thickness_cm[j];
+            if titze {
+                let c = if j == 0 { self.step_forces.lower } else { self.step_forces.upper };
+                l.f[vr] -= c[0] * ps + c[1] * p1;
+                l.df[vr][IN] -= c[0];
+                l.df[vr][OUT] -= c[1];
+            } else {
+                let pr = if j == 0 { f1 } else { f2 };
+                l.f[vr] -= fa * pr.value;
+                l.df[vr][IN] -= fa * pr.d_ps;
+                l.df[vr][U] -= fa * pr.d_u;
+            }
+            if open && !titze {
                 let (c1, c2) = inertive[j];
                 let li = c1 * t.l_g1 + c2 * t.l_g2;
                 l.q[vr] += fa * li * u;
@@ -415,11 +446,15 @@ impl BodyCover {
     }
 
     /// The structurally non-zero (row, col) pairs of the local Jacobian.
-    fn pattern() -> Vec<(usize, usize)> {
+    fn pattern(&self) -> Vec<(usize, usize)> {
         let mut v: Vec<(usize, usize)> = LINEAR_TERMS.iter().map(|t| (t.0, t.1)).collect();
         v.extend([(U, U), (U, IN), (U, OUT)]);
         for (xr, vr, xo) in [(X1, V1, X2), (X2, V2, X1)] {
             v.extend([(vr, vr), (vr, VB), (vr, xr), (vr, XB), (vr, xo), (vr, IN), (vr, U), (VB, xr), (VB, vr)]);
+            // Titze's forces depend on P_e; the Ishizaka-Flanagan pattern stays as it was.
+            if self.params.driving_pressures == AeroLaw::Titze2002 {
+                v.push((vr, OUT));
+            }
         }
         v.extend([(VB, VB), (VB, XB)]);
         v
@@ -454,7 +489,7 @@ impl Element for BodyCover {
         }
         self.entries.clear();
         self.linear_entries.clear();
-        for (r, c) in Self::pattern() {
+        for (r, c) in self.pattern() {
             let (a, b) = (self.unknowns[r], self.unknowns[c]);
             if let Some(&(_, _, df, dq)) = LINEAR_TERMS.iter().find(|t| (t.0, t.1) == (r, c)) {
                 self.linear_entries.push((s.linear_entry(a, b), df, dq));
@@ -553,7 +588,7 @@ mod tests {
 
     fn check_jacobian(g: &BodyCover, s: &[f64; N]) {
         let base = g.local_load(s);
-        let pat = BodyCover::pattern();
+        let pat = g.pattern();
         for c in 0..N {
             let scale = if matches!(c, X1 | X2 | XB) { 1e-3 } else { 1.0 };
             let h = 1e-6 * s[c].abs().max(scale);
@@ -580,7 +615,12 @@ mod tests {
 
     #[test]
     fn when_differentiating_body_cover_residual_expect_central_differences() {
-        let mut g = element(&BodyCoverSpec::default());
+        for (driving_pressures, flow_law) in [(AeroLaw::IshizakaFlanagan1972, AeroLaw::IshizakaFlanagan1972), (AeroLaw::Titze2002, AeroLaw::Titze2002), (AeroLaw::Titze2002, AeroLaw::IshizakaFlanagan1972)] {
+            check_jacobian_states(&mut element(&BodyCoverSpec { driving_pressures, flow_law, ..Default::default() }));
+        }
+    }
+
+    fn check_jacobian_states(g: &mut BodyCover) {
         // Open with forward and reversed flow, and both masses past the midline
         // (collision springs active); every contact-flag state of the step.
         let states = [
@@ -591,7 +631,7 @@ mod tests {
         for contact in [[false, false], [true, false], [false, true], [true, true]] {
             g.step_contact = contact;
             for s in &states {
-                check_jacobian(&g, s);
+                check_jacobian(g, s);
             }
         }
     }

@@ -14,6 +14,27 @@
 
 use std::f64::consts::PI;
 
+use serde::{Deserialize, Serialize};
+
+/// Where the mechanical parameters come from.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum BodyCoverRules {
+    /// Titze & Story (2002) from the cricothyroid, thyroarytenoid and lateral
+    /// cricoarytenoid activations, each 0–1.
+    TitzeStory2002 { act: f64, ata: f64, alc: f64 },
+    /// Every mechanical field given explicitly.
+    Explicit,
+}
+
+impl Default for BodyCoverRules {
+    fn default() -> Self {
+        // pyLeTalker 0.1.0's default activations (REFERENCE_NEXT §3.2).
+        BodyCoverRules::TitzeStory2002 { act: 0.2, ata: 0.2, alc: 0.5 }
+    }
+}
+
+
 /// Strain gains G, R, H of eq. (55).
 const G: f64 = 0.2;
 const R: f64 = 3.0;

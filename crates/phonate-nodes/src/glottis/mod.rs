@@ -6,6 +6,7 @@ pub mod body_cover_rules;
 pub mod fixed;
 pub mod mass_model;
 pub mod orifice;
+pub mod titze2002;
 pub mod ribbon;
 pub mod one_mass;
 pub mod two_mass;
