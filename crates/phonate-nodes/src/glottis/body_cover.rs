@@ -62,9 +62,9 @@ use phonate_glottogram::{ContactCorrection, EggParams};
 pub use super::body_cover_rules::BodyCoverRules;
 use super::body_cover_rules::titze_story_2002;
 use super::mass_model::{mass_pressures_for, tract_inlet_area, MidpointPredictor, PressureTerm, GLOTTIS_PORTS};
-use super::orifice::{orifice_areas, orifice_terms_for, positive_area, OrificeAreas, OrificeGeometry};
+use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 pub use super::titze2002::AeroLaw;
-use super::titze2002::{titze_forces, titze_kinetic_coefficient, TitzeForces, TitzeGeometry};
+use super::titze2002::{titze_forces, titze_kinetic_coefficient, TitzeForces, TitzeGeometry, CLOSED_AREA_CM2};
 
 /// The body-cover glottis of Story & Titze (1995); see the module docs.
 #[phonate_core::node(
@@ -281,8 +281,8 @@ pub struct BodyCover {
     step_orifice: OrificeAreas,
     /// Titze (2002) forces at the step's midpoint, as coefficients of (P_s, P_e).
     step_forces: TitzeForces,
-    /// Titze (2002) flow law at the step's midpoint: (kinetic k, viscous R).
-    step_titze_flow: (f64, f64),
+    /// Titze (2002) kinetic coefficient k at the step's midpoint (ΔP = k·U|U|).
+    step_titze_k: f64,
     unknowns: [Unknown; N],
     entries: Vec<(usize, usize, Entry)>,
     linear_entries: Vec<(Entry, f64, f64)>,
@@ -302,7 +302,7 @@ impl BodyCover {
             predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
             step_forces: TitzeForces::default(),
-            step_titze_flow: (0.0, 0.0),
+            step_titze_k: 0.0,
             unknowns: [Unknown::GROUND; N],
             entries: Vec::new(),
             linear_entries: Vec::new(),
@@ -329,11 +329,10 @@ impl BodyCover {
         let g = &self.geometry;
         let tg = TitzeGeometry { length_cm: p.length_cm, thickness_cm: p.thickness_cm[0] + p.thickness_cm[1], nodal_point_cm: p.thickness_cm[0], tract_area_cm2: g.tract_area_cm2 };
         self.step_forces = titze_forces(&tg, p.rest_half_width_cm[0] + x_mid[0], p.rest_half_width_cm[1] + x_mid[1]);
-        // Titze's a_g = min(a1, a2), through the orifice code's smooth positive part;
-        // the Poiseuille term over the whole thickness (see titze2002, "Flow").
-        let (ag, _) = positive_area(self.area_step_cm2[0].min(self.area_step_cm2[1]));
-        let rv = 12.0 * g.mu_poise * p.length_cm * p.length_cm * tg.thickness_cm / (ag * ag * ag);
-        self.step_titze_flow = (titze_kinetic_coefficient(g.rho_g_cm3, ag, g.tract_area_cm2), rv);
+        // Titze's a_g = min(a1, a2), floored at pyLeTalker's closed area δ
+        // (its a1, a2 are max(δ, 2Lξ)): a closed glottis passes ~1e-4 cm³/s.
+        let ag = CLOSED_AREA_CM2.max(self.area_step_cm2[0].min(self.area_step_cm2[1]));
+        self.step_titze_k = titze_kinetic_coefficient(g.rho_g_cm3, ag, g.tract_area_cm2);
     }
 
     /// Raw area 2 L (ξ0j + x) of cover mass j, cm².
@@ -359,9 +358,9 @@ impl BodyCover {
         l.df[U][OUT] += 1.0;
         if p.flow_law == AeroLaw::Titze2002 {
             // Quasi-steady Bernoulli with recovery, no inertance (Titze 2002).
-            let (k, rv) = self.step_titze_flow;
-            l.f[U] = k * u * u.abs() + rv * u - ps + p1;
-            l.df[U][U] += 2.0 * k * u.abs() + rv;
+            let k = self.step_titze_k;
+            l.f[U] = k * u * u.abs() - ps + p1;
+            l.df[U][U] += 2.0 * k * u.abs();
         } else {
             l.f[U] = t.dp - ps + p1;
             l.df[U][U] += t.ddp_du;

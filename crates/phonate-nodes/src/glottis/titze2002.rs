@@ -32,11 +32,9 @@
 //! (k_e at a_g), solved together with the characteristic impedances of the
 //! adjoining wave-reflection tubes; in phonate's network the tubes are
 //! elements of their own, so the glottis keeps only the Bernoulli law
-//! ([`titze_kinetic_coefficient`]). Titze's law has no viscous term; the node
-//! adds the Poiseuille loss 12 μ L² T U / a_g³ of Ishizaka & Flanagan (1972)
-//! eq. (6) over the whole thickness so that the closed glottis is a linear
-//! resistance that Newton crosses in one step (open, it is 0.3% of the
-//! transglottal pressure at the default run's peak flow).
+//! ([`titze_kinetic_coefficient`]). The law has no viscous term and no
+//! inertance. As in pyLeTalker, a_g is floored at the closed area δ (its a1,
+//! a2 are max(δ, 2Lξ)), so a closed glottis passes δ·sqrt(2ΔP/ρ) ≈ 10⁻⁴ cm³/s.
 
 use serde::{Deserialize, Serialize};
 
