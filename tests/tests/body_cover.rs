@@ -5,8 +5,10 @@
 //! F0 and peak flow are measured on the last 0.3 s as
 //! `tests/pyletalker/measure.py` measures pyLeTalker's run: F0 from the peak
 //! of the glottal-area autocorrelation (50–600 Hz, parabolic interpolation),
-//! peak flow as the maximum of the glottal flow. The comparison with
-//! pyLeTalker over a grid is not here yet (the force laws differ, see the graph).
+//! peak flow as the maximum of the glottal flow, open quotient as the share of
+//! samples whose glottal area exceeds 10⁻⁶ cm². The comparison with pyLeTalker
+//! over a grid of activations and lung pressures is
+//! `when_pyletalker_grid_expect_f0_oq_and_peak_flow_within_the_issue_tolerances`.
 
 use phonate_tests::{graph_from_text, run_probes};
 
@@ -17,7 +19,9 @@ const TAIL_S: f64 = 0.3;
 #[derive(Debug, Clone, Copy)]
 struct Measures {
     f0_hz: f64,
+    oq: f64,
     peak_flow: f64,
+    max_area: f64,
     oscillating: bool,
     finite: bool,
 }
@@ -27,8 +31,10 @@ fn measure(area: &[f64], flow: &[f64], fs: f64) -> Measures {
     let peak_flow = flow.iter().cloned().fold(f64::MIN, f64::max);
     let (lo, hi) = area.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
     // A swing below 0.005 cm² (a tenth of a typical open area) is no oscillation.
+    // Open: above 1e-6 cm², far below any open area and above the smoothed closed area.
+    let oq = area.iter().filter(|&&a| a > 1e-6).count() as f64 / area.len() as f64;
     if !finite || hi - lo < 5e-3 {
-        return Measures { f0_hz: f64::NAN, peak_flow, oscillating: false, finite };
+        return Measures { f0_hz: f64::NAN, oq, peak_flow, max_area: hi, oscillating: false, finite };
     }
     let mean = area.iter().sum::<f64>() / area.len() as f64;
     let x: Vec<f64> = area.iter().map(|a| a - mean).collect();
@@ -38,7 +44,7 @@ fn measure(area: &[f64], flow: &[f64], fs: f64) -> Measures {
     let (a, b, c) = (r(lag - 1), r(lag), r(lag + 1));
     let den = a - 2.0 * b + c;
     let frac = if den != 0.0 { 0.5 * (a - c) / den } else { 0.0 };
-    Measures { f0_hz: fs / (lag as f64 + frac), peak_flow, oscillating: b > 0.5 * r(0), finite }
+    Measures { f0_hz: fs / (lag as f64 + frac), oq, peak_flow, max_area: hi, oscillating: b > 0.5 * r(0), finite }
 }
 
 /// The graph with activations, lung pressure (dyn/cm²) and sample rate replaced.
@@ -66,7 +72,7 @@ fn when_pyletalker_defaults_expect_bounded_oscillation_in_the_male_range() {
     assert!(m.finite && m.oscillating, "{m:?}");
     // A male chest voice at 8 cm H2O: F0 in 80–250 Hz, and a peak glottal
     // flow of a few hundred cm³/s (pyLeTalker's own run of this configuration:
-    // 113.9 Hz, 452 cm³/s; the force laws differ, see the graph's comment).
+    // 113.9 Hz, 452 cm³/s; the close comparison is the pyLeTalker grid below).
     assert!((80.0..250.0).contains(&m.f0_hz), "{m:?}");
     assert!((100.0..1500.0).contains(&m.peak_flow), "{m:?}");
 }
@@ -107,4 +113,122 @@ fn when_activation_outside_0_1_expect_exit_2_naming_file_line_node_and_field() {
     assert!(err.contains(&format!("bad.ron:{line}:")), "{err}");
     assert!(err.contains("node `glottis`") && err.contains("field `rules`") && err.contains("act must be between 0 and 1, got 1.5"), "{err}");
     assert!(!dir.join("out").join("summary.json").exists(), "nothing is written on bad input");
+}
+
+/// (act, ata, alc, lung pressure dyn/cm²) where pyLeTalker 0.1.0 oscillates and
+/// stays bounded (largest glottal area under 2 cm²): act 0.1–0.7, ata 0.1–0.5,
+/// alc 0.3–0.7, P_L 2000–11760 dyn/cm² (2–12 cm H2O).
+const AGREEING: [(f64, f64, f64, f64); 18] = [
+    (0.2, 0.2, 0.5, 7840.0),
+    (0.2, 0.2, 0.5, 3000.0),
+    (0.2, 0.2, 0.5, 5880.0),
+    (0.2, 0.2, 0.5, 11760.0),
+    (0.2, 0.2, 0.3, 7840.0),
+    (0.2, 0.2, 0.7, 7840.0),
+    (0.1, 0.25, 0.5, 2000.0),
+    (0.1, 0.25, 0.5, 7840.0),
+    (0.1, 0.25, 0.5, 11760.0),
+    (0.1, 0.4, 0.5, 7840.0),
+    (0.1, 0.5, 0.5, 7840.0),
+    (0.15, 0.25, 0.5, 7840.0),
+    (0.25, 0.25, 0.5, 7840.0),
+    (0.2, 0.5, 0.5, 11760.0),
+    (0.3, 0.1, 0.5, 7840.0),
+    (0.3, 0.1, 0.5, 11760.0),
+    (0.5, 0.5, 0.5, 7840.0),
+    (0.7, 0.5, 0.5, 7840.0),
+];
+
+/// Points where pyLeTalker 0.1.0 runs away (glottal areas of 24–30 cm²: its
+/// folds pass through each other without a collision force): left out of the
+/// comparison; phonate must stay finite and physical there.
+const PYLETALKER_DIVERGES: [(f64, f64, f64, f64); 4] = [(0.4, 0.2, 0.5, 7840.0), (0.3, 0.25, 0.5, 7840.0), (0.5, 0.25, 0.5, 7840.0), (0.2, 0.2, 0.5, 9800.0)];
+
+/// Points below pyLeTalker's phonation threshold (the folds settle).
+const PYLETALKER_SILENT: [(f64, f64, f64, f64); 2] = [(0.2, 0.2, 0.5, 700.0), (0.2, 0.2, 0.5, 1000.0)];
+
+/// The Python of the virtual environment tests/pyletalker/setup.sh makes (.ci/run calls it).
+fn pyletalker_python() -> std::path::PathBuf {
+    let py = phonate_tests::repo_root().join("target/pyletalker-venv/bin/python");
+    assert!(py.exists(), "pyLeTalker is not installed: run `sh tests/pyletalker/setup.sh` ({} missing)", py.display());
+    py
+}
+
+/// pyLeTalker 0.1.0's run of one point, measured by tests/pyletalker/measure.py
+/// with the definitions of [`measure`].
+fn pyletalker(p: (f64, f64, f64, f64)) -> Measures {
+    let script = phonate_tests::repo_root().join("tests/pyletalker/measure.py");
+    let out = std::process::Command::new(pyletalker_python())
+        .arg(&script)
+        .args([p.0, p.1, p.2, p.3].map(|v| v.to_string()))
+        .output()
+        .expect("runs python");
+    assert!(out.status.success(), "measure.py {p:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    Measures {
+        f0_hz: num("f0_hz"),
+        oq: num("oq"),
+        peak_flow: num("peak_flow_cm3_s"),
+        max_area: num("max_area_cm2"),
+        oscillating: v["oscillating"].as_bool().unwrap_or(false),
+        finite: v["finite"].as_bool().unwrap_or(false),
+    }
+}
+
+/// pyLeTalker over `points`, two processes at a time (pure Python, ~7 s a point).
+fn pyletalker_all(points: &[(f64, f64, f64, f64)]) -> Vec<Measures> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(vec![None; points.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                if i >= points.len() {
+                    break;
+                }
+                let m = pyletalker(points[i]);
+                results.lock().unwrap()[i] = Some(m);
+            });
+        }
+    });
+    results.into_inner().unwrap().into_iter().map(|m| m.expect("measured")).collect()
+}
+
+#[test]
+fn when_pyletalker_grid_expect_f0_oq_and_peak_flow_within_the_issue_tolerances() {
+    // The issue's targets: F0 within 3%, open quotient within 0.05, peak flow
+    // within 10% of pyLeTalker 0.1.0 on the same configuration (the graph).
+    let points: Vec<_> = AGREEING.iter().chain(&PYLETALKER_DIVERGES).chain(&PYLETALKER_SILENT).copied().collect();
+    let theirs = pyletalker_all(&points);
+    let mut worst = [(0.0f64, (0.0, 0.0, 0.0, 0.0)); 3];
+    let mut failures = Vec::new();
+    for (&p, py) in points.iter().zip(&theirs) {
+        let ours = run(p.0, p.1, p.2, p.3, 44100.0);
+        eprintln!("{p:?}\n  pyLeTalker {py:?}\n  phonate    {ours:?}");
+        assert!(ours.finite && ours.max_area < 2.0, "{p:?}: phonate must stay finite and bounded: {ours:?}");
+        if PYLETALKER_DIVERGES.contains(&p) {
+            // Checks the list: pyLeTalker still runs away here.
+            assert!(py.max_area > 2.0, "{p:?} was listed as diverging in pyLeTalker: {py:?}");
+            continue;
+        }
+        if PYLETALKER_SILENT.contains(&p) {
+            assert!(!py.oscillating, "{p:?} was listed as silent in pyLeTalker: {py:?}");
+            assert!(!ours.oscillating, "{p:?}: pyLeTalker does not oscillate, phonate does: {ours:?}");
+            continue;
+        }
+        assert!(py.finite && py.oscillating && py.max_area < 2.0, "{p:?} was listed as agreeing, pyLeTalker: {py:?}");
+        assert!(ours.oscillating, "{p:?}: pyLeTalker oscillates, phonate does not: {ours:?}");
+        let errors = [(ours.f0_hz / py.f0_hz - 1.0).abs(), (ours.oq - py.oq).abs(), (ours.peak_flow / py.peak_flow - 1.0).abs()];
+        for (i, (e, tol)) in errors.iter().zip([0.03, 0.05, 0.10]).enumerate() {
+            if *e > worst[i].0 {
+                worst[i] = (*e, p);
+            }
+            if e > &tol {
+                failures.push(format!("{p:?} measure {i}: error {e:.4} over {tol}"));
+            }
+        }
+    }
+    eprintln!("worst F0 {:.4} at {:?}; OQ {:.4} at {:?}; peak flow {:.4} at {:?}", worst[0].0, worst[0].1, worst[1].0, worst[1].1, worst[2].0, worst[2].1);
+    assert!(failures.is_empty(), "{failures:#?}");
 }
