@@ -281,8 +281,8 @@ pub struct BodyCover {
     step_orifice: OrificeAreas,
     /// Titze (2002) forces at the step's midpoint, as coefficients of (P_s, P_e).
     step_forces: TitzeForces,
-    /// Titze (2002) kinetic coefficient k at the step's midpoint (ΔP = k·U|U|).
-    step_titze_k: f64,
+    /// Titze (2002) kinetic coefficient k at the step's midpoint (ΔP = k·U|U|); None: closed.
+    step_titze_k: Option<f64>,
     unknowns: [Unknown; N],
     entries: Vec<(usize, usize, Entry)>,
     linear_entries: Vec<(Entry, f64, f64)>,
@@ -302,7 +302,7 @@ impl BodyCover {
             predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
             step_forces: TitzeForces::default(),
-            step_titze_k: 0.0,
+            step_titze_k: None,
             unknowns: [Unknown::GROUND; N],
             entries: Vec::new(),
             linear_entries: Vec::new(),
@@ -329,10 +329,10 @@ impl BodyCover {
         let g = &self.geometry;
         let tg = TitzeGeometry { length_cm: p.length_cm, thickness_cm: p.thickness_cm[0] + p.thickness_cm[1], nodal_point_cm: p.thickness_cm[0], tract_area_cm2: g.tract_area_cm2 };
         self.step_forces = titze_forces(&tg, p.rest_half_width_cm[0] + x_mid[0], p.rest_half_width_cm[1] + x_mid[1]);
-        // Titze's a_g = min(a1, a2), floored at pyLeTalker's closed area δ
-        // (its a1, a2 are max(δ, 2Lξ)): a closed glottis passes ~1e-4 cm³/s.
-        let ag = CLOSED_AREA_CM2.max(self.area_step_cm2[0].min(self.area_step_cm2[1]));
-        self.step_titze_k = titze_kinetic_coefficient(g.rho_g_cm3, ag, g.tract_area_cm2);
+        // Titze's a_g = min(a1, a2); at or below pyLeTalker's closed area δ no
+        // flow (pyLeTalker's floor a_g = δ passes δ·sqrt(2ΔP/ρ) ≈ 4e-4 cm³/s).
+        let ag = self.area_step_cm2[0].min(self.area_step_cm2[1]);
+        self.step_titze_k = (ag > CLOSED_AREA_CM2).then(|| titze_kinetic_coefficient(g.rho_g_cm3, ag, g.tract_area_cm2));
     }
 
     /// Raw area 2 L (ξ0j + x) of cover mass j, cm².
@@ -354,14 +354,21 @@ impl BodyCover {
         // Flow row: Δp(U, A) + d/dt(L(A)·U) − (P_s − P_1) = 0 at the step's areas.
         let ar = &self.step_orifice;
         let t = orifice_terms_for(&self.geometry, ar, u);
-        l.df[U][IN] -= 1.0;
-        l.df[U][OUT] += 1.0;
         if p.flow_law == AeroLaw::Titze2002 {
-            // Quasi-steady Bernoulli with recovery, no inertance (Titze 2002).
-            let k = self.step_titze_k;
-            l.f[U] = k * u * u.abs() - ps + p1;
-            l.df[U][U] += 2.0 * k * u.abs();
+            // Quasi-steady Bernoulli with recovery, no inertance (Titze 2002);
+            // closed, the row is U = 0 (in dyn/cm² per cm³/s, the scale is arbitrary).
+            if let Some(k) = self.step_titze_k {
+                l.f[U] = k * u * u.abs() - ps + p1;
+                l.df[U][U] += 2.0 * k * u.abs();
+                l.df[U][IN] -= 1.0;
+                l.df[U][OUT] += 1.0;
+            } else {
+                l.f[U] = u;
+                l.df[U][U] += 1.0;
+            }
         } else {
+            l.df[U][IN] -= 1.0;
+            l.df[U][OUT] += 1.0;
             l.f[U] = t.dp - ps + p1;
             l.df[U][U] += t.ddp_du;
             l.q[U] = t.inertance * u;

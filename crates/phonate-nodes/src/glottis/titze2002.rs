@@ -33,8 +33,8 @@
 //! adjoining wave-reflection tubes; in phonate's network the tubes are
 //! elements of their own, so the glottis keeps only the Bernoulli law
 //! ([`titze_kinetic_coefficient`]). The law has no viscous term and no
-//! inertance. As in pyLeTalker, a_g is floored at the closed area δ (its a1,
-//! a2 are max(δ, 2Lξ)), so a closed glottis passes δ·sqrt(2ΔP/ρ) ≈ 10⁻⁴ cm³/s.
+//! inertance. At or below the closed area δ the node passes no flow
+//! (pyLeTalker floors a_g at δ, which passes δ·sqrt(2ΔP/ρ) ≈ 4·10⁻⁴ cm³/s).
 
 use serde::{Deserialize, Serialize};
 
