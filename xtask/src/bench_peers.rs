@@ -3,9 +3,14 @@
 //! (a) ngspice on `phonate netlist graphs/vowel_a_tract.ron` with the same fixed
 //! step, (b) Praat's articulatory synthesis of a 1 s sustained vowel (Create
 //! Speaker, Create Artword, To Sound), (c) VocalTractLab's two-mass synthesis of
-//! 1 s of /a/ (PyPI `vocaltractlab-cython`). Praat and VocalTractLab run other
-//! models, so the comparison is the job (1 s of a sustained vowel), not the
-//! circuit. Missing peers are installed (apt-get, a venv under target/peers).
+//! 1 s of /a/ (PyPI `vocaltractlab-cython`), (d) pyLeTalker 0.1.0's default
+//! simulation against `graphs/body_cover_letalker.ron`, the same configuration
+//! (1 s each), in the venv of tests/pyletalker/setup.sh (pure Python: with
+//! numba installed, pyLeTalker 0.1.0 fails to build its jitclasses, whose specs
+//! are dicts and sets instead of (name, type) pairs).
+//! Praat and VocalTractLab run other models, so the comparison is the job (1 s
+//! of a sustained vowel), not the circuit. Missing peers are installed
+//! (apt-get, a venv under target/peers).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -141,6 +146,48 @@ fn vtl(root: &Path, dir: &Path) -> Result<f64> {
     out.split("synth_seconds=").nth(1).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok()).context("VTL printed no synth_seconds")
 }
 
+const PYLETALKER_SCRIPT: &str = r#"# pyLeTalker 0.1.0: 1 s of letalker.sim's default run (LeTalkerVocalFolds, 'aa', default lungs, trachea, lips); prints the best time.
+import sys, time
+import numpy as np
+import letalker as lt
+from letalker.core import has_numba
+def once():
+    t0 = time.perf_counter()
+    with np.errstate(all="ignore"):
+        lt.sim(lt.fs, lt.LeTalkerVocalFolds(), "aa")
+    return time.perf_counter() - t0
+best = min(once() for _ in range(int(sys.argv[1])))
+print(f"synth_seconds={best:.4f} numba={has_numba}")
+"#;
+
+/// pyLeTalker's best time for 1 s, in the venv of tests/pyletalker/setup.sh
+/// (made when missing).
+fn pyletalker(root: &Path, dir: &Path) -> Result<f64> {
+    let py = root.join("target/pyletalker-venv/bin/python");
+    if !py.exists() {
+        sh(Command::new("sh").arg("tests/pyletalker/setup.sh").current_dir(root))?;
+    }
+    std::fs::write(dir.join("pyletalker_1s.py"), PYLETALKER_SCRIPT)?;
+    let out = sh(Command::new(&py).args(["pyletalker_1s.py", &RUNS.to_string()]).current_dir(dir))?;
+    out.split("synth_seconds=").nth(1).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok()).context("pyLeTalker printed no synth_seconds")
+}
+
+/// phonate against pyLeTalker on the same configuration (rows appended, ratios printed).
+fn pyletalker_rows(root: &Path, dir: &Path) {
+    let ours = phonate(root, "body_cover_letalker.ron", dir);
+    let theirs = pyletalker(root, dir);
+    let rows = [("phonate", "body_cover_letalker.ron, 1 s", &ours), ("pyLeTalker", "its default run (the same configuration), 1 s", &theirs)];
+    for (tool, job, t) in rows {
+        match t {
+            Ok(v) => println!("{tool:<14} {job:<52} {v:>14.4}"),
+            Err(e) => println!("{tool:<14} {job:<52} {:>14}   ({e:#})", "failed"),
+        }
+    }
+    if let (Ok(p), Ok(v)) = (&ours, &theirs) {
+        println!("pyLeTalker / phonate (1 s of the same body-cover configuration): {:.0}x", v / p);
+    }
+}
+
 pub fn run(root: &Path) -> Result<()> {
     sh(Command::new("cargo").args(["build", "--release", "-p", "phonate-cli"]).current_dir(root))?;
     let dir: PathBuf = root.join("target/peers");
@@ -179,5 +226,7 @@ pub fn run(root: &Path) -> Result<()> {
     if let Some(p) = voice {
         println!("phonate real-time factor (voice job): {:.1}x faster than real time", 1.0 / p);
     }
+    println!();
+    pyletalker_rows(root, &dir);
     Ok(())
 }
