@@ -640,6 +640,11 @@ mod tests {
                 check_jacobian(g, s);
             }
         }
+        // A closed Titze (2002) glottis: the flow row is U = 0.
+        g.step_titze_k = None;
+        for s in &states {
+            check_jacobian(g, s);
+        }
     }
 
     #[test]
