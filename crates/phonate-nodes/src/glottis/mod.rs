@@ -7,6 +7,7 @@ pub mod fixed;
 pub mod gap;
 pub mod mass_model;
 pub mod orifice;
+pub mod titze2002;
 pub mod ribbon;
 pub mod one_mass;
 pub mod two_mass;
