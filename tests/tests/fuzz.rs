@@ -25,8 +25,11 @@ use phonate_tests::*;
 const DEFAULT_CASES: u64 = 300;
 
 /// A process that takes longer hangs. A check is milliseconds and the run
-/// simulates 2 ms; the limit is generous because CI shares its cores.
-const TIME_LIMIT: Duration = Duration::from_secs(30);
+/// simulates 2 ms, but a mutated sample rate makes those 2 ms long: the
+/// largest extreme that still loads, 2³² Hz, is 8.6 million steps, which took
+/// 35-55 s on this 2-core machine under load (seed 0's case 294, once the
+/// graphs of issue 20 were in the corpus). The limit leaves that twice over.
+const TIME_LIMIT: Duration = Duration::from_secs(120);
 
 /// Simulated time of each run: a few hundred steps.
 const RUN_DURATION_S: &str = "0.002";
