@@ -75,4 +75,9 @@ fn when_the_tract_moves_at_every_step_expect_no_allocation() {
     for fast in [true, false] {
         assert_eq!(allocations_in_steps(&nonlinear, fast), 0, "two-mass with a moving tract, fast path {fast}");
     }
+    // The ribbon re-derives its fold grid at every step of an F0 and ξm
+    // contour, and takes the moving tract's first area.
+    let ribbon_control = format!("    controls: [(path: \"glottis.f0_hz\", points: [(0.0, 120.0), (0.2, 150.0)]), (path: \"glottis.xi_m_cm\", points: [(0.0, 0.1), (0.2, 0.12)]), {}", &control["    controls: [".len()..]);
+    let ribbon = std::fs::read_to_string(graph_path("ribbon_a.ron")).unwrap().replacen("    probes: [", &ribbon_control, 1);
+    assert_eq!(allocations_in_steps(&graph_from_text(&ribbon, &[]), true), 0, "ribbon with contours");
 }

@@ -204,6 +204,23 @@ fn when_the_tract_moves_expect_a_rigid_orifice_to_follow_its_first_area() {
 }
 
 #[test]
+fn when_the_tract_moves_expect_the_ribbon_to_follow_its_first_area() {
+    // ribbon_a.ron with the /ɑ/ → /i/ morph: frozen after it, the ribbon's
+    // pressure-recovery area is /i/'s first section (not /ɑ/'s).
+    let ii = table_column("ii");
+    let text = std::fs::read_to_string(graph_path("ribbon_a.ron")).unwrap().replacen(
+        "    probes: [",
+        &format!("    controls: [(path: \"tract.areas_file\", points: [(0.0, \"../{TABLE}#aa\"), (0.1, \"../{TABLE}#ii\")])],\n    probes: ["),
+        1,
+    );
+    let mut c = Circuit::build(&graph_from_text(&text, &[])).unwrap();
+    c.freeze_controls_at(0.2).unwrap();
+    let e = c.element(c.element_index("glottis").unwrap());
+    let area: f64 = e.metadata().into_iter().find(|(k, _)| *k == "tract_area_cm2").unwrap().1.parse().unwrap();
+    assert_eq!(area, ii[0]);
+}
+
+#[test]
 fn when_refactoring_numerically_expect_a_fresh_faer_factorization_on_every_graph() {
     // At ten random instants of every graph in graphs/ (contours frozen
     // there), the compiled kernel's numeric refactor of the step's matrix

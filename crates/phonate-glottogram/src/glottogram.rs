@@ -224,6 +224,33 @@ impl GridEvaluator {
         })
     }
 
+    /// The grid recomputed in place for new fold parameters on a grid of
+    /// the same size, with the same arithmetic as [`GridEvaluator::new`] and
+    /// no allocation (a contour on the ribbon's parameters calls it at every
+    /// step); false when the sizes differ or the motion has no single-harmonic
+    /// form, and the evaluator is then stale.
+    pub fn refill(&mut self, kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection) -> bool {
+        if (grid.n_length, grid.n_depth) != (self.n_length, self.n_depth) {
+            return false;
+        }
+        let (l, th) = (kin.length_cm(), kin.thickness_cm());
+        for j in 0..grid.n_length {
+            for k in 0..grid.n_depth {
+                let Some((st, a, theta)) = kin.harmonic_cm(grid.y_cm(l, j), grid.z_cm(th, k)) else { return false };
+                let i = j * grid.n_depth + k;
+                (self.s[i], self.ac[i], self.as_[i]) = (st, a * theta.cos(), a * theta.sin());
+            }
+        }
+        self.omega = 2.0 * std::f64::consts::PI * kin.f0_hz();
+        self.dy_cm = l / grid.n_length as f64;
+        self.thickness_cm = th;
+        self.contact_w = match *contact {
+            ContactCorrection::None => (1.0, 0.0),
+            ContactCorrection::Incompressible { boundary_cm } => (1.0, 1.0 / boundary_cm),
+        };
+        true
+    }
+
     /// The three areas at `t_s`; allocation-free.
     pub fn areas_at(&self, t_s: f64) -> AreasAt {
         let (sn, cs) = (self.omega * t_s).sin_cos();

@@ -281,6 +281,25 @@ impl Derived {
         let evaluator = GridEvaluator::new(&kin, &grid, &contact);
         Ok(Derived { kin, grid, contact, egg, geometry, evaluator })
     }
+
+    /// The same values as `from_spec`, with the evaluator's grid refilled in
+    /// place: a contour moves the ribbon at every step, and that step must
+    /// not allocate.
+    fn update(&mut self, spec: &RibbonGlottisSpec, tract_area_cm2: f64) -> Result<(), Vec<FieldProblem>> {
+        let (kin, grid, contact, egg) = spec.glottograph()?;
+        if !self.evaluator.as_mut().is_some_and(|e| e.refill(&kin, &grid, &contact)) {
+            self.evaluator = GridEvaluator::new(&kin, &grid, &contact);
+        }
+        self.geometry = OrificeGeometry {
+            length_cm: kin.length_cm(),
+            d1_cm: 0.5 * kin.thickness_cm(),
+            d2_cm: 0.5 * kin.thickness_cm(),
+            tract_area_cm2: spec.tract_area_cm2.unwrap_or(tract_area_cm2),
+            ..self.geometry
+        };
+        (self.kin, self.grid, self.contact, self.egg) = (kin, grid, contact, egg);
+        Ok(())
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -301,7 +320,8 @@ pub struct RibbonGlottis {
     built: (RibbonGlottisSpec, PhaseClock),
     /// The spec with the contours' current values.
     spec: RibbonGlottisSpec,
-    /// The tract inlet area the build found at `out` (used while the spec gives none).
+    /// The area of the tube at `out` (at build, then as a contour moves it),
+    /// used while the spec gives no `tract_area_cm2`.
     adjacent_area_cm2: f64,
     clock: PhaseClock,
     d: Derived,
@@ -361,12 +381,21 @@ impl RibbonGlottis {
 }
 
 impl Element for RibbonGlottis {
+    fn set_adjacent_area(&mut self, port: usize, area_cm2: f64) -> ParamEffect {
+        // The pressure recovery follows the tract's first area (port `out`),
+        // unless the spec gives `tract_area_cm2`.
+        if port == 1 {
+            self.adjacent_area_cm2 = area_cm2;
+            self.d.geometry.tract_area_cm2 = self.spec.tract_area_cm2.unwrap_or(area_cm2);
+            self.cache.set((f64::NAN, AreasAt::default()));
+        }
+        ParamEffect::Local
+    }
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
         if !self.set_field(u.field(), u.scalar()) {
             return Err(format!("`{}` cannot follow a contour", u.field()));
         }
-        let (rho, mu) = (self.d.geometry.rho_g_cm3, self.d.geometry.mu_poise);
-        self.d = Derived::from_spec(&self.spec, self.adjacent_area_cm2, rho, mu).map_err(|p| p.iter().map(|q| q.message.clone()).collect::<Vec<_>>().join("; "))?;
+        self.d.update(&self.spec, self.adjacent_area_cm2).map_err(|p| p.iter().map(|q| q.message.clone()).collect::<Vec<_>>().join("; "))?;
         self.clock.set_f_hz(self.spec.f0_hz);
         self.cache.set((f64::NAN, AreasAt::default()));
         Ok(ParamEffect::Local)
