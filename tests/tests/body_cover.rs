@@ -100,6 +100,52 @@ fn when_ct_activation_rises_at_fixed_ta_expect_f0_rises() {
     assert!(f0.windows(2).all(|w| w[1] > w[0]), "{f0:?}");
 }
 
+/// The graph at (act, 0.25, 0.5), 7840 dyn/cm², with a contour on the
+/// activations given as `points`.
+fn with_rules_contour(act: f64, points: &str) -> String {
+    graph_text(act, 0.25, 0.5, 7840.0, 44100.0).replacen("    probes: [", &format!("    controls: [(path: \"glottis.rules\", points: [{points}])],\n    probes: ["), 1)
+}
+
+#[test]
+fn when_the_activations_follow_a_contour_expect_the_static_voice_of_the_held_values() {
+    let point = |t: f64, act: f64| format!("({t}, TitzeStory2002(act: {act}, ata: 0.25, alc: 0.5))");
+    // A contour that holds the node's own activations changes nothing, bit for bit.
+    let held = run_probes(&graph_from_text(&with_rules_contour(0.1, &format!("{}, {}", point(0.0, 0.1), point(0.1, 0.1))), &[]));
+    assert!(held == run_probes(&graph_from_text(&graph_text(0.1, 0.25, 0.5, 7840.0, 44100.0), &[])), "a held contour changed the samples");
+    // CT activation 0.1 → 0.5 between 0.1 and 0.2 s, then held: over the
+    // last 0.3 s the voice is the static act-0.5 voice (the rules derive the
+    // same masses and stiffnesses; only the start differs, and the folds'
+    // transients decay within a few cycles), F0 within 1% (the step-halving
+    // bound), and well above act 0.1's.
+    let fs = 44100.0;
+    let probes = run_probes(&graph_from_text(&with_rules_contour(0.1, &format!("{}, {}", point(0.1, 0.1), point(0.2, 0.5))), &[]));
+    let tail = (TAIL_S * fs).round() as usize;
+    let t: Vec<Vec<f64>> = probes.iter().map(|p| p[p.len() - tail..].to_vec()).collect();
+    let moved = measure(&t[2], &t[3], fs);
+    let (low, high) = (run(0.1, 0.25, 0.5, 7840.0, fs), run(0.5, 0.25, 0.5, 7840.0, fs));
+    eprintln!("F0: act 0.1 static {:.2} Hz, act 0.5 static {:.2} Hz, contour 0.1 -> 0.5 {:.2} Hz", low.f0_hz, high.f0_hz, moved.f0_hz);
+    assert!(moved.oscillating && (moved.f0_hz / high.f0_hz - 1.0).abs() < 0.01, "{moved:?} vs {high:?}");
+    assert!(moved.f0_hz > 1.05 * low.f0_hz, "{moved:?} vs {low:?}");
+}
+
+#[test]
+fn when_an_activation_contour_is_bad_expect_exit_2_located() {
+    let dir = phonate_tests::scratch("body_cover_bad_rules_contour");
+    let data = format!("{}/", phonate_tests::repo_root().join("data").display());
+    for (name, text, piece) in [
+        ("range", with_rules_contour(0.1, "(0.0, TitzeStory2002(act: 1.5, ata: 0.25, alc: 0.5))"), "act must be between 0 and 1, got 1.5"),
+        ("explicit_point", with_rules_contour(0.1, "(0.0, Explicit)"), "`Explicit` cannot be a contour point"),
+        ("number", with_rules_contour(0.1, "(0.0, 0.3)"), "`0.3` does not fit the field"),
+    ] {
+        let path = dir.join(format!("{name}.ron"));
+        std::fs::write(&path, text.replace("../data/", &data)).unwrap();
+        let (code, _, err) = phonate_tests::cli(&["check", path.to_str().unwrap()]);
+        let line = text.lines().position(|l| l.contains("controls: [")).unwrap() + 1;
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(&format!("{name}.ron:{line}:")) && err.contains("node `glottis`") && err.contains("field `rules`") && err.contains(piece), "{name}: {err}");
+    }
+}
+
 #[test]
 fn when_activation_outside_0_1_expect_exit_2_naming_file_line_node_and_field() {
     let dir = phonate_tests::scratch("body_cover_bad_activation");

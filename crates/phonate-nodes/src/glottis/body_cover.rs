@@ -52,7 +52,7 @@
 //! prephonatory half widths are inputs in both cases, as in LeTalker's
 //! "constant convergence" rules (default pyLeTalker's x0 = [0.011, 0.010] cm).
 
-use phonate_core::element::{Element, Entry, LinearStamp, OutputInfo, ParamEffect, ParamUpdate, Quantity, Setup, Unknown, View};
+use phonate_core::element::{ContourPoint, Element, Entry, LinearStamp, OutputInfo, ParamEffect, ParamUpdate, Quantity, Setup, Unknown, View};
 use phonate_core::spec::{BuildCtx, BuildElement, Checks, FieldProblem};
 
 use phonate_glottogram::glottogram::DEFAULT_BOUNDARY_CM;
@@ -60,7 +60,7 @@ use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
 pub use super::body_cover_rules::BodyCoverRules;
-use super::body_cover_rules::titze_story_2002;
+use super::body_cover_rules::{contour_point, titze_story_2002};
 use super::mass_model::{mass_pressures_for, tract_inlet_area, MidpointPredictor, PressureTerm, GLOTTIS_PORTS};
 use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 pub use super::titze2002::AeroLaw;
@@ -76,8 +76,9 @@ use super::titze2002::{titze_forces, titze_kinetic_coefficient, TitzeForces, Tit
 )]
 #[derive(Clone, Debug, PartialEq)]
 pub struct BodyCoverSpec {
-    /// source of the masses, stiffnesses and geometry
-    #[param(unit = "-", range = "TitzeStory2002(act, ata, alc) | Explicit", default, default_text = "TitzeStory2002(act: 0.2, ata: 0.2, alc: 0.5)")]
+    /// source of the masses, stiffnesses and geometry; under TitzeStory2002
+    /// the activations may follow a contour (points `TitzeStory2002(act: …, ata: …, alc: …)`)
+    #[param(unit = "-", range = "TitzeStory2002(act, ata, alc) | Explicit", default, default_text = "TitzeStory2002(act: 0.2, ata: 0.2, alc: 0.5)", varies)]
     pub rules: BodyCoverRules,
     /// lower cover mass m1 (Explicit only)
     #[param(unit = "g", range = positive, default_text = "from rules")]
@@ -472,11 +473,15 @@ impl BodyCover {
 }
 
 impl Element for BodyCover {
+    fn contour_point(&self, field: &str, point: ContourPoint) -> Result<Vec<f64>, String> {
+        contour_point(&self.spec.rules, field, point)
+    }
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
-        match u.field() {
-            "rest_half_width1_cm" => self.spec.rest_half_width1_cm = u.scalar(),
-            "rest_half_width2_cm" => self.spec.rest_half_width2_cm = u.scalar(),
-            f => return Err(format!("`{f}` cannot follow a contour")),
+        match (u.field(), u.value()) {
+            ("rest_half_width1_cm", _) => self.spec.rest_half_width1_cm = u.scalar(),
+            ("rest_half_width2_cm", _) => self.spec.rest_half_width2_cm = u.scalar(),
+            ("rules", &[act, ata, alc]) => self.spec.rules = BodyCoverRules::TitzeStory2002 { act, ata, alc },
+            (f, _) => return Err(format!("`{f}` cannot follow a contour")),
         }
         // Re-derive as at build; the accepted displacements are state.
         self.params = self.spec.params();

@@ -27,6 +27,37 @@ pub enum BodyCoverRules {
     Explicit,
 }
 
+/// A contour point of `rules` on a node built with `built`: the activations
+/// (act, ata, alc), which interpolate one by one; the rules then derive the
+/// masses, stiffnesses and geometry at each step. Only TitzeStory2002 points
+/// on a TitzeStory2002 node: `Explicit` takes given fields, not derived ones.
+fn activations_point(built: &BodyCoverRules, t: &phonate_core::element::TextPoint) -> Result<Vec<f64>, String> {
+    match (built, t.parse::<BodyCoverRules>()?) {
+        (BodyCoverRules::TitzeStory2002 { .. }, BodyCoverRules::TitzeStory2002 { act, ata, alc }) => {
+            for (name, v) in [("act", act), ("ata", ata), ("alc", alc)] {
+                if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                    return Err(format!("TitzeStory2002 {name} must be between 0 and 1, got {v}"));
+                }
+            }
+            Ok(vec![act, ata, alc])
+        }
+        (BodyCoverRules::Explicit, _) => Err("the node was built with `rules: Explicit`, whose fields are given, not derived; build it with `rules: TitzeStory2002(…)` for the activations to follow a contour".into()),
+        (_, BodyCoverRules::Explicit) => Err("`Explicit` cannot be a contour point: it would change which fields the node takes; points are `TitzeStory2002(act: …, ata: …, alc: …)`".into()),
+    }
+}
+
+/// The body-cover node's contour points: activations for `rules`
+/// ([`activations_point`]), numbers for the fields that take numbers.
+pub(crate) fn contour_point(rules: &BodyCoverRules, field: &str, point: phonate_core::element::ContourPoint) -> Result<Vec<f64>, String> {
+    use phonate_core::element::ContourPoint;
+    match (field, point) {
+        ("rules", ContourPoint::Text(t)) => activations_point(rules, &t),
+        ("rules", _) => Err("points of `rules` are `TitzeStory2002(act: …, ata: …, alc: …)`".into()),
+        (_, ContourPoint::Numbers(v)) => Ok(v.to_vec()),
+        (_, ContourPoint::Text(t)) => Err(format!("`{}` is not a number", t.text())),
+    }
+}
+
 impl Default for BodyCoverRules {
     fn default() -> Self {
         // pyLeTalker 0.1.0's default activations (REFERENCE_NEXT §3.2).
