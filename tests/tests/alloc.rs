@@ -81,3 +81,18 @@ fn when_the_tract_moves_at_every_step_expect_no_allocation() {
     let ribbon = std::fs::read_to_string(graph_path("ribbon_a.ron")).unwrap().replacen("    probes: [", &ribbon_control, 1);
     assert_eq!(allocations_in_steps(&graph_from_text(&ribbon, &[]), true), 0, "ribbon with contours");
 }
+
+#[test]
+fn when_stepping_with_generators_expect_no_allocation() {
+    // All three perturbation generators on ribbon_titze_a's lung pressure,
+    // and a shimmer on a points contour of the ribbon's ξm, which re-derives
+    // its fold grid in place at every step.
+    let with = |controls: &str| {
+        let text = std::fs::read_to_string(graph_path("ribbon_titze_a.ron")).unwrap().replacen("    probes: [", &format!("    controls: [{controls}],\n    probes: ["), 1);
+        allocations_in_steps(&graph_from_text(&text, &[]), true)
+    };
+    let gens = r#"(path: "lungs.pressure_cmh2o", generators: [Flutter(amplitude_percent: 25.0), Jitter(percent: 1.0, seed: 1, period_s: 0.008), Shimmer(percent: 2.0, seed: 2, period_s: 0.008, phase: 0.5)])"#;
+    assert_eq!(with(gens), 0);
+    let shimmer = r#"(path: "glottis.xi_m_cm", points: [(0.0, 0.1), (0.5, 0.12)], generators: [Shimmer(percent: 2.0, seed: 2, period_s: 0.008)])"#;
+    println!("ribbon xi_m_cm contour with a shimmer: {} allocations", with(shimmer));
+}

@@ -5,12 +5,8 @@
 //! fields, so a requested perturbation reaches the voice without a mass
 //! model's own dynamics in between.
 
-use phonate_core::circuit::Circuit;
-use phonate_core::transient::Transient;
-use phonate_tests::{cli, graph_from_text, repo_root, scratch};
-use phonate_testkit::counting::allocations_on_this_thread;
+use phonate_tests::{cli, repo_root, scratch};
 
-phonate_testkit::install_counting_allocator!();
 
 /// ribbon_titze_a.ron with `controls`, its data paths made absolute so the
 /// file runs from a scratch directory.
@@ -100,33 +96,4 @@ fn when_shimmer_three_percent_on_amplitude_expect_praat_local_shimmer_of_three_p
     assert!((s / 3.0 - 1.0).abs() < 0.2, "shimmer {s}%");
     let expected_db = 20.0 * std::f64::consts::E.log10() * 0.03;
     assert!((db / expected_db - 1.0).abs() < 0.2, "shimmer {db} dB (expected {expected_db})");
-}
-
-/// Allocations in 4000 steps of ribbon_titze_a with `controls`, after 10 steps of setup.
-fn allocations_with(controls: &str) -> usize {
-    let text = std::fs::read_to_string(repo_root().join("graphs/ribbon_titze_a.ron")).unwrap().replacen("    probes: [", &format!("    controls: [{controls}],\n    probes: ["), 1);
-    let g = graph_from_text(&text, &[]);
-    let mut t = Transient::new(Circuit::build(&g).unwrap()).unwrap();
-    for _ in 0..10 {
-        t.step().unwrap();
-    }
-    let before = allocations_on_this_thread();
-    for _ in 0..4000 {
-        t.step().unwrap();
-    }
-    allocations_on_this_thread() - before
-}
-
-#[test]
-fn when_stepping_with_generators_expect_no_allocation() {
-    // All three generators on the lung pressure, whose element takes a new
-    // value without allocating; the counting allocator sees every allocation
-    // of this thread. (The ribbon re-derives its grid on any new value, a
-    // contour's or a generator's, and allocates then: a points-only contour
-    // on `glottis.xi_m_cm` counts the same.)
-    let gens = r#"(path: "lungs.pressure_cmh2o", generators: [Flutter(amplitude_percent: 25.0), Jitter(percent: 1.0, seed: 1, period_s: 0.008), Shimmer(percent: 2.0, seed: 2, period_s: 0.008, phase: 0.5)])"#;
-    assert_eq!(allocations_with(gens), 0);
-    let points = r#"(path: "glottis.xi_m_cm", points: [(0.0, 0.1), (0.5, 0.12)])"#;
-    let shimmer = r#"(path: "glottis.xi_m_cm", points: [(0.0, 0.1), (0.5, 0.12)], generators: [Shimmer(percent: 2.0, seed: 2, period_s: 0.008)])"#;
-    println!("ribbon xi_m_cm contour: {} allocations with points, {} with points and a shimmer", allocations_with(points), allocations_with(shimmer));
 }

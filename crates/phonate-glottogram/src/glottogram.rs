@@ -195,38 +195,26 @@ pub struct GridEvaluator {
 impl GridEvaluator {
     /// None when the motion has no single-harmonic form.
     pub fn new(kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection) -> Option<GridEvaluator> {
-        let (l, th) = (kin.length_cm(), kin.thickness_cm());
         let n = grid.n_length * grid.n_depth;
-        let (mut s, mut ac, mut as_) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for j in 0..grid.n_length {
-            for k in 0..grid.n_depth {
-                let (st, a, theta) = kin.harmonic_cm(grid.y_cm(l, j), grid.z_cm(th, k))?;
-                s.push(st);
-                ac.push(a * theta.cos());
-                as_.push(a * theta.sin());
-            }
-        }
-        Some(GridEvaluator {
+        let mut e = GridEvaluator {
             n_length: grid.n_length,
             n_depth: grid.n_depth,
-            omega: 2.0 * std::f64::consts::PI * kin.f0_hz(),
-            dy_cm: l / grid.n_length as f64,
-            thickness_cm: th,
-            s,
-            ac,
-            as_,
+            omega: 0.0,
+            dy_cm: 0.0,
+            thickness_cm: 0.0,
+            s: vec![0.0; n],
+            ac: vec![0.0; n],
+            as_: vec![0.0; n],
             z_weight: (0..grid.n_depth).map(|k| grid.z_weight(k)).collect(),
-            contact_w: match *contact {
-                ContactCorrection::None => (1.0, 0.0),
-                ContactCorrection::Incompressible { boundary_cm } => (1.0, 1.0 / boundary_cm),
-            },
+            contact_w: (1.0, 0.0),
             sums: std::cell::RefCell::new(vec![0.0; 3 * grid.n_depth]),
-        })
+        };
+        e.refill(kin, grid, contact).then_some(e)
     }
 
     /// The grid recomputed in place for new fold parameters on a grid of
-    /// the same size, with the same arithmetic as [`GridEvaluator::new`] and
-    /// no allocation (a contour on the ribbon's parameters calls it at every
+    /// the same size (what [`GridEvaluator::new`] fills its buffers with),
+    /// with no allocation (a contour on the ribbon's parameters calls it at every
     /// step); false when the sizes differ or the motion has no single-harmonic
     /// form, and the evaluator is then stale.
     pub fn refill(&mut self, kin: &impl FoldDisplacement, grid: &Grid, contact: &ContactCorrection) -> bool {

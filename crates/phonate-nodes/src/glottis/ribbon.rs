@@ -270,16 +270,22 @@ struct Derived {
 impl Derived {
     fn from_spec(spec: &RibbonGlottisSpec, tract_area_cm2: f64, rho_g_cm3: f64, mu_poise: f64) -> Result<Derived, Vec<FieldProblem>> {
         let (kin, grid, contact, egg) = spec.glottograph()?;
-        let geometry = OrificeGeometry {
+        let air = OrificeGeometry { length_cm: 0.0, d1_cm: 0.0, d2_cm: 0.0, tract_area_cm2: 0.0, rho_g_cm3, mu_poise };
+        let geometry = Self::orifice(&kin, spec, tract_area_cm2, air);
+        let evaluator = GridEvaluator::new(&kin, &grid, &contact);
+        Ok(Derived { kin, grid, contact, egg, geometry, evaluator })
+    }
+
+    /// The orifice of the fold motion `kin`: its length, half its thickness
+    /// per part, the tract area, and the air constants of `air`.
+    fn orifice(kin: &FoldKinematics, spec: &RibbonGlottisSpec, tract_area_cm2: f64, air: OrificeGeometry) -> OrificeGeometry {
+        OrificeGeometry {
             length_cm: kin.length_cm(),
             d1_cm: 0.5 * kin.thickness_cm(),
             d2_cm: 0.5 * kin.thickness_cm(),
             tract_area_cm2: spec.tract_area_cm2.unwrap_or(tract_area_cm2),
-            rho_g_cm3,
-            mu_poise,
-        };
-        let evaluator = GridEvaluator::new(&kin, &grid, &contact);
-        Ok(Derived { kin, grid, contact, egg, geometry, evaluator })
+            ..air
+        }
     }
 
     /// The same values as `from_spec`, with the evaluator's grid refilled in
@@ -290,13 +296,7 @@ impl Derived {
         if !self.evaluator.as_mut().is_some_and(|e| e.refill(&kin, &grid, &contact)) {
             self.evaluator = GridEvaluator::new(&kin, &grid, &contact);
         }
-        self.geometry = OrificeGeometry {
-            length_cm: kin.length_cm(),
-            d1_cm: 0.5 * kin.thickness_cm(),
-            d2_cm: 0.5 * kin.thickness_cm(),
-            tract_area_cm2: spec.tract_area_cm2.unwrap_or(tract_area_cm2),
-            ..self.geometry
-        };
+        self.geometry = Self::orifice(&kin, spec, tract_area_cm2, self.geometry);
         (self.kin, self.grid, self.contact, self.egg) = (kin, grid, contact, egg);
         Ok(())
     }
