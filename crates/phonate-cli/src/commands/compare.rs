@@ -1,12 +1,19 @@
-//! `phonate compare A.ron B.ron … --out DIR [--swap NODE=KIND,KIND,…]`: the same
+//! `phonate compare A.ron B.ron … --out DIR [--swap NODE=ITEM,ITEM,…]`: the same
 //! analyses on each graph, overlaid.
 //!
-//! For each graph (or each swapped kind): the AC transfer function, its
+//! A swap item is a kind, `KIND`, or a kind with field assignments,
+//! `KIND(FIELD: VALUE, …)`: the tag is replaced, then each assignment is applied
+//! as `--set NODE.FIELD=VALUE` (so `variant: Titze1984(…)` removes the φ fields
+//! of a ribbon, as `--set` does). Items are split on the commas outside
+//! brackets (docs/compare.md).
+//!
+//! For each graph (or each swap item): the AC transfer function, its
 //! resonances and bandwidths, and their differences from the first graph; for
 //! every radiation load (a one-port node with `pressure` and `radiated_pressure`
 //! outputs) its RMS deviation from the exact baffled piston over 0–5 kHz,
 //! normalized by ρc/A; optionally (`--transient-s`) a short transient and the
-//! spectrum of its first audio probe. Writes `DIR/compare.json` and
+//! spectrum of its first audio probe and, for a graph with a glottis, the
+//! voice measures of `summary.json`. Writes `DIR/compare.json` and
 //! `DIR/compare.png`.
 
 use std::io::Write;
@@ -34,8 +41,12 @@ pub struct CompareArgs {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Run every graph once per kind, with node NODE's kind tag replaced: NODE=KIND,KIND,…
-    #[arg(long, value_name = "NODE=KIND,KIND,…")]
+    /// Run every graph once per item, with node NODE's kind tag replaced:
+    /// NODE=ITEM,ITEM,… where ITEM is KIND or KIND(FIELD: VALUE, …), whose
+    /// fields are applied as --set NODE.FIELD=VALUE (e.g.
+    /// 'glottis=ribbon_glottis,ribbon_glottis(variant: Titze1984(qb: 0.0, qp: 0.2))');
+    /// items split on commas outside brackets
+    #[arg(long, value_name = "NODE=ITEM,ITEM,…")]
     pub swap: Option<String>,
     /// Edit a node field in every graph: NODE.FIELD=RON_VALUE (repeatable).
     #[arg(long = "set", value_name = "NODE.FIELD=RON_VALUE")]
@@ -60,19 +71,91 @@ const DEVIATION_F_MAX_HZ: f64 = 5000.0;
 struct Variant {
     label: String,
     file: PathBuf,
-    swap: Option<(String, String)>,
+    swap: Option<(String, SwapItem)>,
     text: String,
 }
 
-/// Parses `NODE=KIND,KIND,…`.
-fn parse_swap(s: &str) -> Result<(String, Vec<String>), CliError> {
-    let bad = || CliError::BadInput(format!("--swap `{s}`: expected NODE=KIND,KIND,… (e.g. lips=flanagan_radiation,stevens_radiation)"));
-    let (node, kinds) = s.split_once('=').ok_or_else(bad)?;
-    let kinds: Vec<String> = kinds.split(',').map(|k| k.trim().to_string()).filter(|k| !k.is_empty()).collect();
-    if node.trim().is_empty() || kinds.is_empty() {
-        return Err(bad());
+/// One `--swap` item: the kind and its `(FIELD: VALUE, …)` assignments.
+#[derive(Clone, Debug, PartialEq)]
+struct SwapItem {
+    /// The item as typed, for labels and messages.
+    text: String,
+    kind: String,
+    fields: Vec<(String, String)>,
+}
+
+/// Splits `s` on the commas outside (), [], {} and string literals; None if a
+/// bracket or a quote is unbalanced.
+fn split_top_level(s: &str) -> Option<Vec<&str>> {
+    let (mut depth, mut quoted, mut start, mut parts) = (0i32, false, 0, Vec::new());
+    let mut chars = s.char_indices();
+    while let Some((i, ch)) = chars.next() {
+        match ch {
+            '\\' if quoted => {
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            '(' | '[' | '{' if !quoted => depth += 1,
+            ')' | ']' | '}' if !quoted => {
+                depth -= 1;
+                if depth < 0 {
+                    return None;
+                }
+            }
+            ',' if !quoted && depth == 0 => {
+                parts.push(&s[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
     }
-    Ok((node.trim().to_string(), kinds))
+    (depth == 0 && !quoted).then(|| {
+        parts.push(&s[start..]);
+        parts
+    })
+}
+
+/// Parses `KIND` or `KIND(FIELD: VALUE, …)`.
+fn parse_item(item: &str) -> Result<SwapItem, String> {
+    let text = item.trim().to_string();
+    let Some(open) = text.find('(') else {
+        return Ok(SwapItem { kind: text.clone(), text, fields: Vec::new() });
+    };
+    let kind = text[..open].trim().to_string();
+    let inner = text[open + 1..].strip_suffix(')').ok_or("the fields must close the item: KIND(FIELD: VALUE, …)")?;
+    if kind.is_empty() {
+        return Err("no kind before `(`".into());
+    }
+    let parts = split_top_level(inner).ok_or("unbalanced brackets or quotes in the fields")?;
+    let mut fields: Vec<(String, String)> = Vec::new();
+    for part in parts {
+        let (field, value) = part.split_once(':').ok_or_else(|| format!("`{}` is not FIELD: VALUE", part.trim()))?;
+        let (field, value) = (field.trim(), value.trim());
+        if field.is_empty() || !field.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') || value.is_empty() {
+            return Err(format!("`{}` is not FIELD: VALUE", part.trim()));
+        }
+        if fields.iter().any(|(f, _)| f == field) {
+            return Err(format!("field `{field}` is given twice"));
+        }
+        fields.push((field.to_string(), value.to_string()));
+    }
+    Ok(SwapItem { text, kind, fields })
+}
+
+/// Parses `NODE=ITEM,ITEM,…`.
+fn parse_swap(s: &str) -> Result<(String, Vec<SwapItem>), CliError> {
+    let bad = |why: &str| {
+        CliError::BadInput(format!(
+            "--swap `{s}`: {why}; expected NODE=KIND,KIND,…, each KIND alone or with fields, KIND(FIELD: VALUE, …) (e.g. lips=flanagan_radiation,stevens_radiation or 'glottis=ribbon_glottis,ribbon_glottis(variant: Titze1984(qb: 0.0, qp: 0.2))')"
+        ))
+    };
+    let (node, items) = s.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let parts = split_top_level(items).ok_or_else(|| bad("unbalanced brackets or quotes"))?;
+    let items: Vec<SwapItem> = parts.iter().filter(|p| !p.trim().is_empty()).map(|p| parse_item(p).map_err(|m| bad(&format!("item `{}`: {m}", p.trim())))).collect::<Result<_, _>>()?;
+    if node.trim().is_empty() || items.is_empty() {
+        return Err(bad("no node or no item"));
+    }
+    Ok((node.trim().to_string(), items))
 }
 
 fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
@@ -83,10 +166,10 @@ fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
         let stem = file.file_stem().map_or_else(|| file.display().to_string(), |s| s.to_string_lossy().into_owned());
         match &swap {
             None => out.push(Variant { label: stem, file: file.clone(), swap: None, text }),
-            Some((node, kinds)) => {
-                for kind in kinds {
-                    let t = phonate_core::graph::swap_node_kind(&text, node, kind).map_err(|m| CliError::BadInput(format!("{}: --swap {node}={kind}: {m}", file.display())))?;
-                    out.push(Variant { label: format!("{stem}[{node}={kind}]"), file: file.clone(), swap: Some((node.clone(), kind.clone())), text: t });
+            Some((node, items)) => {
+                for item in items {
+                    let t = phonate_core::graph::swap_node_kind(&text, node, &item.kind).map_err(|m| CliError::BadInput(format!("{}: --swap {node}={}: {m}", file.display(), item.text)))?;
+                    out.push(Variant { label: format!("{stem}[{node}={}]", item.text), file: file.clone(), swap: Some((node.clone(), item.clone())), text: t });
                 }
             }
         }
@@ -94,11 +177,32 @@ fn variants(a: &CompareArgs) -> Result<Vec<Variant>, CliError> {
     Ok(out)
 }
 
+/// The `--set` assignments of a variant: the command line's, then its swap item's fields.
+fn variant_sets(sets: &[(String, String)], v: &Variant) -> Vec<(String, String)> {
+    let mut all = sets.to_vec();
+    if let Some((node, item)) = &v.swap {
+        all.extend(item.fields.iter().map(|(f, value)| (format!("{node}.{f}"), value.clone())));
+    }
+    all
+}
+
+/// A load error of a variant whose swap item set fields says so.
+fn swap_load_error(v: &Variant, e: phonate_core::LoadError) -> CliError {
+    match &v.swap {
+        Some((node, item)) if !item.fields.is_empty() => {
+            let sets: Vec<String> = item.fields.iter().map(|(f, value)| format!("--set {node}.{f}={value}")).collect();
+            CliError::BadInput(format!("--swap {node}={} (its fields applied as {}):\n{e}", item.text, sets.join(" ")))
+        }
+        _ => e.into(),
+    }
+}
+
 /// A radiated spectrum: probe name, f (Hz), magnitude (dB).
 type Spectrum = (String, Vec<f64>, Vec<f64>);
 
-/// The analyses of one variant: AC response, radiation loads, spectrum or a note why none.
-type VariantResult = (AcOutputData, Vec<LoadDeviation>, Option<Spectrum>, Option<String>);
+/// The analyses of one variant: AC response, radiation loads, spectrum or a
+/// note why none, and the transient's voice measures.
+type VariantResult = (AcOutputData, Vec<LoadDeviation>, Option<Spectrum>, Option<String>, Option<Value>);
 
 /// A radiation load of a graph and its deviation from the exact piston.
 struct LoadDeviation {
@@ -156,20 +260,33 @@ fn radiation_deviations(g: &Graph, c: &Circuit) -> Result<Vec<LoadDeviation>, Cl
     Ok(out)
 }
 
-/// The radiated spectrum of a short transient: Hann-windowed FFT of the second
-/// half of the first audio probe (after the onset), in dB, up to `f_max_hz`.
-fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<Option<Spectrum>, CliError> {
+/// The voice measures of a transient as in summary.json, without the long
+/// per-cycle and per-second lists.
+fn transient_voice(g: &Graph, r: &super::run::RunOutput) -> Option<Value> {
+    let mut v = super::run::voice_summary(g, r)?;
+    if let Some(m) = v.as_object_mut() {
+        m.remove("f0_track");
+        m.remove("per_second");
+    }
+    Some(v)
+}
+
+/// The radiated spectrum of a short transient (Hann-windowed FFT of the second
+/// half of the first audio probe, after the onset, in dB, up to `f_max_hz`)
+/// and its voice measures.
+fn transient_spectrum(g: &Graph, f_max_hz: f64) -> Result<(Option<Spectrum>, Option<Value>), CliError> {
     let r = super::run::simulate(g, false)?;
-    let Some((name, _, _, x)) = r.probes.iter().find(|p| p.2) else { return Ok(None) };
+    let voice = transient_voice(g, &r);
+    let Some((name, _, _, x)) = r.probes.iter().find(|p| p.2) else { return Ok((None, voice)) };
     let tail = &x[x.len() / 2..];
     if tail.len() < 16 {
-        return Ok(None);
+        return Ok((None, voice));
     }
     let n_fft = phonate_analysis::spectrum::next_pow2(tail.len());
     let db = phonate_analysis::spectrum::magnitude_db_hann(tail, n_fft);
     let df = r.sample_rate_hz / n_fft as f64;
     let (f, db): (Vec<f64>, Vec<f64>) = db.iter().enumerate().map(|(k, v)| (k as f64 * df, *v)).filter(|(fk, _)| *fk <= f_max_hz).unzip();
-    Ok(Some((name.clone(), f, db)))
+    Ok((Some((name.clone(), f, db)), voice))
 }
 
 /// The transfer function in words: "lip volume velocity / glottal volume
@@ -199,29 +316,30 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut constants = None;
     for v in &vars {
         let duration = (a.transient_s > 0.0).then_some(a.transient_s);
-        let opts = phonate_core::LoadOptions { controls: controls.clone(), ..load_options(sets.clone(), None, duration) };
+        let opts = phonate_core::LoadOptions { controls: controls.clone(), ..load_options(variant_sets(&sets, v), None, duration) };
         let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
-        let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts)?;
+        let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts).map_err(|e| swap_load_error(v, e))?;
         let c = Circuit::build(&g)?;
         constants.get_or_insert_with(|| g.constants.clone());
         let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
         let ac = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
         let dev = radiation_deviations(&g, &c)?;
         let capable = (0..c.element_names().len()).all(|i| c.element(i).transient_capable());
-        let (spec, note) = if a.transient_s == 0.0 {
-            (None, None)
+        let (spec, note, voice) = if a.transient_s == 0.0 {
+            (None, None, None)
         } else if !capable {
-            (None, Some("skipped: the graph has an AC-only node".to_string()))
+            (None, Some("skipped: the graph has an AC-only node".to_string()), None)
         } else {
-            (transient_spectrum(&g, a.ac.f_max_hz)?, None)
+            let (spec, voice) = transient_spectrum(&g, a.ac.f_max_hz)?;
+            (spec, None, voice)
         };
-        results.push((ac, dev, spec, note));
+        results.push((ac, dev, spec, note, voice));
     }
 
     let first = &results[0].0.resonances;
     let mut graphs = Vec::new();
     let mut loads = Vec::new();
-    for (v, (ac, dev, spec, note)) in vars.iter().zip(&results) {
+    for (v, (ac, dev, spec, note, voice)) in vars.iter().zip(&results) {
         let res: Vec<Value> = ac.resonances.iter().map(|r| json!({"f_hz": r.f_hz, "bandwidth_hz": r.bandwidth_hz})).collect();
         let diffs: Vec<Value> = ac
             .resonances
@@ -248,7 +366,7 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
         let mut entry = json!({
             "label": v.label,
             "file": v.file.display().to_string(),
-            "swap": v.swap.as_ref().map(|(n, k)| json!({"node": n, "kind": k})),
+            "swap": v.swap.as_ref().map(swap_json),
             "resonances": res,
             "differences_from_first": diffs,
             "radiation_loads": dv,
@@ -257,6 +375,9 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
             entry["transient"] = json!(n);
         } else if let Some((probe, _, _)) = spec {
             entry["transient"] = json!({"probe": probe, "duration_s": a.transient_s});
+        }
+        if let Some(voice) = voice {
+            entry["voice"] = voice.clone();
         }
         graphs.push(entry);
     }
@@ -305,9 +426,18 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The `swap` entry of compare.json: node, kind and, when the item set any, its fields.
+fn swap_json((node, item): &(String, SwapItem)) -> Value {
+    let mut j = json!({"node": node, "kind": item.kind});
+    if !item.fields.is_empty() {
+        j["fields"] = Value::Object(item.fields.iter().map(|(f, v)| (f.clone(), json!(v))).collect());
+    }
+    j
+}
+
 /// One line per graph (its first resonances and radiation deviations), then the files written.
 fn print_summary(vars: &[Variant], results: &[VariantResult], dir: &Path, figure: &str, out: &mut dyn Write) {
-    for (v, (ac, dev, _, _)) in vars.iter().zip(results) {
+    for (v, (ac, dev, ..)) in vars.iter().zip(results) {
         let _ = writeln!(
             out,
             "{}: {}{}",
