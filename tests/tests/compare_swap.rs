@@ -42,7 +42,7 @@ fn when_swap_item_sets_the_titze_variant_expect_the_voice_of_ribbon_titze_a() {
         assert!((got - want).abs() <= 1e-12 * want.abs(), "{key}: compare {got} against run {want}");
     }
     // And the variant took effect: the Childers-Wu entry's pulse differs
-    // (open quotient 0.319 against 0.298, speed quotient 1.63 against 2.04).
+    // (open quotient 0.314 against 0.289, speed quotient 1.65 against 2.07).
     let sq = |i: usize| g[i]["voice"]["speed_quotient"].as_f64().unwrap();
     assert!((sq(0) - sq(1)).abs() > 0.3, "{} vs {}", sq(0), sq(1));
 }

@@ -302,6 +302,28 @@ fn transfer_name(input: &str, output: &str) -> String {
     format!("{out} / {inp}")
 }
 
+/// Loads one variant and runs its analyses; also gives its constants.
+fn analyse_variant(a: &CompareArgs, v: &Variant, sets: &[(String, String)], controls: &[phonate_core::graph::ControlInput]) -> Result<(VariantResult, phonate_core::PhysicalConstants), CliError> {
+    let duration = (a.transient_s > 0.0).then_some(a.transient_s);
+    let opts = phonate_core::LoadOptions { controls: controls.to_vec(), ..load_options(variant_sets(sets, v), None, duration) };
+    let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts).map_err(|e| swap_load_error(v, e))?;
+    let c = Circuit::build(&g)?;
+    let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
+    let ac = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
+    let dev = radiation_deviations(&g, &c)?;
+    let capable = (0..c.element_names().len()).all(|i| c.element(i).transient_capable());
+    let (spec, note, voice) = if a.transient_s == 0.0 {
+        (None, None, None)
+    } else if !capable {
+        (None, Some("skipped: the graph has an AC-only node".to_string()), None)
+    } else {
+        let (spec, voice) = transient_spectrum(&g, a.ac.f_max_hz)?;
+        (spec, None, voice)
+    };
+    Ok(((ac, dev, spec, note, voice), g.constants.clone()))
+}
+
 pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if !(a.transient_s.is_finite() && a.transient_s >= 0.0) {
         return Err(CliError::BadInput(format!("--transient-s must be >= 0, got {}", a.transient_s)));
@@ -315,25 +337,9 @@ pub fn run(a: &CompareArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut results: Vec<VariantResult> = Vec::new();
     let mut constants = None;
     for v in &vars {
-        let duration = (a.transient_s > 0.0).then_some(a.transient_s);
-        let opts = phonate_core::LoadOptions { controls: controls.clone(), ..load_options(variant_sets(&sets, v), None, duration) };
-        let base = v.file.parent().map(Path::to_path_buf).unwrap_or_default();
-        let g = Graph::from_str(&v.file.display().to_string(), &v.text, &base, &opts).map_err(|e| swap_load_error(v, e))?;
-        let c = Circuit::build(&g)?;
-        constants.get_or_insert_with(|| g.constants.clone());
-        let ports = resolve_ports(&c, Some(a.ac.input()), Some(a.ac.output()))?;
-        let ac = analyse(&c, &ports, a.ac.f_max_hz, a.ac.df_hz)?;
-        let dev = radiation_deviations(&g, &c)?;
-        let capable = (0..c.element_names().len()).all(|i| c.element(i).transient_capable());
-        let (spec, note, voice) = if a.transient_s == 0.0 {
-            (None, None, None)
-        } else if !capable {
-            (None, Some("skipped: the graph has an AC-only node".to_string()), None)
-        } else {
-            let (spec, voice) = transient_spectrum(&g, a.ac.f_max_hz)?;
-            (spec, None, voice)
-        };
-        results.push((ac, dev, spec, note, voice));
+        let (r, k) = analyse_variant(a, v, &sets, &controls)?;
+        constants.get_or_insert(k);
+        results.push(r);
     }
 
     let first = &results[0].0.resonances;
