@@ -6,7 +6,9 @@
 //! `tests/pyletalker/measure.py` measures pyLeTalker's run: F0 from the peak
 //! of the glottal-area autocorrelation (50–600 Hz, parabolic interpolation),
 //! peak flow as the maximum of the glottal flow, open quotient as the share of
-//! samples whose glottal area exceeds 10⁻⁶ cm². The comparison with pyLeTalker
+//! samples whose glottal area exceeds 10⁻⁶ cm² (the glottal-area open quotient;
+//! summary.json's `open_quotient` is the flow's, docs/voice-measures.md "Flow OQ
+//! and area OQ"). The comparison with pyLeTalker
 //! over a grid of activations and lung pressures is
 //! `when_pyletalker_grid_expect_f0_oq_and_peak_flow_within_the_issue_tolerances`.
 
@@ -277,4 +279,32 @@ fn when_pyletalker_grid_expect_f0_oq_and_peak_flow_within_the_issue_tolerances()
     }
     eprintln!("worst F0 {:.4} at {:?}; OQ {:.4} at {:?}; peak flow {:.4} at {:?}", worst[0].0, worst[0].1, worst[1].0, worst[1].1, worst[2].0, worst[2].1);
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn when_the_flow_reverses_after_opening_expect_the_summary_open_quotient_below_the_area_one() {
+    // summary.json's open_quotient is the flow's (10% of the AC flow above the
+    // closed phase's flow); the area OQ of `measure` is the share of time the
+    // glottis is open, measured on the same run. The flow OQ is the shorter by
+    // the time the flow takes to reach its 10% level after the area opens: at
+    // act 0.1, ata 0.1 the flow first reverses (to −66 cm³/s) and the gap is
+    // 0.062 of a period; at the default 0.007. 0.08 bounds both. Before the
+    // baseline was the closed phase's flow the summary read 0.97 at act 0.1,
+    // ata 0.1 (the reversed flow as the baseline counted the closed phase as open).
+    let data = format!("{}/", phonate_tests::repo_root().join("data").display());
+    for (act, ata) in [(0.1, 0.1), (0.2, 0.2)] {
+        let dir = phonate_tests::scratch(&format!("body_cover_oq_{act}_{ata}"));
+        let path = dir.join("g.ron");
+        std::fs::write(&path, graph_text(act, ata, 0.5, 7840.0, 44100.0).replace("../data/", &data)).unwrap();
+        let (code, _, err) = phonate_tests::cli(&["run", path.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap();
+        let flow_oq = summary["voice"]["open_quotient"].as_f64().unwrap();
+        let area_oq = run(act, ata, 0.5, 7840.0, 44100.0).oq;
+        eprintln!("act {act}, ata {ata}: flow OQ {flow_oq:.4}, area OQ {area_oq:.4}, min flow {}", summary["voice"]["min_flow_cm3_s"]);
+        assert!(flow_oq <= area_oq && area_oq - flow_oq < 0.08, "act {act}, ata {ata}: flow OQ {flow_oq} against area OQ {area_oq}");
+        // Closed, the Titze (2002) flow law passes no flow: the closed phase's
+        // flow is 0 up to the band limit's ringing (its median, well below 1 cm³/s).
+        assert!(summary["voice"]["min_flow_cm3_s"].as_f64().unwrap().abs() < 1.0, "{}", summary["voice"]);
+    }
 }

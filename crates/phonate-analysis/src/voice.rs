@@ -155,7 +155,9 @@ pub struct VoiceMeasures {
     /// Mean over cycles of the cycle's peak flow (the whole signal's maximum
     /// when there are no cycles), cm³/s.
     pub peak_flow_cm3_s: Option<f64>,
-    /// Mean over cycles of the cycle's minimum flow (Holmberg's "minimum flow", the DC leak), cm³/s.
+    /// Mean over cycles of the cycle's minimum flow (Holmberg's "minimum flow",
+    /// the DC leak): the median flow of its closed phase, or the smallest flow
+    /// between the neighbouring peaks of a glottis that does not close, cm³/s.
     pub min_flow_cm3_s: Option<f64>,
     /// Mean over cycles of the most negative dU/dt, as a positive number, cm³/s².
     pub max_flow_declination: Option<f64>,
@@ -178,16 +180,28 @@ struct Pulse {
 }
 
 /// The flow pulses between successive period starts: peak, the cycle's
-/// minimum (over the neighbouring inter-peak gaps), opening (the first upward
-/// crossing of the open level after the previous pulse fell below it) and
-/// closing (the first downward crossing after the peak).
-fn pulses(u: &BandLimited, du_dt: &[f64], starts: &[f64], level: f64, closed: &dyn Fn(usize, usize) -> bool) -> Vec<Pulse> {
+/// minimum (over the neighbouring inter-peak gaps, at the instants the glottis
+/// is closed when it closes there), opening (the first upward crossing of the
+/// open level after the previous pulse fell below it) and closing (the first
+/// downward crossing after the peak). `closed_at` marks the fine-grid instants
+/// of a closed glottis; `closed` says whether a span of them reaches closure.
+fn pulses(u: &BandLimited, du_dt: &[f64], starts: &[f64], level: f64, closed_at: &[bool], closed: &dyn Fn(usize, usize) -> bool) -> Vec<Pulse> {
     let peaks: Vec<(f64, f64)> = starts.windows(2).filter_map(|w| refined_max(&u.x, w[0].ceil() as usize..w[1].ceil() as usize)).collect();
-    let min_of = |a: f64, b: f64| u.x[a.ceil() as usize..(b.floor() as usize + 1).min(u.x.len())].iter().cloned().fold(f64::INFINITY, f64::min);
+    let span = |a: f64, b: f64| a.ceil() as usize..(b.floor() as usize + 1).min(u.x.len());
+    let min_of = |a: f64, b: f64| u.x[span(a, b)].iter().cloned().fold(f64::INFINITY, f64::min);
+    // The baseline is the closed phase's flow (Holmberg et al.'s minimum flow,
+    // the leak): the median of the flow at the closed instants, which neither
+    // the band limit's ringing around closure nor a reversed flow next to it
+    // moves. A reversed flow just after opening (a quasi-steady flow law while
+    // the tract's pressure is above the lungs') taken as the baseline put the
+    // 10% level below the closed phase's flow and counted it as open.
+    let mut closed_flow: Vec<f64> = Vec::new();
     let mut out = Vec::new();
     for w in peaks.windows(3) {
         let ((p0, _), (p, peak_flow), (p2, _)) = (w[0], w[1], w[2]);
-        let min_flow = min_of(p0, p).min(min_of(p, p2));
+        closed_flow.clear();
+        closed_flow.extend(span(p0, p2).filter(|&i| closed_at[i]).map(|i| u.x[i]));
+        let min_flow = if closed_flow.is_empty() { min_of(p0, p).min(min_of(p, p2)) } else { median(&mut closed_flow) };
         let thr = min_flow + level * (peak_flow - min_flow);
         let (a, b) = (p0.ceil() as usize, (p2.floor() as usize + 1).min(u.x.len()));
         let seg = &u.x[a..b];
@@ -201,6 +215,17 @@ fn pulses(u: &BandLimited, du_dt: &[f64], starts: &[f64], level: f64, closed: &d
         out.push(Pulse { open: off(open), peak: p, close: off(close), peak_flow, min_flow, mfdr, closes });
     }
     out
+}
+
+/// The median of a non-empty slice (reordered).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -238,14 +263,17 @@ pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
     m.f0_hz = Some(rate / p.period_samples);
     // Closure is judged on the raw samples between a pulse's fall and its next opening.
     let ratio = fs / rate;
+    let (closure_signal, closure_level) = match s.area_cm2 {
+        Some(area) => (area, cfg.closure_area_fraction * area.iter().cloned().fold(0.0, f64::max)),
+        None => (s.flow_cm3_s, cfg.closure_flow_fraction * m.peak_flow_cm3_s.unwrap_or(0.0)),
+    };
     let closed = |a: usize, b: usize| {
         let (a, b) = ((a as f64 * ratio) as usize, ((b as f64 * ratio).ceil() as usize + 1).min(s.flow_cm3_s.len()));
-        match s.area_cm2 {
-            Some(area) => area[a..b].iter().cloned().fold(f64::INFINITY, f64::min) <= cfg.closure_area_fraction * area.iter().cloned().fold(0.0, f64::max),
-            None => s.flow_cm3_s[a..b].iter().cloned().fold(f64::INFINITY, f64::min) <= cfg.closure_flow_fraction * m.peak_flow_cm3_s.unwrap_or(0.0),
-        }
+        closure_signal[a..b].iter().cloned().fold(f64::INFINITY, f64::min) <= closure_level
     };
-    let pulses = pulses(&u, &du.dx_dt, &p.starts, cfg.open_level, &closed);
+    // Each fine-grid instant is closed when the raw sample it falls in is.
+    let closed_at: Vec<bool> = (0..u.x.len()).map(|i| closure_signal.get((i as f64 * ratio) as usize).is_some_and(|&v| v <= closure_level)).collect();
+    let pulses = pulses(&u, &du.dx_dt, &p.starts, cfg.open_level, &closed_at, &closed);
     m.n_cycles = pulses.len();
     if pulses.is_empty() {
         let r = "no flow pulse rises and falls through its open level between two periods".to_string();

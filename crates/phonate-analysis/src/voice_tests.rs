@@ -144,3 +144,38 @@ fn when_upper_edge_lags_lower_by_55_degrees_expect_55_at_every_rate() {
         assert!((m.f0_hz.unwrap() / f0 - 1.0).abs() < 1e-4);
     }
 }
+
+#[test]
+fn when_the_flow_reverses_just_after_opening_expect_the_closed_phase_as_baseline() {
+    // A Rosenberg pulse (OQ 0.6, SQ 2) whose first 15% of the rise carries a
+    // reversed flow of −60 cm³/s (a half sine), over an area that is open for
+    // the same 60% of the cycle: the closed phase's flow is 0, so the open
+    // level is 10% of the peak above 0 and the quotients are the plain pulse's
+    // (the dip ends where the pulse is at 5% of its peak, before the 10% level).
+    // Taking the dip as the baseline put the level below the closed phase's 0
+    // and read OQ ≈ 0.97 (body_cover at act 0.1, ata 0.1: issue 21).
+    let (fs, f0, oq, sq) = (44100.0, 125.0, 0.6, 2.0);
+    let period = 1.0 / f0;
+    let tp = oq * period * sq / (1.0 + sq);
+    let t = |i: usize| i as f64 / fs + 0.37e-3;
+    let dip = |t: f64| {
+        let tau = t.rem_euclid(period);
+        if tau < 0.15 * tp {
+            60.0 * (PI * tau / (0.15 * tp)).sin()
+        } else {
+            0.0
+        }
+    };
+    let n = (0.3 * fs) as usize;
+    let flow: Vec<f64> = (0..n).map(|i| 500.0 * rosenberg(t(i), period, oq, sq) - dip(t(i))).collect();
+    let area: Vec<f64> = (0..n).map(|i| 0.2 * rosenberg(t(i), period, oq, sq)).collect();
+    let m = measure(&VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: Some(&area), edges_cm2: None }, &VoiceConfig::default());
+    let (expected_oq, expected_sq) = rosenberg_at_level(oq, sq, VoiceConfig::default().open_level);
+    eprintln!("OQ {:?} (exp {expected_oq:.4}), SQ {:?} (exp {expected_sq:.4}), min {:?}", m.open_quotient, m.speed_quotient, m.min_flow_cm3_s);
+    // The tolerances of the plain Rosenberg test (the band limit's rounding of
+    // the closing corner: OQ 3%, SQ 12%).
+    assert!((m.open_quotient.unwrap() / expected_oq - 1.0).abs() < 0.03, "{m:?}");
+    assert!((m.speed_quotient.unwrap() / expected_sq - 1.0).abs() < 0.12, "{m:?}");
+    // The minimum flow is the closed phase's 0 (ringing < 2% of the peak), not the dip's −60.
+    assert!(m.min_flow_cm3_s.unwrap().abs() < 10.0, "{m:?}");
+}
