@@ -1,6 +1,7 @@
 //! The mucosal wave of the body-cover glottis: Story & Titze (1995), JASA
 //! 97:1249–1260, Tables II and III (data/story_titze_1995_cases.csv), run as
-//! `graphs/body_cover_st95_c.ron` with each case's parameters.
+//! `tests/configs/body_cover_st95_c.ron` (case C; why it is not in graphs/ is
+//! in its header) with each case's parameters.
 //!
 //! ST95 give the vertical phase difference (VPD) in degrees per mm: the upper
 //! mass's delay behind the lower, φ = 360·τ/T (their eq. 37), over the
@@ -12,7 +13,9 @@
 //!
 //! Measured here: the phase of the fundamental (a least-squares fit of a sine
 //! at F0) of the lower and upper cover displacements x1, x2 over the second
-//! half of a 0.4 s run (the onset has died out after 0.1 s).
+//! half of a 0.4 s run (the onset has died out after 0.1 s). The voice is
+//! not strictly periodic (case C: jitter 0.4%, shimmer 1.5%), so the fit
+//! averages some 35 cycles; the bounds below are wide against that spread.
 
 use phonate_tests::{graph_from_text, run_probes};
 
@@ -68,10 +71,10 @@ fn cases() -> Vec<Case> {
 /// Distance between the centres of the two 0.15 cm cover masses, mm.
 const MASS_CENTRES_MM: f64 = 1.5;
 
-/// `graphs/body_cover_st95_c.ron` with case `c`'s parameters (1 N/m = 1000
+/// `tests/configs/body_cover_st95_c.ron` with case `c`'s parameters (1 N/m = 1000
 /// dyn/cm; 1 kPa = 10 000 dyn/cm²) and the tissue springs' cubic η.
 fn graph_text(c: &Case, eta_per_cm2: f64) -> String {
-    let text = std::fs::read_to_string(phonate_tests::graph_path("body_cover_st95_c.ron")).unwrap();
+    let text = std::fs::read_to_string(phonate_tests::repo_root().join("tests/configs/body_cover_st95_c.ron")).unwrap();
     let fields = [
         ("mass1_g", c.m_l_g),
         ("mass2_g", c.m_u_g),
@@ -198,7 +201,12 @@ fn when_story_titze_1995_cases_expect_the_published_order_of_phase_lags() {
     // body) the smallest. Our lags (η = 100 cm⁻²): B 101.6°, C 60.6°, A 31.8°,
     // D 4.6° against the published 144, 64.5, 54, 25.5°; with linear springs
     // 59.0, 53.8, 15.2, 4.6°. Only the order is asserted for all four: cases A,
-    // B and D are not within the 15° of case C (see the closing note of issue 21).
+    // B and D are not within the 15° of case C. They move with the contact
+    // damping increment that REFERENCE §5 leaves open (case A: 31.8° at +1.0,
+    // 98.7° at +0.4, no steady voice at 0) and with the pressure law (Titze
+    // 2002's force table instead of IF72's: A 16.7°, B 35.1°, C 20.3°); case D
+    // stays at 2–5° under every choice tried (its cover springs are 40 times
+    // k_c, so the two masses move almost as one).
     let all = cases();
     for eta in [100.0, 0.0] {
         let waves: Vec<(String, Wave)> = all.iter().map(|c| (c.name.clone(), measure(c, eta))).collect();
