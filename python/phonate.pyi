@@ -86,6 +86,7 @@ def sweep(
     path: _Path,
     grid: Mapping[str, _Floats],
     jobs: Optional[int] = None,
+    lanes: Union[str, int, None] = None,
     duration_s: Optional[float] = None,
     sample_rate_hz: Optional[float] = None,
     set: Optional[Mapping[str, _SetValue]] = None,
@@ -98,6 +99,8 @@ def sweep(
     Returns one dict per run in grid order, with the keys and values of a row
     of sweep.csv (None for an empty cell; "error" None or the message).
     `shard=(i, n)`: only the i-th (from 0) of n contiguous blocks of the grid.
+    `lanes`: runs stepped together per thread ("auto", 1, 4 or 8, as
+    `phonate sweep --lanes`); the rows do not depend on it.
     """
 
 def nodes() -> List[Dict[str, Any]]:

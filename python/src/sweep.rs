@@ -8,7 +8,8 @@ use std::sync::Mutex;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use phonate_api::sweep::{header, Axis, Metrics, Shard, SweepPlan};
+use phonate_api::batch::Lanes;
+use phonate_api::sweep::{header, Axis, Metrics, Parallel, Shard, SweepPlan};
 
 use crate::{convert, interrupt, py_err, GraphError};
 
@@ -17,7 +18,9 @@ type RowResult = Result<Metrics, String>;
 
 /// Runs the graph at `path` for every combination of the values in `grid`
 /// ({"NODE.FIELD": values}, the first field varying slowest), in parallel
-/// on `jobs` threads (default: one per core), as `phonate sweep` does.
+/// on `jobs` threads (default: one per core), each stepping `lanes` runs
+/// together ("auto", 1, 4 or 8, as `phonate sweep --lanes`; the rows do
+/// not depend on it), as `phonate sweep` does.
 /// Returns one dict per run in grid order, with the keys and values of a
 /// row of sweep.csv: the swept fields, every numeric summary metric under
 /// dotted keys ("voice.f0_hz", "probes.glottal_flow.rms"; None where the
@@ -28,13 +31,14 @@ type RowResult = Result<Metrics, String>;
 /// `progress(done, total)` is called about every 50 ms. The GIL is
 /// released; Ctrl-C raises KeyboardInterrupt within a second.
 #[pyfunction]
-#[pyo3(signature = (path, grid, jobs = None, duration_s = None, sample_rate_hz = None, set = None, controls = None, shard = None, progress = None))]
+#[pyo3(signature = (path, grid, jobs = None, lanes = None, duration_s = None, sample_rate_hz = None, set = None, controls = None, shard = None, progress = None))]
 #[allow(clippy::too_many_arguments)] // Python's keyword arguments, each a documented option.
 pub fn sweep<'py>(
     py: Python<'py>,
     path: PathBuf,
     grid: &Bound<'py, PyDict>,
     jobs: Option<usize>,
+    lanes: Option<Bound<'py, PyAny>>,
     duration_s: Option<f64>,
     sample_rate_hz: Option<f64>,
     set: Option<&Bound<'py, PyDict>>,
@@ -51,6 +55,13 @@ pub fn sweep<'py>(
     if axes.is_empty() {
         return Err(GraphError::new_err("sweep: give at least one field in grid, {\"NODE.FIELD\": values}"));
     }
+    let lanes = match lanes {
+        None => Lanes::auto(),
+        Some(v) => {
+            let text = v.extract::<String>().or_else(|_| v.extract::<i64>().map(|n| n.to_string())).map_err(|_| GraphError::new_err("lanes: \"auto\", 1, 4 or 8"))?;
+            Lanes::parse(&text).map_err(py_err)?
+        }
+    };
     let shard = shard.map(|(i, n)| Shard::new(i, n)).transpose().map_err(py_err)?;
     let plan = SweepPlan { graph: path, fixed: convert::sets(set)?, axes, controls: convert::controls(controls)?, sample_rate_hz, duration_s };
     py.detach(|| plan.check()).map_err(py_err)?;
@@ -62,7 +73,7 @@ pub fn sweep<'py>(
     let todo: Vec<usize> = (0..combos.len()).collect();
     let work = |cancel: &std::sync::atomic::AtomicBool| {
         // Ctrl-C stops the runs in flight too: a Python caller wants control back.
-        plan.run_rows(combos, &todo, jobs, cancel, Some(cancel), |i, r| {
+        plan.run_rows(combos, &todo, Parallel { jobs, lanes }, cancel, Some(cancel), |i, r| {
             results.lock().expect("no panics hold it")[i] = Some(r);
             done.fetch_add(1, Ordering::Relaxed);
         })

@@ -72,6 +72,20 @@ def test_sweep_shards_are_disjoint_blocks_that_join_into_the_whole_grid():
         phonate.sweep(str(GRAPHS / "two_mass_a.ron"), shard=(3, 3), **kw)
 
 
+def test_sweep_rows_do_not_depend_on_the_lanes():
+    # Runs stepped together in SIMD lanes give the rows of runs alone (the
+    # Rust tests hold their samples to the bit, tests/tests/lanes.rs).
+    kw = dict(grid={"glottis.tension_q": [0.8, 0.9, 1.0, 1.1, 1.2], "lungs.pressure_cmh2o": [6.0, 8.0]}, jobs=1, duration_s=0.05)
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
+    one = phonate.sweep(str(GRAPHS / "two_mass_a.ron"), lanes=1, **kw)
+    assert all(r["error"] is None for r in one)
+    for lanes in ("auto", 4, "8"):
+        assert strip(phonate.sweep(str(GRAPHS / "two_mass_a.ron"), lanes=lanes, **kw)) == strip(one), lanes
+    for bad in (3, "two"):
+        with pytest.raises(phonate.GraphError, match="lanes"):
+            phonate.sweep(str(GRAPHS / "two_mass_a.ron"), lanes=bad, **kw)
+
+
 def test_sweep_failed_rows_carry_the_error_like_the_csv(tmp_path):
     out = tmp_path / "out"
     code = __import__("conftest").cli("sweep", GRAPHS / "two_mass_a.ron", "--out", out, "--set", "lips.mic_distance_cm=20:0:-10", "--duration-s", "0.03", "--jobs", "1")[0]

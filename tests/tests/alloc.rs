@@ -96,3 +96,28 @@ fn when_stepping_with_generators_expect_no_allocation() {
     let shimmer = r#"(path: "glottis.xi_m_cm", points: [(0.0, 0.1), (0.5, 0.12)], generators: [Shimmer(percent: 2.0, seed: 2, period_s: 0.008)])"#;
     println!("ribbon xi_m_cm contour with a shimmer: {} allocations", with(shimmer));
 }
+
+#[test]
+fn when_stepping_a_batch_of_lanes_expect_no_allocation() {
+    // Eight variants of a linear and of a nonlinear graph in one batch each
+    // (the lanes' factors are copied when a lane refactors, never allocated).
+    use phonate_core::transient::batch::Batch;
+    for (graph, path) in [("vowel_a_tract.ron", "glottis.f0_scale"), ("two_mass_a.ron", "glottis.tension_q")] {
+        let lanes: Vec<Transient> = (0..8)
+            .map(|i| {
+                let v = format!("{:?}", 0.8 + 0.1 * i as f64);
+                Transient::new(Circuit::build(&load_graph(graph, &[(path, &v)])).unwrap()).unwrap()
+            })
+            .collect();
+        let mut batch = Batch::<8>::new(lanes);
+        for _ in 0..10 {
+            batch.step();
+        }
+        let before = allocations_on_this_thread();
+        for _ in 0..4000 {
+            batch.step();
+        }
+        assert_eq!(allocations_on_this_thread() - before, 0, "{graph}");
+        assert!(batch.any_running(), "{graph}: every lane still runs");
+    }
+}

@@ -12,6 +12,7 @@
 //! caller of the library and a user of the CLI read the same words.
 
 pub mod ac;
+pub mod batch;
 pub mod load;
 pub mod nodes;
 pub mod run;

@@ -13,7 +13,8 @@ use phonate_core::graph::ControlInput;
 use rayon::prelude::*;
 use serde_json::Value;
 
-use crate::run::{simulate, RunControl};
+use crate::batch::{simulate_batch, Lanes};
+use crate::run::{simulate, RunControl, RunOutput};
 use crate::summary::{summary_extra, summary_json};
 use crate::Error;
 
@@ -117,6 +118,14 @@ impl Shard {
     }
 }
 
+/// How a sweep's runs share the machine: `jobs` threads (None: one per
+/// core), each stepping `lanes` runs together.
+#[derive(Clone, Copy, Debug)]
+pub struct Parallel {
+    pub jobs: Option<usize>,
+    pub lanes: Lanes,
+}
+
 /// What a sweep runs: one graph file, fixed `--set` assignments, the swept
 /// axes, controls, and the time options.
 #[derive(Clone, Debug)]
@@ -159,29 +168,64 @@ impl SweepPlan {
 
     /// One run at `values`: its metrics, or the message of its failure.
     pub fn run_one(&self, values: &[f64], cancel: Option<&AtomicBool>) -> Result<Metrics, String> {
-        let g = crate::load::load(&crate::Source::File(self.graph.clone()), &self.options(self.sets(values))).map_err(|e| e.to_string())?;
+        let g = self.load_run(values)?;
         let r = simulate(&g, RunControl { cancel, progress: None }).map_err(|e| e.to_string())?;
-        let s = summary_json(&r, summary_extra(&g, &r));
-        let mut m = Vec::new();
-        flatten("", &s, &mut m);
-        Ok(m)
+        Ok(metrics(&g, &r))
     }
 
-    /// Runs the grid rows `todo` (indices into `combos`) on `jobs` threads
+    fn load_run(&self, values: &[f64]) -> Result<phonate_core::Graph, String> {
+        crate::load::load(&crate::Source::File(self.graph.clone()), &self.options(self.sets(values))).map_err(|e| e.to_string())
+    }
+
+    /// The runs at `rows` (at most `lanes`' width) stepped together in one
+    /// batch (`crate::batch`): each run's metrics, or the message of its
+    /// failure, exactly as `run_one` gives them (but the wall time, shared).
+    pub fn run_batch(&self, rows: &[&[f64]], lanes: Lanes, cancel: Option<&AtomicBool>) -> Vec<Result<Metrics, String>> {
+        let loaded: Vec<Result<phonate_core::Graph, String>> = rows.iter().map(|v| self.load_run(v)).collect();
+        let graphs: Vec<&phonate_core::Graph> = loaded.iter().filter_map(|g| g.as_ref().ok()).collect();
+        let mut runs = match lanes {
+            Lanes::One => graphs.iter().map(|g| simulate(g, RunControl { cancel, progress: None })).collect(),
+            Lanes::Four => simulate_batch::<4>(&graphs, cancel),
+            Lanes::Eight => simulate_batch::<8>(&graphs, cancel),
+        }
+        .into_iter();
+        let mut ok = graphs.into_iter();
+        loaded
+            .iter()
+            .map(|g| match g {
+                Err(e) => Err(e.clone()),
+                Ok(_) => {
+                    let g = ok.next().expect("one graph per loaded run");
+                    runs.next().expect("one result per graph").map(|r| metrics(g, &r)).map_err(|e| e.to_string())
+                }
+            })
+            .collect()
+    }
+
+    /// Runs the grid rows `todo` (indices into `combos`) on `par.jobs` threads
     /// (`None`: rayon's global pool, one per core), handing each finished row
     /// to `on_row` as it finishes. No new run starts once `stop` is set (the
     /// runs in flight finish); `abort` is handed to every run, so setting it
     /// ends the runs in flight too (their rows read "interrupted").
-    pub fn run_rows(&self, combos: &[Vec<f64>], todo: &[usize], jobs: Option<usize>, stop: &AtomicBool, abort: Option<&AtomicBool>, on_row: impl Fn(usize, Result<Metrics, String>) + Sync) -> Result<(), Error> {
+    /// With lanes wider than one, consecutive rows of `todo` run in
+    /// batches of that width (`run_batch`), one batch per job at a time.
+    pub fn run_rows(&self, combos: &[Vec<f64>], todo: &[usize], par: Parallel, stop: &AtomicBool, abort: Option<&AtomicBool>, on_row: impl Fn(usize, Result<Metrics, String>) + Sync) -> Result<(), Error> {
+        let Parallel { jobs, lanes } = par;
         if jobs == Some(0) {
             return Err(Error::BadInput("--jobs must be at least 1".into()));
         }
         let work = || {
-            todo.par_iter().for_each(|&i| {
+            todo.par_chunks(lanes.width()).for_each(|chunk| {
                 if stop.load(Ordering::SeqCst) {
                     return;
                 }
-                on_row(i, self.run_one(&combos[i], abort));
+                if lanes == Lanes::One {
+                    return on_row(chunk[0], self.run_one(&combos[chunk[0]], abort));
+                }
+                let rows: Vec<&[f64]> = chunk.iter().map(|&i| combos[i].as_slice()).collect();
+                for (&i, r) in chunk.iter().zip(self.run_batch(&rows, lanes, abort)) {
+                    on_row(i, r);
+                }
             })
         };
         match jobs {
@@ -190,6 +234,14 @@ impl SweepPlan {
         }
         Ok(())
     }
+}
+
+/// The numeric metrics of a run's summary.json.
+fn metrics(g: &phonate_core::Graph, r: &RunOutput) -> Metrics {
+    let s = summary_json(r, summary_extra(g, r));
+    let mut m = Vec::new();
+    flatten("", &s, &mut m);
+    m
 }
 
 /// The text of a swept value in sweep.csv: its shortest round-trip decimal.

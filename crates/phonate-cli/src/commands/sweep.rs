@@ -1,4 +1,4 @@
-//! `phonate sweep GRAPH --set PATH=START:STOP:STEP [--set …] --out DIR [--jobs N]`:
+//! `phonate sweep GRAPH --set PATH=START:STOP:STEP [--set …] --out DIR [--jobs N] [--lanes auto|1|4|8]`:
 //! runs the graph for every combination of the swept values (the Cartesian
 //! product of the ranges; a `--set` without a range is applied to every run), in
 //! parallel across cores, and writes `DIR/sweep.csv`: one row per run, the swept
@@ -9,7 +9,10 @@
 //! lets the runs in flight finish and keeps every finished row (sorted into
 //! grid order at the end); `--resume` runs only the rows not yet finished.
 //! `--shard I/N` runs one contiguous block of the grid and records which in
-//! `DIR/shard.json`, for `phonate sweep-merge`.
+//! `DIR/shard.json`, for `phonate sweep-merge`. `--lanes` steps that many
+//! runs together, their sparse solves in SIMD lanes (phonate_api::batch);
+//! every row is the same whatever `--lanes` and `--jobs` are, but the wall
+//! time, which a batch's runs share.
 
 use std::collections::HashMap;
 use std::io::{IsTerminal, Write};
@@ -18,7 +21,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use clap::Args;
-use phonate_api::sweep::{value_text, SweepPlan};
+use phonate_api::sweep::{value_text, Parallel, SweepPlan};
 
 use super::sweep_merge::{ShardInfo, SHARD_FILE};
 use super::sweep_rows::{self, previous_rows, Row, SigintGuard, SweepCsv};
@@ -42,6 +45,10 @@ pub struct SweepArgs {
     /// Parallel runs (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Runs stepped together per job, their solves in SIMD lanes: auto (8
+    /// with AVX-512, 4 with AVX2, else 1), 1, 4 or 8. Rows do not depend on it.
+    #[arg(long, default_value = "auto", value_name = "auto|1|4|8")]
+    pub lanes: String,
     /// Override the graph's duration, s.
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -76,6 +83,7 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     if a.jobs == Some(0) {
         return Err(CliError::BadInput("--jobs must be at least 1".into()));
     }
+    let lanes = phonate_api::batch::Lanes::parse(&a.lanes)?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
     // Validate the graph and every swept path once, before any run (bad input is exit 2).
     let plan = SweepPlan { graph: a.graph.clone(), fixed, axes, controls: parse_controls(&a.controls)?, sample_rate_hz: a.sample_rate_hz, duration_s: a.duration_s };
@@ -104,7 +112,7 @@ pub fn run(a: &SweepArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<(
     let write_error: Mutex<Option<String>> = Mutex::new(None);
     let _sigint = SigintGuard::install();
     // Ctrl-C sets the stop flag: the runs in flight finish, no new one starts.
-    plan.run_rows(combos, &todo, a.jobs, sweep_rows::stop_flag(), None, |i, result| {
+    plan.run_rows(combos, &todo, Parallel { jobs: a.jobs, lanes }, sweep_rows::stop_flag(), None, |i, result| {
         let row = Row::Run { values: combos[i].iter().map(|v| value_text(*v)).collect(), result };
         if let Err(e) = csv.lock().expect("no panics hold it").push(i, row) {
             *write_error.lock().expect("no panics hold it") = Some(e.to_string());

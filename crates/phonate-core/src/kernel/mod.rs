@@ -25,6 +25,7 @@
 //! solve is used instead.
 
 mod elimination;
+pub mod lanes;
 
 use elimination::{Elimination, Structure};
 
@@ -551,7 +552,7 @@ mod tests {
     /// A random sparse pattern on m unknowns: a tree (each unknown coupled to
     /// an earlier one, as tube sections and side branches are) plus a few
     /// extra couplings, diagonally dominant values from `rng`.
-    fn tree(m: usize, rng: &mut phonate_rng::Xoshiro256) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    pub(super) fn tree(m: usize, rng: &mut phonate_rng::Xoshiro256) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
         let mut coupled = vec![Vec::new(); m];
         for j in 1..m {
             let parent = (rng.next_f64() * j as f64) as usize;

@@ -76,6 +76,9 @@ pub(crate) struct LinearSolver {
     faer_cols: Vec<usize>,
     check_a: Vec<f64>,
     check_b: Vec<f64>,
+    /// Counts every change of the main factors (a factorization, a
+    /// refactor, a compile), so a batch knows when a lane's copy is stale.
+    generation: u64,
 }
 
 impl LinearSolver {
@@ -99,6 +102,7 @@ impl LinearSolver {
             faer_cols: vec![0; m],
             check_a: vec![0.0; n],
             check_b: vec![0.0; n],
+            generation: 0,
         })
     }
 
@@ -125,6 +129,7 @@ impl LinearSolver {
     /// no longer holds it until `compile_kernel`.
     pub(crate) fn factor_main(&mut self, circuit: &Circuit, jac: &[f64]) -> Result<(), LuError> {
         self.compiled_valid = false;
+        self.generation += 1;
         self.lu.factor(&mut self.numeric, &circuit.col_ptr, &circuit.row_idx, jac)
     }
 
@@ -137,6 +142,7 @@ impl LinearSolver {
     /// tests hold the refactor to a fresh faer factorization on every graph.
     pub(crate) fn refactor_main(&mut self, jac: &[f64]) -> bool {
         let Some(k) = self.compiled.as_mut().filter(|_| self.compiled_valid) else { return false };
+        self.generation += 1;
         self.compiled_valid = k.refactor(jac);
         self.compiled_valid
     }
@@ -208,6 +214,7 @@ impl LinearSolver {
     /// every new reference point A0 of the fast path.
     pub(crate) fn compile_kernel(&mut self, circuit: &Circuit, jac: &[f64]) {
         self.compiled_valid = false;
+        self.generation += 1;
         if !self.kernel_enabled {
             return;
         }
@@ -261,6 +268,12 @@ impl LinearSolver {
     /// reproduced faer's solve and is being used.
     pub(crate) fn uses_compiled_kernel(&self) -> bool {
         self.compiled.is_some() && self.compiled_valid
+    }
+
+    /// The compiled kernel when it holds the main factorization, and the
+    /// generation of those factors.
+    pub(crate) fn main_kernel(&self) -> Option<(&CompiledLu, u64)> {
+        self.compiled.as_ref().filter(|_| self.compiled_valid).map(|k| (k, self.generation))
     }
 
     /// Whether that kernel runs in the level order rather than faer's.

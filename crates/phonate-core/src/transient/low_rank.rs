@@ -101,6 +101,11 @@ impl LowRank {
         self.alpha
     }
 
+    /// Where the step's sparse solve y = A0⁻¹·(b − h) goes.
+    pub(super) fn main_solution_mut(&mut self) -> &mut [f64] {
+        &mut self.y
+    }
+
     /// Whether A0 is factored for this α.
     pub(super) fn is_ready_at(&self, alpha: f64) -> bool {
         self.ready && self.alpha == alpha
@@ -332,7 +337,11 @@ impl Transient {
     /// not needed), or the port iterations from the predictor; then the
     /// delta-form steps of `refine_ports_with`.
     pub(super) fn newton_fast(&mut self, lr: &mut LowRank, t_s: f64, alpha: f64) -> Result<(), Failure> {
-        self.solver.solve_main_into(&self.base_rhs, &mut lr.y);
+        // A batch may have solved it in a lane already (`Transient::presolved_target`).
+        if !std::mem::take(&mut self.presolved) {
+            self.solver.solve_main_into(&self.base_rhs, &mut lr.y);
+        }
+        lr.y[0] = 0.0;
         if lr.u_history >= 2 {
             for ((u, u1), u2) in lr.u.iter_mut().zip(&lr.u_prev).zip(&lr.u_prev2) {
                 *u = 2.0 * u1 - u2;

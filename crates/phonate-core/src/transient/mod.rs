@@ -17,6 +17,7 @@
 //!
 //! The step starts from a zero history: x = 0 at t = −dt, the zero initial state.
 
+pub mod batch;
 mod integrator;
 pub(crate) mod linear_solver;
 mod low_rank;
@@ -27,6 +28,7 @@ mod simd;
 use crate::circuit::Circuit;
 use crate::element::{OutputKind, View};
 use crate::error::SimError;
+use crate::kernel;
 use linear_solver::LinearSolver;
 use low_rank::LowRank;
 use params::ParamPhase;
@@ -156,6 +158,16 @@ pub struct Transient {
     pub full_iterates: bool,
     /// Whether `q_nl` already holds Q_nl at the accepted point of this step.
     q_at_accepted: bool,
+    /// Whether a batch wrote this step's main solve of `base_rhs` into its
+    /// target (`presolved_target`), so the step uses it instead of solving.
+    presolved: bool,
+}
+
+/// What the first half of a step leaves for the second.
+#[derive(Clone, Copy, Debug)]
+pub struct StepPlan {
+    t_s: f64,
+    alpha: f64,
 }
 impl Transient {
     pub fn new(mut circuit: Circuit) -> Result<Transient, SimError> {
@@ -240,6 +252,7 @@ impl Transient {
             newton_iterations: 0,
             full_iterates: false,
             q_at_accepted: false,
+            presolved: false,
             circuit,
         })
     }
@@ -330,21 +343,67 @@ impl Transient {
     /// a nonlinear graph), then the history, the elements' accepted states
     /// and the probes at the accepted point.
     pub fn step(&mut self) -> Result<(), SimError> {
+        let plan = self.begin_step()?;
+        self.finish_step(plan)
+    }
+
+    /// The first half of a step: the parameter phase, α and the history,
+    /// and the sources, which leave b − h in `base_rhs`.
+    pub fn begin_step(&mut self) -> Result<StepPlan, SimError> {
         let t_s = self.step_index as f64 * self.dt;
         if !self.params.is_empty() && self.params.apply(self.step_index, t_s, &mut self.circuit)? == ParamEffect::Linear {
             self.linear_values_changed();
         }
         let alpha = self.alpha_and_history();
         self.excite(t_s);
-        if self.circuit.is_linear() {
-            self.solve_linear(t_s, alpha)?;
-        } else {
-            self.solve_nonlinear(t_s, alpha)?;
-        }
-        self.store_history(alpha);
-        self.accept(t_s);
+        Ok(StepPlan { t_s, alpha })
+    }
+
+    /// The second half: the solve (linear, or Newton on a nonlinear graph),
+    /// then the history, the elements' accepted states and the probes.
+    pub fn finish_step(&mut self, plan: StepPlan) -> Result<(), SimError> {
+        let r = if self.circuit.is_linear() { self.solve_linear(plan.t_s, plan.alpha) } else { self.solve_nonlinear(plan.t_s, plan.alpha) };
+        // A presolve is for this step's first main solve only.
+        self.presolved = false;
+        r?;
+        self.store_history(plan.alpha);
+        self.accept(plan.t_s);
         self.step_index += 1;
         Ok(())
+    }
+
+    /// Whether this step's first main solve (after `begin_step`) is of
+    /// `base_rhs` with the factors the compiled kernel holds now, which
+    /// a batch may then solve in a lane: a linear graph whose matrix needs
+    /// no new factors, or the fast path with its A0 ready. The kernel and
+    /// its factors' generation, when so.
+    pub(crate) fn batchable_main_solve(&self, plan: &StepPlan) -> Option<(&kernel::CompiledLu, u64)> {
+        let ready = if self.circuit.is_linear() {
+            plan.alpha == self.factored_alpha && !self.linear_changed
+        } else {
+            self.circuit.settings.fast_path && self.low_rank.as_ref().is_some_and(|lr| lr.is_ready_at(plan.alpha))
+        };
+        if ready {
+            self.solver.main_kernel()
+        } else {
+            None
+        }
+    }
+
+    /// b − h of this step (unknowns 1..n), after `begin_step`.
+    pub(crate) fn main_rhs(&self) -> &[f64] {
+        &self.base_rhs[1..]
+    }
+
+    /// Where this step's main solve goes (unknowns 1..n): a batch writes
+    /// it there, and `finish_step` then uses it instead of solving. Only
+    /// after `batchable_main_solve` said yes.
+    pub(crate) fn presolved_target(&mut self) -> &mut [f64] {
+        self.presolved = true;
+        match self.low_rank.as_mut().filter(|_| !self.circuit.is_linear()) {
+            Some(lr) => &mut lr.main_solution_mut()[1..],
+            None => &mut self.x[1..],
+        }
     }
 
     /// The parameter phase changed G and C: stamp them again, split the new
@@ -408,7 +467,10 @@ impl Transient {
             self.factored_alpha = alpha;
             self.linear_changed = false;
         }
-        self.solver.solve_main_into(&self.base_rhs, &mut self.x);
+        if !std::mem::take(&mut self.presolved) {
+            self.solver.solve_main_into(&self.base_rhs, &mut self.x);
+        }
+        self.x[0] = 0.0;
         self.newton_iterations += 1;
         self.check_finite(t_s)
     }

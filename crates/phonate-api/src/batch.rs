@@ -1,0 +1,170 @@
+//! Runs in SIMD lanes: up to W loaded graphs (a sweep's variants) stepped
+//! together on one [`Batch`], each run's samples, stats and failure exactly
+//! those of [`crate::run::simulate`] on it alone (the batch's lanes are
+//! whole transients; `phonate_core::transient::batch` says why they agree
+//! to the bit). A run that fails (its build, a step, a non-finite probe)
+//! leaves the batch with its own error; the others go on. The wall time of
+//! a batch is shared equally by its runs: each run's `wall_time_s` is its
+//! per-voice cost.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use phonate_core::transient::batch::{Batch, LaneState};
+use phonate_core::transient::Transient;
+use phonate_core::Graph;
+
+use crate::run::{non_finite_probe, steps_of, RunOutput, Stats, CHECK_EVERY_STEPS};
+use crate::Error;
+
+/// How many voices a batch steps together: 1 (one at a time), 4 or 8.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lanes {
+    One,
+    Four,
+    Eight,
+}
+
+impl Lanes {
+    /// `auto`: 8 with AVX-512, 4 with AVX2, else 1 (the widths the CPU runs
+    /// in one or two vector registers). The results do not depend on it.
+    pub fn auto() -> Lanes {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Lanes::Eight;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Lanes::Four;
+            }
+        }
+        Lanes::One
+    }
+
+    /// Parses `auto`, `1`, `4` or `8` (`--lanes`).
+    pub fn parse(text: &str) -> Result<Lanes, Error> {
+        match text.trim() {
+            "auto" => Ok(Lanes::auto()),
+            "1" => Ok(Lanes::One),
+            "4" => Ok(Lanes::Four),
+            "8" => Ok(Lanes::Eight),
+            other => Err(Error::BadInput(format!("--lanes `{other}`: expected auto, 1, 4 or 8"))),
+        }
+    }
+
+    pub fn width(self) -> usize {
+        match self {
+            Lanes::One => 1,
+            Lanes::Four => 4,
+            Lanes::Eight => 8,
+        }
+    }
+}
+
+/// One run's buffers while its lane steps.
+struct Recorder {
+    index: usize,
+    steps: u64,
+    cols: Vec<Vec<f64>>,
+    stats: Vec<Stats>,
+    metadata: Vec<(String, Vec<(&'static str, String)>)>,
+    error: Option<Error>,
+}
+
+/// The transient of `g` and its empty buffers (the memory check of `simulate`).
+fn prepare(g: &Graph, index: usize) -> Result<(Transient, Recorder), Error> {
+    let circuit = phonate_core::circuit::Circuit::build(g)?;
+    let metadata = (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
+    let tr = Transient::new(circuit)?;
+    let steps = steps_of(g);
+    let n_probes = tr.circuit.probes.len();
+    let mut cols = Vec::with_capacity(n_probes);
+    for _ in 0..n_probes {
+        let mut c = Vec::new();
+        c.try_reserve_exact(steps as usize).map_err(|_| Error::BadInput(format!("{}: solver: duration_s: {steps} steps of {n_probes} probes need more memory than is available", g.file)))?;
+        cols.push(c);
+    }
+    Ok((tr, Recorder { index, steps, cols, stats: vec![Stats::default(); n_probes], metadata, error: None }))
+}
+
+/// Runs `graphs` (at most W) in one batch of W lanes: the result of each, in order.
+pub fn simulate_batch<const W: usize>(graphs: &[&Graph], cancel: Option<&AtomicBool>) -> Vec<Result<RunOutput, Error>> {
+    let mut results: Vec<Option<Result<RunOutput, Error>>> = graphs.iter().map(|_| None).collect();
+    let (mut transients, mut recs) = (Vec::new(), Vec::new());
+    for (i, g) in graphs.iter().enumerate() {
+        match prepare(g, i) {
+            Ok((tr, rec)) => {
+                transients.push(tr);
+                recs.push(rec);
+            }
+            Err(e) => results[i] = Some(Err(e)),
+        }
+    }
+    let mut batch = Batch::<W>::new(transients);
+    for (j, r) in recs.iter().enumerate() {
+        if r.steps == 0 {
+            batch.retire(j);
+        }
+    }
+    let start = Instant::now();
+    let mut k = 0u64;
+    while batch.any_running() {
+        if k.is_multiple_of(CHECK_EVERY_STEPS) && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            for (j, r) in recs.iter_mut().enumerate() {
+                if matches!(batch.state(j), LaneState::Running) {
+                    r.error = Some(Error::Interrupted);
+                    batch.retire(j);
+                }
+            }
+            break;
+        }
+        batch.step();
+        for (j, r) in recs.iter_mut().enumerate() {
+            if !matches!(batch.state(j), LaneState::Running) {
+                continue;
+            }
+            let tr = batch.lane(j);
+            let values = tr.probe_values();
+            if let Some(p) = values.iter().position(|v| !v.is_finite()) {
+                r.error = Some(non_finite_probe(&tr.circuit.probes[p].name, k + 1, graphs[r.index].solver.sample_rate_hz, values[p]));
+                batch.retire(j);
+                continue;
+            }
+            for ((s, c), v) in r.stats.iter_mut().zip(r.cols.iter_mut()).zip(values) {
+                s.push(*v);
+                c.push(*v);
+            }
+            if k + 1 == r.steps {
+                batch.retire(j);
+            }
+        }
+        k += 1;
+    }
+    let wall = start.elapsed().as_secs_f64() / recs.len().max(1) as f64;
+    let (lanes, states) = batch.into_lanes();
+    for ((tr, state), r) in lanes.into_iter().zip(states).zip(recs) {
+        let g = graphs[r.index];
+        results[r.index] = Some(match (state, r.error) {
+            (LaneState::Failed(e), _) => Err(e.into()),
+            (_, Some(e)) => Err(e),
+            _ => {
+                let fs = g.solver.sample_rate_hz;
+                let probes = tr.circuit.probes.iter().zip(r.cols).map(|(p, c)| (p.name.clone(), p.info.unit.to_string(), p.info.audio, c)).collect();
+                Ok(RunOutput {
+                    graph_file: g.file.clone(),
+                    sample_rate_hz: fs,
+                    duration_s: r.steps as f64 / fs,
+                    steps: r.steps,
+                    wall_time_s: wall,
+                    newton_iterations: tr.newton_iterations,
+                    low_rank_refreshes: tr.low_rank_refreshes,
+                    probes,
+                    first_kept_step: 0,
+                    stats: r.stats,
+                    metadata: r.metadata,
+                })
+            }
+        });
+    }
+    results.into_iter().map(|r| r.expect("every run has a result")).collect()
+}
