@@ -8,6 +8,10 @@
 //! (1 s each), in the venv of tests/pyletalker/setup.sh (pure Python: with
 //! numba installed, pyLeTalker 0.1.0 fails to build its jitclasses, whose specs
 //! are dicts and sets instead of (name, type) pairs).
+//! (e) 64-run sweeps (two_mass_a over tension × lung pressure, vowel_a_tract
+//! over its pulse train's F0), `--jobs 1`, one voice at a time and in SIMD
+//! lanes (`--lanes auto`), per voice, and those per-voice figures against
+//! the peers' single runs.
 //! Praat and VocalTractLab run other models, so the comparison is the job (1 s
 //! of a sustained vowel), not the circuit. Missing peers are installed
 //! (apt-get, a venv under target/peers).
@@ -172,8 +176,9 @@ fn pyletalker(root: &Path, dir: &Path) -> Result<f64> {
     out.split("synth_seconds=").nth(1).and_then(|v| v.split_whitespace().next()).and_then(|v| v.parse().ok()).context("pyLeTalker printed no synth_seconds")
 }
 
-/// phonate against pyLeTalker on the same configuration (rows appended, ratios printed).
-fn pyletalker_rows(root: &Path, dir: &Path) {
+/// phonate against pyLeTalker on the same configuration (rows appended,
+/// ratios printed); pyLeTalker's time.
+fn pyletalker_rows(root: &Path, dir: &Path) -> Option<f64> {
     let ours = phonate(root, "body_cover_letalker.ron", dir);
     let theirs = pyletalker(root, dir);
     let rows = [("phonate", "body_cover_letalker.ron, 1 s", &ours), ("pyLeTalker", "its default run (the same configuration), 1 s", &theirs)];
@@ -186,6 +191,57 @@ fn pyletalker_rows(root: &Path, dir: &Path) {
     if let (Ok(p), Ok(v)) = (&ours, &theirs) {
         println!("pyLeTalker / phonate (1 s of the same body-cover configuration): {:.0}x", v / p);
     }
+    theirs.ok()
+}
+
+/// Per-voice wall seconds per audio second of a 64-run `phonate sweep`
+/// (`--jobs 1`, 0.25 s each): the summed `wall_time_s` column (the solver
+/// loops; a batch's runs share its time) over 16 s of audio.
+fn sweep_per_voice(root: &Path, dir: &Path, graph: &str, sets: &[&str], lanes: &str) -> Result<f64> {
+    let bin = root.join("target/release/phonate");
+    min_time(|| {
+        let out = dir.join(format!("sweep_{}_{lanes}", graph.replace(".ron", "")));
+        let mut cmd = Command::new(&bin);
+        cmd.args(["sweep", &format!("graphs/{graph}"), "--out", out.to_str().unwrap(), "--duration-s", "0.25", "--jobs", "1", "--lanes", lanes]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        sh(cmd.current_dir(root))?;
+        let text = std::fs::read_to_string(out.join("sweep.csv"))?;
+        let mut lines = text.lines();
+        let col = lines.next().context("empty sweep.csv")?.split(',').position(|h| h == "wall_time_s").context("no wall_time_s column")?;
+        let (mut total, mut runs) = (0.0, 0);
+        for l in lines {
+            total += l.split(',').nth(col).and_then(|v| v.parse::<f64>().ok()).context("a run without wall_time_s")?;
+            runs += 1;
+        }
+        if runs != 64 {
+            bail!("{graph}: {runs} rows, expected 64");
+        }
+        Ok(total / (64.0 * 0.25))
+    })
+}
+
+/// The sweep rows: 64 variants, one at a time and in lanes (`--lanes auto`).
+fn sweep_rows(root: &Path, dir: &Path) -> Vec<(String, Result<f64>, Result<f64>)> {
+    let cases: [(&str, &[&str]); 2] = [
+        ("two_mass_a.ron", &["glottis.tension_q=0.8:1.5:0.1", "lungs.pressure_cmh2o=5:12:1"]),
+        ("vowel_a_tract.ron", &["glottis.f0_scale=0.8:1.43:0.01"]),
+    ];
+    println!("{:<52} {:>14} {:>14} {:>7}", "sweep of 64 runs, 0.25 s each, --jobs 1", "lanes 1", "lanes auto", "ratio");
+    let mut out = Vec::new();
+    for (graph, sets) in cases {
+        let one = sweep_per_voice(root, dir, graph, sets, "1");
+        let auto = sweep_per_voice(root, dir, graph, sets, "auto");
+        let cell = |r: &Result<f64>| r.as_ref().map_or_else(|e| format!("failed ({e:#})"), |v| format!("{v:.4}"));
+        let ratio = match (&one, &auto) {
+            (Ok(a), Ok(b)) => format!("{:.2}", b / a),
+            _ => "-".into(),
+        };
+        println!("{:<52} {:>14} {:>14} {:>7}", format!("{graph} (per-voice s per audio s)"), cell(&one), cell(&auto), ratio);
+        out.push((graph.to_string(), one, auto));
+    }
+    out
 }
 
 pub fn run(root: &Path) -> Result<()> {
@@ -227,6 +283,19 @@ pub fn run(root: &Path) -> Result<()> {
         println!("phonate real-time factor (voice job): {:.1}x faster than real time", 1.0 / p);
     }
     println!();
-    pyletalker_rows(root, &dir);
+    let theirs = pyletalker_rows(root, &dir);
+    println!();
+    let sweeps = sweep_rows(root, &dir);
+    // Per voice in a sweep with lanes, against the peers' single runs.
+    let lane_voice = sweeps.iter().find(|s| s.0 == "two_mass_a.ron").and_then(|s| s.2.as_ref().ok().copied());
+    let lane_tract = sweeps.iter().find(|s| s.0 == "vowel_a_tract.ron").and_then(|s| s.2.as_ref().ok().copied());
+    if let (Some(p), Some(n)) = (lane_tract, peer("ngspice")) {
+        println!("ngspice / phonate per voice in a lane sweep of vowel_a_tract: {:.0}x", n / p);
+    }
+    for (peer_name, t) in [("Praat", peer("Praat")), ("VocalTractLab", peer("VocalTractLab")), ("pyLeTalker", theirs)] {
+        if let (Some(p), Some(v)) = (lane_voice, t) {
+            println!("{peer_name} / phonate per voice in a lane sweep of two_mass_a: {:.0}x", v / p);
+        }
+    }
     Ok(())
 }

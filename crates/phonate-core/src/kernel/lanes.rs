@@ -138,34 +138,47 @@ impl<const W: usize> LaneLu<W> {
     #[inline(always)]
     fn solve_body(&mut self) {
         let m = self.dst.len();
-        let (x, b) = (&mut self.x[..], &self.b[..]);
-        // Forward, visited row r is pivot r: x[dst] = b[src] − Σ l·x[col].
-        for r in 0..m {
-            let mut acc = b[self.src[r] as usize];
-            for e in self.l_ptr[r] as usize..self.l_ptr[r + 1] as usize {
-                let (v, xc) = (&self.l_val[e], &x[self.l_col[e] as usize]);
-                for l in 0..W {
-                    acc[l] -= v[l] * xc[l];
+        let (x, b, inv_diag) = (&mut self.x[..], &self.b[..], &self.inv_diag[..]);
+        let (src, dst) = (&self.src[..], &self.dst[..]);
+        let (l_ptr, l_col, l_val) = (&self.l_ptr[..], &self.l_col[..], &self.l_val[..]);
+        let (u_ptr, u_col, u_val) = (&self.u_ptr[..], &self.u_col[..], &self.u_val[..]);
+        assert!(x.len() == m && b.len() == m && inv_diag.len() == m && src.len() == m && l_ptr.len() == m + 1 && u_ptr.len() == m + 1);
+        // SAFETY: the structure was copied from a `CompiledLu`, whose
+        // `rebuild` keeps every row pointer within its value and column
+        // arrays (of equal lengths here) and every index (src, dst, columns)
+        // below m; the lengths of the per-row arrays are asserted above.
+        unsafe {
+            // Forward, visited row r is pivot r: x[dst] = b[src] − Σ l·x[col].
+            for r in 0..m {
+                let mut acc = *b.get_unchecked(*src.get_unchecked(r) as usize);
+                for e in *l_ptr.get_unchecked(r) as usize..*l_ptr.get_unchecked(r + 1) as usize {
+                    let (v, xc) = (l_val.get_unchecked(e), x.get_unchecked(*l_col.get_unchecked(e) as usize));
+                    for l in 0..W {
+                        acc[l] -= v[l] * xc[l];
+                    }
                 }
+                *x.get_unchecked_mut(*dst.get_unchecked(r) as usize) = acc;
             }
-            x[self.dst[r] as usize] = acc;
-        }
-        for (xi, d) in x.iter_mut().zip(&self.inv_diag) {
-            for l in 0..W {
-                xi[l] *= d[l];
-            }
-        }
-        // Backward, visited row r is pivot m − 1 − r, in place.
-        for r in 0..m {
-            let t = self.dst[m - 1 - r] as usize;
-            let mut acc = x[t];
-            for e in self.u_ptr[r] as usize..self.u_ptr[r + 1] as usize {
-                let (v, xc) = (&self.u_val[e], &x[self.u_col[e] as usize]);
+            for (xi, d) in x.iter_mut().zip(inv_diag) {
+                // In a register: the in-place form does not vectorize.
+                let mut v = *xi;
                 for l in 0..W {
-                    acc[l] -= v[l] * xc[l];
+                    v[l] *= d[l];
                 }
+                *xi = v;
             }
-            x[t] = acc;
+            // Backward, visited row r is pivot m − 1 − r, in place.
+            for r in 0..m {
+                let t = *dst.get_unchecked(m - 1 - r) as usize;
+                let mut acc = *x.get_unchecked(t);
+                for e in *u_ptr.get_unchecked(r) as usize..*u_ptr.get_unchecked(r + 1) as usize {
+                    let (v, xc) = (u_val.get_unchecked(e), x.get_unchecked(*u_col.get_unchecked(e) as usize));
+                    for l in 0..W {
+                        acc[l] -= v[l] * xc[l];
+                    }
+                }
+                *x.get_unchecked_mut(t) = acc;
+            }
         }
     }
 }
