@@ -109,7 +109,10 @@ pub fn simulate_batch<const W: usize>(graphs: &[&Graph], cancel: Option<&AtomicB
     let start = Instant::now();
     let mut k = 0u64;
     while batch.any_running() {
-        if k.is_multiple_of(CHECK_EVERY_STEPS) && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+        // `is_multiple_of` is newer than the workspace's MSRV (1.86).
+        #[allow(clippy::manual_is_multiple_of)]
+        let check = k % CHECK_EVERY_STEPS == 0;
+        if check && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             for (j, r) in recs.iter_mut().enumerate() {
                 if matches!(batch.state(j), LaneState::Running) {
                     r.error = Some(Error::Interrupted);
