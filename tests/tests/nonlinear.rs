@@ -119,3 +119,46 @@ fn when_every_graph_runs_on_fast_kernel_and_general_faer_paths_expect_same_sampl
         assert!(worst_full < 1e-9, "{name} (full iterates): {worst_full}");
     }
 }
+
+#[test]
+fn when_the_fast_path_reference_is_taken_in_the_closed_phase_expect_general_path_samples() {
+    // The port-space form is weakest with its reference point in the closed
+    // phase: the flow row's J0 is then R_v(ε/2) ≈ 9e15 dyn·s/cm⁵, the port
+    // coordinate u = g − J0·U reaches 2e14 dyn/cm² as the folds reopen, and
+    // an iterate x = y − Z'·u satisfies the flow row only to ulp(u) ≈ 0.03
+    // dyn/cm² (low_rank.rs). Port iterations alone (the earlier attempt)
+    // disagreed there by 1.0e-9 of the peak at the first reopening of
+    // two_mass_schwa and by O(1) later; the delta-form closing step on the
+    // true residual must keep the general path's samples to 1e-9 of each
+    // probe's peak (issue 8's agreement limit) with a new A0 at every closed step.
+    for name in ["two_mass_schwa.ron", "two_mass_a.ron", "one_mass_a.ron"] {
+        let g = load_graph(name, &[]);
+        let Some(general) = probes_with(&g, false, false, 1e-12) else { panic!("{name} runs") };
+        let mut c = phonate_core::circuit::Circuit::build(&g).unwrap();
+        c.settings.newton_rtol = 1e-12;
+        let mut t = phonate_core::transient::Transient::new(c).unwrap();
+        let flow = t.circuit.probes.iter().position(|p| p.name == "glottal_flow").expect("a glottal_flow probe");
+        let mut fast = vec![Vec::new(); t.circuit.probes.len()];
+        let mut closed_refs = 0;
+        for _ in 0..general[0].len() {
+            t.step().unwrap();
+            for (o, v) in fast.iter_mut().zip(t.probe_values()) {
+                o.push(*v);
+            }
+            // Closed: the viscous term holds U near 1e-12 cm³/s (orifice.rs).
+            if t.probe_values()[flow].abs() < 1e-9 {
+                t.refresh_fast_path_reference();
+                closed_refs += 1;
+            }
+        }
+        let mut worst: f64 = 0.0;
+        for (x, y) in fast.iter().zip(&general) {
+            let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+            worst = worst.max(x.iter().zip(y).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max) / peak);
+        }
+        println!("{name}: {closed_refs} reference points in the closed phase, worst {worst:.2e} of peak against the general path");
+        // The 0.05 s run must reach closure, or the case is void.
+        assert!(closed_refs > 0, "{name}: the folds never closed");
+        assert!(worst < 1e-9, "{name}: {worst}");
+    }
+}

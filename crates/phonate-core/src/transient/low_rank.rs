@@ -21,6 +21,20 @@
 //! kinematics dx/dt = v) are declared as linear entries, so K holds only the
 //! truly nonlinear rows (3 for two masses).
 //!
+//! Why the closing step is on the true residual (issue 22's diagnosis of
+//! the 1.4e-3 disagreement of port iterations alone): a reference point in
+//! the closed phase has the flow row's J0 = R_v(ε/2) ≈ 8.7e15 dyn·s/cm⁵
+//! (orifice.rs, viscous ∝ 1/A³). The port coordinate u_U = g − J0·U then
+//! grows as the folds reopen on that A0 (2.4e14 dyn/cm² at U = 0.0275
+//! cm³/s, where J = 2.8e5), and x = y − Z'·u satisfies the flow row only
+//! to about ulp(u) (0.039 dyn/cm² measured), since A0's row holds J0·U.
+//! Port iterations test the change of x on C, which that rounding does not
+//! move, so they stop with a flow error of r/J = 1.4e-7 cm³/s, 5e-6 of the
+//! flow (the unit roundoff times J0/J = 3.1e10 is 3.5e-6), which the
+//! self-oscillation grows past 1e-9 of the peak within a step. A delta-form step computes r from G + αC and the loads alone,
+//! with no J0, so it converges to the general path's answer whatever J0 is
+//! (`tests/tests/nonlinear.rs` forces such reference points).
+//!
 //! A0 is refactored, and the compiled kernel's factors recomputed densely
 //! (O(m³) flops), at the first step, at every new α (BDF2's second step), and
 //! at every refresh of the reference point: when a step's Newton fails (the
@@ -222,6 +236,16 @@ impl LowRank {
 }
 
 impl Transient {
+    /// Makes the next step factor a new A0 at the last accepted state, as the
+    /// refresh after a failed step does. Tests put the reference point where
+    /// the port coordinates are largest: in the closed phase, where the flow
+    /// row's J0 is R_v(ε/2) ≈ 9e15 dyn·s/cm⁵ (see the module doc).
+    pub fn refresh_fast_path_reference(&mut self) {
+        if let Some(lr) = self.low_rank.as_mut() {
+            lr.ready = false;
+        }
+    }
+
     /// Factors A0 at the current iterate and precomputes Z' = A0⁻¹·P_K' (whose columns K are Z).
     pub(super) fn prepare_low_rank(&mut self, alpha: f64) -> bool {
         let Some(lr) = self.low_rank.as_mut() else { return false };
