@@ -69,6 +69,8 @@ pub(super) struct LowRank {
     check_rows: Vec<usize>,
     k_in_check: Vec<usize>,
     z_check: Vec<f64>,
+    /// Z' again in blocks of eight rows, for x = y − Z'·u (`simd::y_minus_z_times`).
+    z_blocks: Vec<f64>,
     zc_check: Vec<f64>,
     r_check: Vec<f64>,
     /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k').
@@ -207,6 +209,7 @@ impl LowRank {
             check_rows,
             k_in_check,
             z_check: vec![0.0; n * kr],
+            z_blocks: vec![0.0; n.div_ceil(8) * 8 * kr],
             zc_check: vec![0.0; nc * kr],
             r_check: vec![0.0; kr],
             d_rows,
@@ -301,6 +304,7 @@ impl Transient {
                 lr.zd_check[di * kr + j] = lr.z_check[j * n + d];
             }
         }
+        z_in_blocks(&mut lr.z_blocks, &lr.z_check, n, kr);
         for j in 0..kr {
             let col = &lr.z_check[j * n..(j + 1) * n];
             lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
@@ -362,7 +366,7 @@ impl Transient {
                 *u = 2.0 * u1 - u2;
             }
             if !lr.ports_only {
-                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, self.n, &self.inv_scale);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_blocks, &lr.u, self.n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
         } else {
@@ -467,7 +471,7 @@ impl Transient {
                 lr.u[jc] = g + s;
             }
             if !lr.ports_only {
-                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_blocks, &lr.u, n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
             if ok {
@@ -537,7 +541,7 @@ impl Transient {
             // with the divergence test in the same pass.
             let accepted_whole = bound <= rtol;
             let ok = if accepted_whole {
-                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale) {
+                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_blocks, &lr.u, n, &self.inv_scale) {
                     return Err(Failure::NotFinite);
                 }
                 self.x[0] = 0.0;
@@ -590,6 +594,18 @@ impl Transient {
         }
         self.x.copy_from_slice(&self.x_iter);
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
+    }
+}
+
+/// Copies Z' (column-major n × k) into blocks of eight rows: row 8b + l,
+/// column j at (b·k + j)·8 + l, rows past n zero. The pass x = y − Z'·u then
+/// reads each block's k·8 values in order, with no index arithmetic per column.
+fn z_in_blocks(blocks: &mut [f64], z: &[f64], n: usize, k: usize) {
+    blocks.iter_mut().for_each(|v| *v = 0.0);
+    for j in 0..k {
+        for (i, &v) in z[j * n..(j + 1) * n].iter().enumerate() {
+            blocks[((i / 8) * k + j) * 8 + i % 8] = v;
+        }
     }
 }
 

@@ -64,10 +64,12 @@ fn trapezoidal_history_body(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64
     }
 }
 
-/// x = y − Z·s over all n unknowns (Z column-major n × k); with `CHECK`,
-/// also the divergence test of `finite_and_bounded` on the result (`inv_scale`
-/// unread otherwise), true when it passes. With AVX2 the same operations run
-/// four lanes wide: the result is identical to the bit.
+/// x = y − Z·s over all n unknowns (Z in blocks of eight rows, as
+/// `low_rank::z_in_blocks` lays it out: row 8b + l, column j at
+/// (b·k + j)·8 + l, rows past n zero); with `CHECK`, also the divergence test
+/// of `finite_and_bounded` on the result (`inv_scale` unread otherwise), true
+/// when it passes. With AVX2 the same operations run four lanes wide: the
+/// result is identical to the bit.
 pub(super) fn y_minus_z_times<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -83,34 +85,35 @@ unsafe fn y_minus_z_times_avx2<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &
     y_minus_z_times_body::<CHECK>(x, y, z, s, n, inv_scale)
 }
 
-/// Blocks of eight unknowns, each kept in registers across all k columns.
+/// Each block of eight unknowns is kept in registers across all k columns,
+/// subtracting column 0 first, as a scalar loop over the columns would.
 #[inline(always)]
 fn y_minus_z_times_body<const CHECK: bool>(x: &mut [f64], y: &[f64], z: &[f64], s: &[f64], n: usize, inv_scale: &[f64]) -> bool {
+    let k = s.len();
     let (x, y) = (&mut x[..n], &y[..n]);
     let inv_scale = if CHECK { &inv_scale[..n] } else { inv_scale };
-    let blocks = n / 8;
+    let full = n / 8;
     let mut ok = true;
-    for b in 0..blocks {
-        let i = 8 * b;
+    for ((block, xb), yb) in z.chunks_exact(8 * k).zip(x.chunks_exact_mut(8)).zip(y.chunks_exact(8)) {
         let mut acc = [0.0f64; 8];
-        acc.copy_from_slice(&y[i..i + 8]);
-        for (j, &sj) in s.iter().enumerate() {
-            let zj = &z[j * n + i..j * n + i + 8];
+        acc.copy_from_slice(yb);
+        for (zj, &sj) in block.chunks_exact(8).zip(s) {
             for l in 0..8 {
                 acc[l] -= zj[l] * sj;
             }
         }
-        x[i..i + 8].copy_from_slice(&acc);
-        if CHECK {
-            for l in 0..8 {
-                ok &= (acc[l] * inv_scale[i + l]).abs() <= 1e12;
-            }
+        xb.copy_from_slice(&acc);
+    }
+    if CHECK {
+        for (v, sc) in x[..8 * full].iter().zip(&inv_scale[..8 * full]) {
+            ok &= (v * sc).abs() <= 1e12;
         }
     }
-    for i in 8 * blocks..n {
+    // The last n mod 8 unknowns: lane l of block `full`.
+    for i in 8 * full..n {
         let mut v = y[i];
         for (j, &sj) in s.iter().enumerate() {
-            v -= z[j * n + i] * sj;
+            v -= z[(full * k + j) * 8 + i % 8] * sj;
         }
         x[i] = v;
         if CHECK {
