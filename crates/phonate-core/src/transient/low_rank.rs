@@ -501,10 +501,8 @@ impl Transient {
         let mut whole = !lr.ports_only;
         for it in 0..max_it {
             if !whole {
-                for (di, &d) in lr.d_rows.iter().enumerate() {
-                    let zrow = &lr.zd_check[di * kr..(di + 1) * kr];
-                    self.x_iter[d] = lr.y[d] - zrow.iter().zip(&lr.u).map(|(z, u)| z * u).sum::<f64>();
-                }
+                let (x_iter, y, d_rows) = (&mut self.x_iter, &lr.y, &lr.d_rows);
+                for_row_dots(&lr.zd_check, &lr.u, |di, s| x_iter[d_rows[di]] = y[d_rows[di]] - s);
             }
             self.load_nonlinear_on(t_s, &lr.check_rows);
             for (j, &r) in lr.check_rows.iter().enumerate() {
@@ -515,10 +513,8 @@ impl Transient {
                 }
                 lr.r_check[j] = acc;
             }
-            for ci in 0..lr.cols.len() {
-                let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
-                lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
-            }
+            let a_c = &mut lr.a_c;
+            for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
             if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
@@ -580,10 +576,8 @@ impl Transient {
                 // last load at x: Q(x − Δ) = Q(x) − dQ/dx·Δ + O(Δ²), and
                 // |Δ| ≤ rtol·(|x| + scale), so the remainder is below rounding.
                 // Q_nl lives on K and reads C, where Δ = Z'_C·t.
-                for ci in 0..lr.cols.len() {
-                    let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
-                    lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, t)| z * t).sum::<f64>();
-                }
+                let a_c = &mut lr.a_c;
+                for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
                 for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
                     self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
                 }
@@ -594,6 +588,32 @@ impl Transient {
         }
         self.x.copy_from_slice(&self.x_iter);
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
+    }
+}
+
+/// f(r, Σ_j m[r·k + j]·v[j]) for every row r of the row-major m (k = |v|
+/// columns), each sum accumulated from −0.0 in j order as `Iterator::sum`
+/// does, so the values are those of one `sum` per row to the bit; four rows
+/// at a time, so their chains of dependent additions overlap.
+#[inline(always)]
+fn for_row_dots(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
+    let k = v.len();
+    let rows = m.len().checked_div(k).unwrap_or(0);
+    let mut r = 0;
+    while r + 4 <= rows {
+        let mut acc = [-0.0f64; 4];
+        for (j, &vj) in v.iter().enumerate() {
+            for (l, a) in acc.iter_mut().enumerate() {
+                *a += m[(r + l) * k + j] * vj;
+            }
+        }
+        for (l, &a) in acc.iter().enumerate() {
+            f(r + l, a);
+        }
+        r += 4;
+    }
+    for r in r..rows {
+        f(r, m[r * k..(r + 1) * k].iter().zip(v).map(|(a, b)| a * b).sum::<f64>());
     }
 }
 
