@@ -40,7 +40,16 @@
 //! at every refresh of the reference point: when a step's Newton fails (the
 //! k×k system is singular or does not converge), `solve_nonlinear` refreshes
 //! A0 at the last accepted point and retries once, then falls back to the
-//! general path. `Transient::low_rank_refreshes` counts the refreshes.
+//! general path. `Transient::low_rank_refreshes` counts those refreshes.
+//! The other direction costs speed, not accuracy: with J ≫ J0 in the flow
+//! row (the folds closed on an open A0, J/J0 ≈ 1e13) the Woodbury step's
+//! terms are about J/J0 times larger than the step, so it is good to about
+//! eps·J/J0 ≈ 1e-3 and Newton converges linearly (each delta-form step
+//! gained 3e-4 to 1.4e-3: 5 per step through two_mass_a's closed phase,
+//! against 2–3 open).
+//! After `SLOW_RUN` such steps in a row the next step takes its reference
+//! point at the last accepted state, refactored numerically on the compiled
+//! kernel's structure (no faer call; faer if a pivot vanishes).
 //! A contour that changes G or C (a moving tract) also makes a new A0 at
 //! the next step, refactored on the compiled kernel's structure alone.
 
@@ -101,6 +110,12 @@ pub(super) struct LowRank {
     w: Vec<f64>,
     alpha: f64,
     ready: bool,
+    /// The delta-form steps the last accepted step took, how many steps in a
+    /// row took `SLOW_STEPS` or more, and whether the next A0 may be
+    /// refactored numerically on the compiled kernel's structure.
+    last_refine_steps: usize,
+    slow_run: usize,
+    numeric_refresh: bool,
     /// Whether the nonlinear elements were checked to read only C and write
     /// only K (then iterations touch C alone; else every unknown, every time).
     checked: bool,
@@ -111,6 +126,11 @@ pub(super) struct LowRank {
 impl LowRank {
     /// Largest k for which the dense k×k solve beats a refactorization.
     const MAX_RANK: usize = 64;
+    /// A step that needs `SLOW_STEPS` delta-form steps or more converges
+    /// linearly (its J is far from J0); `SLOW_RUN` such steps in a row make
+    /// the next step take a new reference point.
+    const SLOW_STEPS: usize = 5;
+    const SLOW_RUN: usize = 4;
 
     /// The α of the last A0.
     pub(super) fn alpha(&self) -> f64 {
@@ -231,6 +251,9 @@ impl LowRank {
             w: vec![0.0; k],
             alpha: f64::NAN,
             ready: false,
+            last_refine_steps: 0,
+            slow_run: 0,
+            numeric_refresh: false,
             checked: false,
             ports_only: false,
             snap: vec![0.0; 3 * n + 2 * c.nonlinear_positions.len()],
@@ -261,13 +284,15 @@ impl Transient {
             self.jac[p] += lr.j0[i];
         }
         let same_alpha = lr.alpha == alpha;
+        let numeric_only = std::mem::take(&mut lr.numeric_refresh);
         lr.alpha = alpha;
         // After a contour's change of G or C at the same α, the compiled
         // kernel refactors on its structure with no faer call; otherwise
         // faer factors and the kernel is rebuilt and checked against it
         // (a rebuild with the same orders recomputes values only: the flops
         // of the sparse elimination, no allocation).
-        let refactored = std::mem::take(&mut self.linear_changed) && same_alpha && self.solver.refactor_main(&self.jac[..self.nnz]);
+        let changed = std::mem::take(&mut self.linear_changed);
+        let refactored = (changed || numeric_only) && same_alpha && self.solver.refactor_main(&self.jac[..self.nnz]);
         if !refactored {
             if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
                 return false;
@@ -377,6 +402,12 @@ impl Transient {
             std::mem::swap(&mut lr.u_prev2, &mut lr.u_prev);
             lr.u_prev.copy_from_slice(&lr.u);
             lr.u_history += 1;
+            lr.slow_run = if lr.last_refine_steps >= LowRank::SLOW_STEPS { lr.slow_run + 1 } else { 0 };
+            if lr.slow_run >= LowRank::SLOW_RUN {
+                lr.slow_run = 0;
+                lr.ready = false;
+                lr.numeric_refresh = true;
+            }
         }
         r
     }
@@ -582,6 +613,7 @@ impl Transient {
                     self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
                 }
                 self.q_at_accepted = true;
+                lr.last_refine_steps = it + 1;
                 return Ok(());
             }
             // Not converged: the next iterate is built on D (or whole, above).
