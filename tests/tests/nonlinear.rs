@@ -126,7 +126,7 @@ fn when_the_fast_path_reference_is_taken_in_the_closed_phase_expect_general_path
     // phase: the flow row's J0 is then R_v(ε/2) ≈ 9e15 dyn·s/cm⁵, the port
     // coordinate u = g − J0·U reaches 2e14 dyn/cm² as the folds reopen, and
     // an iterate x = y − Z'·u satisfies the flow row only to ulp(u) ≈ 0.03
-    // dyn/cm² (low_rank.rs). Port iterations alone (the earlier attempt)
+    // dyn/cm² (transient/low_rank/mod.rs). Port iterations alone (the earlier attempt)
     // disagreed there by 1.0e-9 of the peak at the first reopening of
     // two_mass_schwa and by O(1) later; the delta-form closing step on the
     // true residual must keep the general path's samples to 1e-9 of each

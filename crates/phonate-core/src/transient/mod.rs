@@ -8,7 +8,7 @@
 //! step is one sparse solve (`linear_solver.rs`: faer, or the compiled kernel
 //! once it reproduced faer's solve). Nonlinear graphs run Newton in delta
 //! form, `x ← x − J⁻¹R(x)`, so the converged point solves R = 0 exactly
-//! whatever the accuracy of J⁻¹: on the low-rank fast path (`low_rank.rs`),
+//! whatever the accuracy of J⁻¹: on the low-rank fast path (`low_rank/`),
 //! one sparse solve per step and Newton in the space of the nonlinear ports,
 //! or on the general path (`newton.rs`), which refactors J numerically at
 //! every iteration (the symbolic LU is computed once per graph) and is the

@@ -65,7 +65,7 @@ fn trapezoidal_history_body(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64
 }
 
 /// x = y − Z·s over all n unknowns (Z in blocks of eight rows, as
-/// `low_rank::z_in_blocks` lays it out: row 8b + l, column j at
+/// `low_rank::dense::z_in_blocks` lays it out: row 8b + l, column j at
 /// (b·k + j)·8 + l, rows past n zero); with `CHECK`, also the divergence test
 /// of `finite_and_bounded` on the result (`inv_scale` unread otherwise), true
 /// when it passes. With AVX2 the same operations run four lanes wide: the

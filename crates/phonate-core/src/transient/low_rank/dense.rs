@@ -1,0 +1,83 @@
+//! The fast path's small dense kernels: the k×k capacitance solve, the
+//! row products of the delta-form steps, and Z' laid out for x = y − Z'·u.
+
+/// f(r, Σ_j m[r·k + j]·v[j]) for every row r of the row-major m (k = |v|
+/// columns), each sum accumulated from −0.0 in j order as `Iterator::sum`
+/// does, so the values are those of one `sum` per row to the bit; four rows
+/// at a time, so their chains of dependent additions overlap.
+#[inline(always)]
+pub(super) fn for_row_dots(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
+    let k = v.len();
+    let rows = m.len().checked_div(k).unwrap_or(0);
+    let mut r = 0;
+    while r + 4 <= rows {
+        let mut acc = [-0.0f64; 4];
+        for (j, &vj) in v.iter().enumerate() {
+            for (l, a) in acc.iter_mut().enumerate() {
+                *a += m[(r + l) * k + j] * vj;
+            }
+        }
+        for (l, &a) in acc.iter().enumerate() {
+            f(r + l, a);
+        }
+        r += 4;
+    }
+    for r in r..rows {
+        f(r, m[r * k..(r + 1) * k].iter().zip(v).map(|(a, b)| a * b).sum::<f64>());
+    }
+}
+
+/// Copies Z' (column-major n × k) into blocks of eight rows: row 8b + l,
+/// column j at (b·k + j)·8 + l, rows past n zero. The pass x = y − Z'·u then
+/// reads each block's k·8 values in order, with no index arithmetic per column.
+pub(super) fn z_in_blocks(blocks: &mut [f64], z: &[f64], n: usize, k: usize) {
+    blocks.iter_mut().for_each(|v| *v = 0.0);
+    for j in 0..k {
+        for (i, &v) in z[j * n..(j + 1) * n].iter().enumerate() {
+            blocks[((i / 8) * k + j) * 8 + i % 8] = v;
+        }
+    }
+}
+
+/// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
+/// elimination with partial pivoting; false when a pivot vanishes.
+#[inline(always)]
+pub(super) fn dense_solve(m: &mut [f64], w: &mut [f64], k: usize) -> bool {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    for col in 0..k {
+        let mut best = col;
+        for r in col + 1..k {
+            if m[r * k + col].abs() > m[best * k + col].abs() {
+                best = r;
+            }
+        }
+        if !(m[best * k + col].abs() > 1e-14 * scale) {
+            return false;
+        }
+        if best != col {
+            for j in 0..k {
+                m.swap(col * k + j, best * k + j);
+            }
+            w.swap(col, best);
+        }
+        let d = m[col * k + col];
+        for r in col + 1..k {
+            let f = m[r * k + col] / d;
+            if f != 0.0 {
+                for j in col..k {
+                    m[r * k + j] -= f * m[col * k + j];
+                }
+                w[r] -= f * w[col];
+            }
+        }
+    }
+    for col in (0..k).rev() {
+        let mut v = w[col];
+        for j in col + 1..k {
+            v -= m[col * k + j] * w[j];
+        }
+        w[col] = v / m[col * k + col];
+    }
+    true
+}
+
