@@ -156,6 +156,8 @@ impl LowRank {
     pub(super) fn restart(&mut self) {
         self.ready = false;
         self.u_history = 0;
+        self.slow_run = 0;
+        self.numeric_refresh = false;
     }
 
     /// Builds M = I + E·Z and w = E·a (E = J_nl − J0 on the nonlinear
