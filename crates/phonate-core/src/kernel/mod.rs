@@ -15,7 +15,7 @@
 //! the factors equal a dense elimination's bit for bit). The transient builds
 //! once per α for a linear graph, and for a nonlinear one at every new
 //! reference matrix A0 of its fast path: the first step, a new α, and every
-//! refresh after a failed Newton attempt (`transient/low_rank.rs`). The factors are
+//! refresh after a failed Newton attempt (`transient/low_rank/`). The factors are
 //! stored by rows as flat arrays of their nonzeros, with both permutations
 //! folded into the row and column indices; rows fall into runs of equal length,
 //! each run one loop specialised to its length. A solve is then one pass over

@@ -21,19 +21,45 @@
 //! kinematics dx/dt = v) are declared as linear entries, so K holds only the
 //! truly nonlinear rows (3 for two masses).
 //!
+//! Why the closing step is on the true residual (issue 22's diagnosis of
+//! the 1.4e-3 disagreement of port iterations alone): a reference point in
+//! the closed phase has the flow row's J0 = R_v(ε/2) ≈ 8.7e15 dyn·s/cm⁵
+//! (orifice.rs, viscous ∝ 1/A³). The port coordinate u_U = g − J0·U then
+//! grows as the folds reopen on that A0 (2.4e14 dyn/cm² at U = 0.0275
+//! cm³/s, where J = 2.8e5), and x = y − Z'·u satisfies the flow row only
+//! to about ulp(u) (0.039 dyn/cm² measured), since A0's row holds J0·U.
+//! Port iterations test the change of x on C, which that rounding does not
+//! move, so they stop with a flow error of r/J = 1.4e-7 cm³/s, 5e-6 of the
+//! flow (the unit roundoff times J0/J = 3.1e10 is 3.5e-6), which the
+//! self-oscillation grows past 1e-9 of the peak within a step. A delta-form step computes r from G + αC and the loads alone,
+//! with no J0, so it converges to the general path's answer whatever J0 is
+//! (`tests/tests/nonlinear.rs` forces such reference points).
+//!
 //! A0 is refactored, and the compiled kernel's factors recomputed densely
 //! (O(m³) flops), at the first step, at every new α (BDF2's second step), and
 //! at every refresh of the reference point: when a step's Newton fails (the
 //! k×k system is singular or does not converge), `solve_nonlinear` refreshes
 //! A0 at the last accepted point and retries once, then falls back to the
-//! general path. `Transient::low_rank_refreshes` counts the refreshes.
+//! general path. `Transient::low_rank_refreshes` counts those refreshes.
+//! The other direction costs speed, not accuracy: with J ≫ J0 in the flow
+//! row (the folds closed on an open A0, J/J0 ≈ 1e13) the Woodbury step's
+//! terms are about J/J0 times larger than the step, so it is good to about
+//! eps·J/J0 ≈ 1e-3 and Newton converges linearly (each delta-form step
+//! gained 3e-4 to 1.4e-3: 5 per step through two_mass_a's closed phase,
+//! against 2–3 open).
+//! After `SLOW_RUN` such steps in a row the next step takes its reference
+//! point at the last accepted state, refactored numerically on the compiled
+//! kernel's structure (no faer call; faer if a pivot vanishes).
 //! A contour that changes G or C (a moving tract) also makes a new A0 at
 //! the next step, refactored on the compiled kernel's structure alone.
+
+mod dense;
 
 use super::newton::Failure;
 use super::simd::y_minus_z_times;
 use super::Transient;
 use crate::circuit::Circuit;
+use dense::{dense_solve, for_row_dots, z_in_blocks};
 
 /// The precomputed part of the reduced (port-space) fast path.
 pub(super) struct LowRank {
@@ -55,6 +81,8 @@ pub(super) struct LowRank {
     check_rows: Vec<usize>,
     k_in_check: Vec<usize>,
     z_check: Vec<f64>,
+    /// Z' again in blocks of eight rows, for x = y − Z'·u (`simd::y_minus_z_times`).
+    z_blocks: Vec<f64>,
     zc_check: Vec<f64>,
     r_check: Vec<f64>,
     /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k').
@@ -85,6 +113,12 @@ pub(super) struct LowRank {
     w: Vec<f64>,
     alpha: f64,
     ready: bool,
+    /// The delta-form steps the last accepted step took, how many steps in a
+    /// row took `SLOW_STEPS` or more, and whether the next A0 may be
+    /// refactored numerically on the compiled kernel's structure.
+    last_refine_steps: usize,
+    slow_run: usize,
+    numeric_refresh: bool,
     /// Whether the nonlinear elements were checked to read only C and write
     /// only K (then iterations touch C alone; else every unknown, every time).
     checked: bool,
@@ -95,6 +129,11 @@ pub(super) struct LowRank {
 impl LowRank {
     /// Largest k for which the dense k×k solve beats a refactorization.
     const MAX_RANK: usize = 64;
+    /// A step that needs `SLOW_STEPS` delta-form steps or more converges
+    /// linearly (its J is far from J0); `SLOW_RUN` such steps in a row make
+    /// the next step take a new reference point.
+    const SLOW_STEPS: usize = 5;
+    const SLOW_RUN: usize = 4;
 
     /// The α of the last A0.
     pub(super) fn alpha(&self) -> f64 {
@@ -122,6 +161,8 @@ impl LowRank {
     pub(super) fn restart(&mut self) {
         self.ready = false;
         self.u_history = 0;
+        self.slow_run = 0;
+        self.numeric_refresh = false;
     }
 
     /// Builds M = I + E·Z and w = E·a (E = J_nl − J0 on the nonlinear
@@ -198,6 +239,7 @@ impl LowRank {
             check_rows,
             k_in_check,
             z_check: vec![0.0; n * kr],
+            z_blocks: vec![0.0; n.div_ceil(8) * 8 * kr],
             zc_check: vec![0.0; nc * kr],
             r_check: vec![0.0; kr],
             d_rows,
@@ -219,6 +261,9 @@ impl LowRank {
             w: vec![0.0; k],
             alpha: f64::NAN,
             ready: false,
+            last_refine_steps: 0,
+            slow_run: 0,
+            numeric_refresh: false,
             checked: false,
             ports_only: false,
             snap: vec![0.0; 3 * n + 2 * c.nonlinear_positions.len()],
@@ -227,6 +272,16 @@ impl LowRank {
 }
 
 impl Transient {
+    /// Makes the next step factor a new A0 at the last accepted state, as the
+    /// refresh after a failed step does. Tests put the reference point where
+    /// the port coordinates are largest: in the closed phase, where the flow
+    /// row's J0 is R_v(ε/2) ≈ 9e15 dyn·s/cm⁵ (see the module doc).
+    pub fn refresh_fast_path_reference(&mut self) {
+        if let Some(lr) = self.low_rank.as_mut() {
+            lr.ready = false;
+        }
+    }
+
     /// Factors A0 at the current iterate and precomputes Z' = A0⁻¹·P_K' (whose columns K are Z).
     pub(super) fn prepare_low_rank(&mut self, alpha: f64) -> bool {
         let Some(lr) = self.low_rank.as_mut() else { return false };
@@ -239,13 +294,15 @@ impl Transient {
             self.jac[p] += lr.j0[i];
         }
         let same_alpha = lr.alpha == alpha;
+        let numeric_only = std::mem::take(&mut lr.numeric_refresh);
         lr.alpha = alpha;
         // After a contour's change of G or C at the same α, the compiled
         // kernel refactors on its structure with no faer call; otherwise
         // faer factors and the kernel is rebuilt and checked against it
         // (a rebuild with the same orders recomputes values only: the flops
         // of the sparse elimination, no allocation).
-        let refactored = std::mem::take(&mut self.linear_changed) && same_alpha && self.solver.refactor_main(&self.jac[..self.nnz]);
+        let changed = std::mem::take(&mut self.linear_changed);
+        let refactored = (changed || numeric_only) && same_alpha && self.solver.refactor_main(&self.jac[..self.nnz]);
         if !refactored {
             if self.solver.factor_main(&self.circuit, &self.jac[..self.nnz]).is_err() {
                 return false;
@@ -282,6 +339,7 @@ impl Transient {
                 lr.zd_check[di * kr + j] = lr.z_check[j * n + d];
             }
         }
+        z_in_blocks(&mut lr.z_blocks, &lr.z_check, n, kr);
         for j in 0..kr {
             let col = &lr.z_check[j * n..(j + 1) * n];
             lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
@@ -347,7 +405,7 @@ impl Transient {
                 *u = 2.0 * u1 - u2;
             }
             if !lr.ports_only {
-                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, self.n, &self.inv_scale);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_blocks, &lr.u, self.n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
         } else {
@@ -358,6 +416,12 @@ impl Transient {
             std::mem::swap(&mut lr.u_prev2, &mut lr.u_prev);
             lr.u_prev.copy_from_slice(&lr.u);
             lr.u_history += 1;
+            lr.slow_run = if lr.last_refine_steps >= LowRank::SLOW_STEPS { lr.slow_run + 1 } else { 0 };
+            if lr.slow_run >= LowRank::SLOW_RUN {
+                lr.slow_run = 0;
+                lr.ready = false;
+                lr.numeric_refresh = true;
+            }
         }
         r
     }
@@ -452,7 +516,7 @@ impl Transient {
                 lr.u[jc] = g + s;
             }
             if !lr.ports_only {
-                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale);
+                y_minus_z_times::<false>(&mut self.x_iter, &lr.y, &lr.z_blocks, &lr.u, n, &self.inv_scale);
                 self.x_iter[0] = 0.0;
             }
             if ok {
@@ -482,10 +546,8 @@ impl Transient {
         let mut whole = !lr.ports_only;
         for it in 0..max_it {
             if !whole {
-                for (di, &d) in lr.d_rows.iter().enumerate() {
-                    let zrow = &lr.zd_check[di * kr..(di + 1) * kr];
-                    self.x_iter[d] = lr.y[d] - zrow.iter().zip(&lr.u).map(|(z, u)| z * u).sum::<f64>();
-                }
+                let (x_iter, y, d_rows) = (&mut self.x_iter, &lr.y, &lr.d_rows);
+                for_row_dots(&lr.zd_check, &lr.u, |di, s| x_iter[d_rows[di]] = y[d_rows[di]] - s);
             }
             self.load_nonlinear_on(t_s, &lr.check_rows);
             for (j, &r) in lr.check_rows.iter().enumerate() {
@@ -496,10 +558,8 @@ impl Transient {
                 }
                 lr.r_check[j] = acc;
             }
-            for ci in 0..lr.cols.len() {
-                let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
-                lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, r)| z * r).sum::<f64>();
-            }
+            let a_c = &mut lr.a_c;
+            for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
             if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
@@ -522,7 +582,7 @@ impl Transient {
             // with the divergence test in the same pass.
             let accepted_whole = bound <= rtol;
             let ok = if accepted_whole {
-                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_check, &lr.u, n, &self.inv_scale) {
+                if !y_minus_z_times::<true>(&mut self.x, &lr.y, &lr.z_blocks, &lr.u, n, &self.inv_scale) {
                     return Err(Failure::NotFinite);
                 }
                 self.x[0] = 0.0;
@@ -561,14 +621,13 @@ impl Transient {
                 // last load at x: Q(x − Δ) = Q(x) − dQ/dx·Δ + O(Δ²), and
                 // |Δ| ≤ rtol·(|x| + scale), so the remainder is below rounding.
                 // Q_nl lives on K and reads C, where Δ = Z'_C·t.
-                for ci in 0..lr.cols.len() {
-                    let zrow = &lr.zc_check[ci * kr..(ci + 1) * kr];
-                    lr.a_c[ci] = zrow.iter().zip(&lr.r_check).map(|(z, t)| z * t).sum::<f64>();
-                }
+                let a_c = &mut lr.a_c;
+                for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
                 for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
                     self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
                 }
                 self.q_at_accepted = true;
+                lr.last_refine_steps = it + 1;
                 return Ok(());
             }
             // Not converged: the next iterate is built on D (or whole, above).
@@ -577,46 +636,3 @@ impl Transient {
         Err(Failure::NotConverged { worst: worst.0, ratio: worst.1 })
     }
 }
-
-/// Solves the dense k×k system `m·s = w` (row-major m) in place by Gaussian
-/// elimination with partial pivoting; false when a pivot vanishes.
-#[inline(always)]
-fn dense_solve(m: &mut [f64], w: &mut [f64], k: usize) -> bool {
-    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    for col in 0..k {
-        let mut best = col;
-        for r in col + 1..k {
-            if m[r * k + col].abs() > m[best * k + col].abs() {
-                best = r;
-            }
-        }
-        if !(m[best * k + col].abs() > 1e-14 * scale) {
-            return false;
-        }
-        if best != col {
-            for j in 0..k {
-                m.swap(col * k + j, best * k + j);
-            }
-            w.swap(col, best);
-        }
-        let d = m[col * k + col];
-        for r in col + 1..k {
-            let f = m[r * k + col] / d;
-            if f != 0.0 {
-                for j in col..k {
-                    m[r * k + j] -= f * m[col * k + j];
-                }
-                w[r] -= f * w[col];
-            }
-        }
-    }
-    for col in (0..k).rev() {
-        let mut v = w[col];
-        for j in col + 1..k {
-            v -= m[col * k + j] * w[j];
-        }
-        w[col] = v / m[col * k + col];
-    }
-    true
-}
-
