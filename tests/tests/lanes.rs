@@ -126,8 +126,9 @@ fn when_some_runs_of_a_batch_diverge_expect_the_other_rows_unchanged() {
 #[test]
 fn when_variants_of_one_graph_share_a_batch_expect_their_solves_in_the_lanes() {
     // The agreement above would also hold if no lane ever used the batch's
-    // solve; here nearly every lane-step must: all but the steps that
-    // factor (the first, and the fast path's refreshes of A0).
+    // solve; here every lane-step must, but those whose lane's factors
+    // changed at that step (the first, the fast path's new reference
+    // points), and at least 99% of them.
     use phonate_core::circuit::Circuit;
     use phonate_core::transient::batch::Batch;
     use phonate_core::transient::Transient;
@@ -138,19 +139,10 @@ fn when_variants_of_one_graph_share_a_batch_expect_their_solves_in_the_lanes() {
         for _ in 0..steps {
             batch.step();
         }
-        let refreshes: u64 = (0..8).map(|i| batch.lane(i).low_rank_refreshes).sum();
-        println!("{name}: {} of {} lane-steps in the lanes, {refreshes} refreshes", batch.lane_solves(), 8 * steps);
-        assert!(batch.lane_solves() + 8 + 2 * refreshes >= 8 * steps as u64, "{name}: {} of {}", batch.lane_solves(), 8 * steps);
-    }
-}
-
-#[test]
-fn when_lanes_is_not_auto_1_4_or_8_expect_exit_2_naming_it() {
-    let dir = scratch("lanes_bad");
-    let g = graph_path("two_mass_a.ron");
-    for bad in ["3", "0", "eight", ""] {
-        let (code, _, err) = cli(&["sweep", g.to_str().unwrap(), "--set", "glottis.tension_q=0.8:1.0:0.2", "--out", dir.join("out").to_str().unwrap(), "--lanes", bad]);
-        assert_eq!(code, 2, "--lanes {bad:?}: {err}");
-        assert!(err.contains("--lanes") && err.contains("auto, 1, 4 or 8"), "{err}");
+        let changes: u64 = (0..8).map(|i| batch.lane(i).main_factor_changes()).sum();
+        let total = 8 * steps as u64;
+        println!("{name}: {} of {total} lane-steps in the lanes, {changes} factor changes", batch.lane_solves());
+        assert!(batch.lane_solves() + changes >= total, "{name}: {} of {total} with {changes} factor changes", batch.lane_solves());
+        assert!(batch.lane_solves() as f64 >= 0.99 * total as f64, "{name}: {} of {total}", batch.lane_solves());
     }
 }

@@ -270,6 +270,11 @@ impl LinearSolver {
         self.compiled.is_some() && self.compiled_valid
     }
 
+    /// How often the main factors changed.
+    pub(crate) fn generation(&self) -> u64 {
+        self.generation
+    }
+
     /// The compiled kernel when it holds the main factorization, and the
     /// generation of those factors.
     pub(crate) fn main_kernel(&self) -> Option<(&CompiledLu, u64)> {

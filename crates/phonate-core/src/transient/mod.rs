@@ -390,6 +390,12 @@ impl Transient {
         }
     }
 
+    /// How often the main factors changed (factored, refactored or compiled):
+    /// each change is a step whose main solve a batch leaves to the lane.
+    pub fn main_factor_changes(&self) -> u64 {
+        self.solver.generation()
+    }
+
     /// b − h of this step (unknowns 1..n), after `begin_step`.
     pub(crate) fn main_rhs(&self) -> &[f64] {
         &self.base_rhs[1..]
