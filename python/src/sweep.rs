@@ -56,7 +56,7 @@ pub fn sweep<'py>(
         return Err(GraphError::new_err("sweep: give at least one field in grid, {\"NODE.FIELD\": values}"));
     }
     let lanes = match lanes {
-        None => Lanes::auto(),
+        None => Lanes::Auto,
         Some(v) => {
             let text = v.extract::<String>().or_else(|_| v.extract::<i64>().map(|n| n.to_string())).map_err(|_| GraphError::new_err("lanes: \"auto\", 1, 4 or 8"))?;
             Lanes::parse(&text).map_err(py_err)?

@@ -146,3 +146,14 @@ fn when_variants_of_one_graph_share_a_batch_expect_their_solves_in_the_lanes() {
         assert!(batch.lane_solves() as f64 >= 0.99 * total as f64, "{name}: {} of {total}", batch.lane_solves());
     }
 }
+
+#[test]
+fn when_lanes_is_not_auto_1_4_or_8_expect_exit_2_naming_it() {
+    let dir = scratch("lanes_bad");
+    let g = graph_path("two_mass_a.ron");
+    for bad in ["3", "0", "eight", ""] {
+        let (code, _, err) = cli(&["sweep", g.to_str().unwrap(), "--set", "glottis.tension_q=0.8:1.0:0.2", "--out", dir.join("out").to_str().unwrap(), "--lanes", bad]);
+        assert_eq!(code, 2, "--lanes {bad:?}: {err}");
+        assert!(err.contains("--lanes") && err.contains("auto, 1, 4 or 8"), "{err}");
+    }
+}

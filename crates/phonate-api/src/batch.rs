@@ -17,18 +17,20 @@ use phonate_core::Graph;
 use crate::run::{non_finite_probe, steps_of, RunOutput, Stats, CHECK_EVERY_STEPS};
 use crate::Error;
 
-/// How many voices a batch steps together: 1 (one at a time), 4 or 8.
+/// How many voices a batch steps together: 1 (one at a time), 4 or 8, or
+/// `Auto`, resolved for each sweep by [`Lanes::resolve`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lanes {
+    Auto,
     One,
     Four,
     Eight,
 }
 
 impl Lanes {
-    /// `auto`: 8 with AVX-512, 4 with AVX2, else 1 (the widths the CPU runs
-    /// in one or two vector registers). The results do not depend on it.
-    pub fn auto() -> Lanes {
+    /// The widest batch this CPU runs in one or two vector registers: 8
+    /// with AVX-512, 4 with AVX2, else 1. The results do not depend on it.
+    pub fn widest() -> Lanes {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -44,7 +46,7 @@ impl Lanes {
     /// Parses `auto`, `1`, `4` or `8` (`--lanes`).
     pub fn parse(text: &str) -> Result<Lanes, Error> {
         match text.trim() {
-            "auto" => Ok(Lanes::auto()),
+            "auto" => Ok(Lanes::Auto),
             "1" => Ok(Lanes::One),
             "4" => Ok(Lanes::Four),
             "8" => Ok(Lanes::Eight),
@@ -52,8 +54,25 @@ impl Lanes {
         }
     }
 
+    /// The width for `rows` runs on `threads` threads: a given width as it
+    /// is; `Auto` the widest the CPU runs ([`Lanes::widest`]) that still
+    /// gives every thread a batch, so a short sweep keeps its cores.
+    pub fn resolve(self, rows: usize, threads: usize) -> Lanes {
+        if self != Lanes::Auto {
+            return self;
+        }
+        let fits = |w: usize| rows >= w * threads.max(1);
+        match Lanes::widest() {
+            Lanes::Eight if fits(8) => Lanes::Eight,
+            Lanes::Eight | Lanes::Four if fits(4) => Lanes::Four,
+            _ => Lanes::One,
+        }
+    }
+
+    /// The batch width (`Auto` as [`Lanes::widest`]).
     pub fn width(self) -> usize {
         match self {
+            Lanes::Auto => Lanes::widest().width(),
             Lanes::One => 1,
             Lanes::Four => 4,
             Lanes::Eight => 8,
@@ -170,4 +189,24 @@ pub fn simulate_batch<const W: usize>(graphs: &[&Graph], cancel: Option<&AtomicB
         });
     }
     results.into_iter().map(|r| r.expect("every run has a result")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn when_a_grid_is_short_expect_auto_lanes_to_keep_every_thread_busy() {
+        // 8 rows on 8 threads: one batch of 8 would leave 7 threads idle.
+        assert_eq!(Lanes::Auto.resolve(8, 8), Lanes::One);
+        // 64 rows on 2 threads: the widest the CPU runs (8, 4 or 1).
+        assert_eq!(Lanes::Auto.resolve(64, 2), Lanes::widest());
+        // 12 rows on 2 threads: at most 4 lanes (8 would give one thread nothing).
+        assert!(matches!(Lanes::Auto.resolve(12, 2), Lanes::Four | Lanes::One));
+        assert_ne!(Lanes::Auto.resolve(12, 2), Lanes::Eight);
+        // A width the user gave is kept.
+        assert_eq!(Lanes::Eight.resolve(3, 8), Lanes::Eight);
+        assert_eq!(Lanes::parse("auto").unwrap(), Lanes::Auto);
+        assert!(Lanes::parse("2").is_err());
+    }
 }

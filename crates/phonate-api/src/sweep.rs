@@ -183,8 +183,8 @@ impl SweepPlan {
     pub fn run_batch(&self, rows: &[&[f64]], lanes: Lanes, cancel: Option<&AtomicBool>) -> Vec<Result<Metrics, String>> {
         let loaded: Vec<Result<phonate_core::Graph, String>> = rows.iter().map(|v| self.load_run(v)).collect();
         let graphs: Vec<&phonate_core::Graph> = loaded.iter().filter_map(|g| g.as_ref().ok()).collect();
-        let mut runs = match lanes {
-            Lanes::One => graphs.iter().map(|g| simulate(g, RunControl { cancel, progress: None })).collect(),
+        let mut runs = match lanes.resolve(rows.len(), 1) {
+            Lanes::One | Lanes::Auto => graphs.iter().map(|g| simulate(g, RunControl { cancel, progress: None })).collect(),
             Lanes::Four => simulate_batch::<4>(&graphs, cancel),
             Lanes::Eight => simulate_batch::<8>(&graphs, cancel),
         }
@@ -214,6 +214,7 @@ impl SweepPlan {
         if jobs == Some(0) {
             return Err(Error::BadInput("--jobs must be at least 1".into()));
         }
+        let lanes = lanes.resolve(todo.len(), jobs.unwrap_or_else(rayon::current_num_threads));
         let work = || {
             todo.par_chunks(lanes.width()).for_each(|chunk| {
                 if stop.load(Ordering::SeqCst) {
