@@ -14,7 +14,7 @@ use phonate_core::transient::batch::{Batch, LaneState};
 use phonate_core::transient::Transient;
 use phonate_core::Graph;
 
-use crate::run::{non_finite_probe, steps_of, RunOutput, Stats, CHECK_EVERY_STEPS};
+use crate::run::{node_metadata, non_finite_probe, probe_columns, run_output, steps_of, RunOutput, Stats, CHECK_EVERY_STEPS};
 use crate::Error;
 
 /// How many voices a batch steps together: 1 (one at a time), 4 or 8, or
@@ -31,16 +31,11 @@ impl Lanes {
     /// The widest batch this CPU runs in one or two vector registers: 8
     /// with AVX-512, 4 with AVX2, else 1. The results do not depend on it.
     pub fn widest() -> Lanes {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Lanes::Eight;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Lanes::Four;
-            }
+        match phonate_core::kernel::lanes::native_width() {
+            8 => Lanes::Eight,
+            4 => Lanes::Four,
+            _ => Lanes::One,
         }
-        Lanes::One
     }
 
     /// Parses `auto`, `1`, `4` or `8` (`--lanes`).
@@ -90,20 +85,15 @@ struct Recorder {
     error: Option<Error>,
 }
 
-/// The transient of `g` and its empty buffers (the memory check of `simulate`).
+/// The transient of `g` and its empty buffers, checked in `simulate`'s order
+/// (the memory for the samples, then the build).
 fn prepare(g: &Graph, index: usize) -> Result<(Transient, Recorder), Error> {
+    let cols = probe_columns(g)?;
     let circuit = phonate_core::circuit::Circuit::build(g)?;
-    let metadata = (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
+    let metadata = node_metadata(&circuit);
     let tr = Transient::new(circuit)?;
-    let steps = steps_of(g);
-    let n_probes = tr.circuit.probes.len();
-    let mut cols = Vec::with_capacity(n_probes);
-    for _ in 0..n_probes {
-        let mut c = Vec::new();
-        c.try_reserve_exact(steps as usize).map_err(|_| Error::BadInput(format!("{}: solver: duration_s: {steps} steps of {n_probes} probes need more memory than is available", g.file)))?;
-        cols.push(c);
-    }
-    Ok((tr, Recorder { index, steps, cols, stats: vec![Stats::default(); n_probes], metadata, error: None }))
+    let stats = vec![Stats::default(); tr.circuit.probes.len()];
+    Ok((tr, Recorder { index, steps: steps_of(g), cols, stats, metadata, error: None }))
 }
 
 /// Runs `graphs` (at most W) in one batch of W lanes: the result of each, in order.
@@ -169,23 +159,7 @@ pub fn simulate_batch<const W: usize>(graphs: &[&Graph], cancel: Option<&AtomicB
         results[r.index] = Some(match (state, r.error) {
             (LaneState::Failed(e), _) => Err(e.into()),
             (_, Some(e)) => Err(e),
-            _ => {
-                let fs = g.solver.sample_rate_hz;
-                let probes = tr.circuit.probes.iter().zip(r.cols).map(|(p, c)| (p.name.clone(), p.info.unit.to_string(), p.info.audio, c)).collect();
-                Ok(RunOutput {
-                    graph_file: g.file.clone(),
-                    sample_rate_hz: fs,
-                    duration_s: r.steps as f64 / fs,
-                    steps: r.steps,
-                    wall_time_s: wall,
-                    newton_iterations: tr.newton_iterations,
-                    low_rank_refreshes: tr.low_rank_refreshes,
-                    probes,
-                    first_kept_step: 0,
-                    stats: r.stats,
-                    metadata: r.metadata,
-                })
-            }
+            _ => Ok(run_output(g, &tr, wall, r.cols, r.stats, r.metadata)),
         });
     }
     results.into_iter().map(|r| r.expect("every run has a result")).collect()

@@ -6,7 +6,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use phonate_core::circuit::Probe;
+use phonate_core::circuit::{Circuit, Probe};
+use phonate_core::transient::Transient;
 use phonate_core::Graph;
 
 use crate::Error;
@@ -89,6 +90,23 @@ pub fn steps_of(g: &Graph) -> u64 {
 /// Builds and runs a loaded graph, keeping every sample in memory (Python,
 /// plot, compare, sweep and the tests).
 pub fn simulate(g: &Graph, ctl: RunControl) -> Result<RunOutput, Error> {
+    let mut cols = probe_columns(g)?;
+    let mut r = step_all(g, ctl, |_, values, _| {
+        for (c, v) in cols.iter_mut().zip(values) {
+            c.push(*v);
+        }
+        Ok::<(), Error>(())
+    })?;
+    for (p, c) in r.probes.iter_mut().zip(cols) {
+        p.3 = c;
+    }
+    Ok(r)
+}
+
+/// One sample buffer per probe with room for the whole run of `g`, taken
+/// before it starts: a run too long for this machine's memory is bad input
+/// (exit 2), not a failure after minutes of stepping.
+pub(crate) fn probe_columns(g: &Graph) -> Result<Vec<Vec<f64>>, Error> {
     let steps = steps_of(g);
     let n_probes = g.probes.len();
     let mut cols: Vec<Vec<f64>> = Vec::with_capacity(n_probes);
@@ -104,26 +122,41 @@ pub fn simulate(g: &Graph, ctl: RunControl) -> Result<RunOutput, Error> {
         })?;
         cols.push(c);
     }
-    let mut r = step_all(g, ctl, |_, values, _| {
-        for (c, v) in cols.iter_mut().zip(values) {
-            c.push(*v);
-        }
-        Ok::<(), Error>(())
-    })?;
-    for (p, c) in r.probes.iter_mut().zip(cols) {
-        p.3 = c;
+    Ok(cols)
+}
+
+/// The metadata of the circuit's nodes that have any (summary.json's `nodes`).
+pub(crate) fn node_metadata(c: &Circuit) -> Vec<(String, Vec<(&'static str, String)>)> {
+    (0..c.element_names().len()).map(|i| (c.element_names()[i].clone(), c.element(i).metadata())).filter(|m| !m.1.is_empty()).collect()
+}
+
+/// What a finished run of `g` on `tr` gives: `samples` per probe (empty
+/// when not kept), the streamed `stats`, the nodes' metadata.
+pub(crate) fn run_output(g: &Graph, tr: &Transient, wall_time_s: f64, samples: Vec<Vec<f64>>, stats: Vec<Stats>, metadata: Vec<(String, Vec<(&'static str, String)>)>) -> RunOutput {
+    let (fs, steps) = (g.solver.sample_rate_hz, steps_of(g));
+    let probes = tr.circuit.probes.iter().zip(samples).map(|(p, c)| (p.name.clone(), p.info.unit.to_string(), p.info.audio, c)).collect();
+    RunOutput {
+        graph_file: g.file.clone(),
+        sample_rate_hz: fs,
+        duration_s: steps as f64 / fs,
+        steps,
+        wall_time_s,
+        newton_iterations: tr.newton_iterations,
+        low_rank_refreshes: tr.low_rank_refreshes,
+        probes,
+        first_kept_step: 0,
+        stats,
+        metadata,
     }
-    Ok(r)
 }
 
 /// Steps the graph to the end, handing each step's probe values (all finite)
 /// to `sink` with the step's index; the probes of the result hold no samples.
 /// The sink's error type is the caller's, so a file writer keeps its messages.
 pub fn step_all<E: From<Error>>(g: &Graph, ctl: RunControl, mut sink: impl FnMut(u64, &[f64], &[Probe]) -> Result<(), E>) -> Result<RunOutput, E> {
-    let circuit = phonate_core::circuit::Circuit::build(g).map_err(Error::from)?;
-    let metadata: Vec<(String, Vec<(&'static str, String)>)> =
-        (0..circuit.element_names().len()).map(|i| (circuit.element_names()[i].clone(), circuit.element(i).metadata())).filter(|m| !m.1.is_empty()).collect();
-    let mut tr = phonate_core::transient::Transient::new(circuit).map_err(Error::from)?;
+    let circuit = Circuit::build(g).map_err(Error::from)?;
+    let metadata = node_metadata(&circuit);
+    let mut tr = Transient::new(circuit).map_err(Error::from)?;
     let fs = g.solver.sample_rate_hz;
     let steps = steps_of(g);
     let mut stats = vec![Stats::default(); tr.circuit.probes.len()];
@@ -148,20 +181,8 @@ pub fn step_all<E: From<Error>>(g: &Graph, ctl: RunControl, mut sink: impl FnMut
         sink(k, values, &tr.circuit.probes)?;
     }
     let wall = start.elapsed().as_secs_f64();
-    let probes = tr.circuit.probes.iter().map(|p| (p.name.clone(), p.info.unit.to_string(), p.info.audio, Vec::new())).collect();
-    Ok(RunOutput {
-        graph_file: g.file.clone(),
-        sample_rate_hz: fs,
-        duration_s: steps as f64 / fs,
-        steps,
-        wall_time_s: wall,
-        newton_iterations: tr.newton_iterations,
-        low_rank_refreshes: tr.low_rank_refreshes,
-        probes,
-        first_kept_step: 0,
-        stats,
-        metadata,
-    })
+    let empty = tr.circuit.probes.iter().map(|_| Vec::new()).collect();
+    Ok(run_output(g, &tr, wall, empty, stats, metadata))
 }
 
 /// A probe that left the finite numbers: the run has failed (exit 1), whether

@@ -36,6 +36,16 @@ impl Isa {
     }
 }
 
+/// The lanes this CPU's widest vector register holds: 8 with AVX-512, 4
+/// with AVX2, else 1 (the portable body).
+pub fn native_width() -> usize {
+    match Isa::detect() {
+        Isa::Avx512 => 8,
+        Isa::Avx2 => 4,
+        Isa::Portable => 1,
+    }
+}
+
 /// W lanes of factors on one structure, with their right-hand sides and
 /// solutions (pivot-independent numbering: unknown − 1, as the kernel's).
 pub struct LaneLu<const W: usize> {
