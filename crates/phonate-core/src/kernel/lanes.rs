@@ -58,6 +58,14 @@ pub struct LaneLu<const W: usize> {
     l_val: Vec<[f64; W]>,
     u_val: Vec<[f64; W]>,
     inv_diag: Vec<[f64; W]>,
+    /// The factors of the first kernel, by entry: the lanes' common values
+    /// when every lane holds them (a sweep that varies only sources), read
+    /// once per entry for all W lanes instead of W times.
+    shared_l: Vec<f64>,
+    shared_u: Vec<f64>,
+    shared_d: Vec<f64>,
+    /// Whether lane i holds exactly the shared factors.
+    is_shared: [bool; W],
     b: Vec<[f64; W]>,
     x: Vec<[f64; W]>,
     isa: Isa,
@@ -76,6 +84,10 @@ impl<const W: usize> LaneLu<W> {
             l_val: vec![[0.0; W]; k.l_val.len()],
             u_val: vec![[0.0; W]; k.u_val.len()],
             inv_diag: vec![[0.0; W]; k.m],
+            shared_l: k.l_val.clone(),
+            shared_u: k.u_val.clone(),
+            shared_d: k.inv_diag.clone(),
+            is_shared: [true; W],
             b: vec![[0.0; W]; k.m],
             x: vec![[0.0; W]; k.m],
             isa: Isa::detect(),
@@ -104,6 +116,15 @@ impl<const W: usize> LaneLu<W> {
         for (d, s) in self.inv_diag.iter_mut().zip(&k.inv_diag) {
             d[lane] = *s;
         }
+        // Bitwise, so a shared solve is the lane's own to the bit.
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
+        self.is_shared[lane] = same(&k.l_val, &self.shared_l) && same(&k.u_val, &self.shared_u) && same(&k.inv_diag, &self.shared_d);
+    }
+
+    /// Whether every lane holds the shared factors (then a solve reads one
+    /// value per entry for all lanes).
+    pub fn all_shared(&self) -> bool {
+        self.is_shared.iter().all(|s| *s)
     }
 
     /// The right-hand side of `lane` (m unknowns).
@@ -122,69 +143,87 @@ impl<const W: usize> LaneLu<W> {
 
     /// Solves every lane: x = A_lane⁻¹·b_lane.
     pub fn solve(&mut self) {
-        match self.isa {
+        let shared = self.all_shared();
+        match (self.isa, shared) {
             // SAFETY: the CPU has the instruction set, detected in `new`.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.solve_avx512() },
+            (Isa::Avx512, false) => unsafe { self.solve_avx512::<false>() },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.solve_avx2() },
-            _ => self.solve_body(),
+            (Isa::Avx512, true) => unsafe { self.solve_avx512::<true>() },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, false) => unsafe { self.solve_avx2::<false>() },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, true) => unsafe { self.solve_avx2::<true>() },
+            (_, false) => self.solve_body::<false>(),
+            (_, true) => self.solve_body::<true>(),
         }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn solve_avx512(&mut self) {
-        self.solve_body()
+    unsafe fn solve_avx512<const SHARED: bool>(&mut self) {
+        self.solve_body::<SHARED>()
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_avx2(&mut self) {
-        self.solve_body()
+    unsafe fn solve_avx2<const SHARED: bool>(&mut self) {
+        self.solve_body::<SHARED>()
     }
 
-    /// The substitutions of [`CompiledLu::solve_into`], W lanes at a time.
+    /// The substitutions of [`CompiledLu::solve_into`], W lanes at a time,
+    /// with each lane's factors (or, `SHARED`, the one set all lanes hold).
+    /// The scaling by 1/D opens each backward row instead of taking a pass
+    /// of its own: a backward row reads only unknowns already visited, so
+    /// every value it reads and the order of its operations are the scalar
+    /// solve's.
     #[inline(always)]
-    fn solve_body(&mut self) {
+    fn solve_body<const SHARED: bool>(&mut self) {
         let m = self.dst.len();
-        let (x, b, inv_diag) = (&mut self.x[..], &self.b[..], &self.inv_diag[..]);
+        let (x, b) = (&mut self.x[..], &self.b[..]);
         let (src, dst) = (&self.src[..], &self.dst[..]);
-        let (l_ptr, l_col, l_val) = (&self.l_ptr[..], &self.l_col[..], &self.l_val[..]);
-        let (u_ptr, u_col, u_val) = (&self.u_ptr[..], &self.u_col[..], &self.u_val[..]);
-        assert!(x.len() == m && b.len() == m && inv_diag.len() == m && src.len() == m && l_ptr.len() == m + 1 && u_ptr.len() == m + 1);
+        let (l_ptr, l_col, u_ptr, u_col) = (&self.l_ptr[..], &self.l_col[..], &self.u_ptr[..], &self.u_col[..]);
+        let (l_val, u_val, inv_diag) = (&self.l_val[..], &self.u_val[..], &self.inv_diag[..]);
+        let (l_one, u_one, d_one) = (&self.shared_l[..], &self.shared_u[..], &self.shared_d[..]);
+        assert!(x.len() == m && b.len() == m && inv_diag.len() == m && d_one.len() == m && src.len() == m && l_ptr.len() == m + 1 && u_ptr.len() == m + 1);
+        assert!(l_val.len() == l_one.len() && u_val.len() == u_one.len());
         // SAFETY: the structure was copied from a `CompiledLu`, whose
         // `rebuild` keeps every row pointer within its value and column
-        // arrays (of equal lengths here) and every index (src, dst, columns)
-        // below m; the lengths of the per-row arrays are asserted above.
+        // arrays (of equal lengths here, asserted) and every index (src,
+        // dst, columns) below m; the per-row arrays' lengths are asserted above.
         unsafe {
+            // Entry e's factor in lane l.
+            macro_rules! val {
+                ($lanes:expr, $one:expr, $e:expr, $l:expr) => {
+                    if SHARED {
+                        *$one.get_unchecked($e)
+                    } else {
+                        $lanes.get_unchecked($e)[$l]
+                    }
+                };
+            }
             // Forward, visited row r is pivot r: x[dst] = b[src] − Σ l·x[col].
             for r in 0..m {
                 let mut acc = *b.get_unchecked(*src.get_unchecked(r) as usize);
                 for e in *l_ptr.get_unchecked(r) as usize..*l_ptr.get_unchecked(r + 1) as usize {
-                    let (v, xc) = (l_val.get_unchecked(e), x.get_unchecked(*l_col.get_unchecked(e) as usize));
+                    let xc = *x.get_unchecked(*l_col.get_unchecked(e) as usize);
                     for l in 0..W {
-                        acc[l] -= v[l] * xc[l];
+                        acc[l] -= val!(l_val, l_one, e, l) * xc[l];
                     }
                 }
                 *x.get_unchecked_mut(*dst.get_unchecked(r) as usize) = acc;
             }
-            for (xi, d) in x.iter_mut().zip(inv_diag) {
-                // In a register: the in-place form does not vectorize.
-                let mut v = *xi;
-                for l in 0..W {
-                    v[l] *= d[l];
-                }
-                *xi = v;
-            }
-            // Backward, visited row r is pivot m − 1 − r, in place.
+            // Backward, visited row r is pivot m − 1 − r: x[t] = x[t]/D − Σ ũ·x[col].
             for r in 0..m {
                 let t = *dst.get_unchecked(m - 1 - r) as usize;
                 let mut acc = *x.get_unchecked(t);
+                for l in 0..W {
+                    acc[l] *= val!(inv_diag, d_one, t, l);
+                }
                 for e in *u_ptr.get_unchecked(r) as usize..*u_ptr.get_unchecked(r + 1) as usize {
-                    let (v, xc) = (u_val.get_unchecked(e), x.get_unchecked(*u_col.get_unchecked(e) as usize));
+                    let xc = *x.get_unchecked(*u_col.get_unchecked(e) as usize);
                     for l in 0..W {
-                        acc[l] -= v[l] * xc[l];
+                        acc[l] -= val!(u_val, u_one, e, l) * xc[l];
                     }
                 }
                 *x.get_unchecked_mut(t) = acc;
@@ -231,5 +270,48 @@ mod tests {
         lanes.isa = Isa::Portable;
         lanes.solve();
         assert!(lanes.x.iter().flatten().zip(detected.iter().flatten()).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(!lanes.all_shared(), "lanes 1–3 hold other values");
+    }
+
+    /// Lanes that all hold one set of factors (a sweep of sources only)
+    /// solve from the shared values, each lane still its scalar solve to the
+    /// bit, on the detected instruction set and the portable body; a lane
+    /// given other factors ends the sharing, and its own values are used.
+    #[test]
+    fn when_lanes_share_their_factors_expect_the_shared_solve_to_equal_each_scalar_solve_bit_for_bit() {
+        let mut rng = phonate_rng::Xoshiro256::seed_from_u64(11);
+        let m = 120;
+        let (col_ptr, row_idx, vals) = super::super::tests::tree(m, &mut rng);
+        let (rows, cols) = super::super::level_order(m, &col_ptr, &row_idx, &vec![true; m], &vec![false; m]).expect("an order");
+        let base = CompiledLu::new(m, &col_ptr, &row_idx, &vals, &rows, &cols).expect("tree factors");
+        let mut lanes = LaneLu::<8>::new(&base);
+        let rhs: Vec<Vec<f64>> = (0..8).map(|_| (0..m).map(|_| rng.symmetric()).collect()).collect();
+        for (lane, b) in rhs.iter().enumerate() {
+            lanes.set_lane(lane, &base);
+            lanes.set_rhs(lane, b);
+        }
+        assert!(lanes.all_shared());
+        let check = |lanes: &LaneLu<8>, k: &[&CompiledLu]| {
+            for (lane, b) in rhs.iter().enumerate() {
+                let (mut got, mut want) = (vec![0.0; m], vec![0.0; m]);
+                lanes.solution(lane, &mut got);
+                k[lane].solve_into(b, &mut want);
+                assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "lane {lane}");
+            }
+        };
+        for isa in [Isa::detect(), Isa::Portable] {
+            lanes.isa = isa;
+            lanes.solve();
+            check(&lanes, &[&base; 8]);
+        }
+        let v: Vec<f64> = vals.iter().map(|v| v * 1.25).collect();
+        let other = CompiledLu::new(m, &col_ptr, &row_idx, &v, &rows, &cols).expect("tree factors");
+        lanes.set_lane(5, &other);
+        assert!(!lanes.all_shared());
+        lanes.isa = Isa::detect();
+        lanes.solve();
+        let mut ks = [&base; 8];
+        ks[5] = &other;
+        check(&lanes, &ks);
     }
 }
