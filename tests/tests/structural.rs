@@ -94,6 +94,22 @@ fn when_checking_bundled_graphs_expect_no_structural_fault() {
     }
 }
 
+/// A linear graph checks divergence in its history pass (issue 22): with
+/// the pulse train's flow scaled by 1e300, the first step with flow (t = dt
+/// = 1/44100 s: a Rosenberg pulse is 0 at t = 0) drives the glottis-side
+/// junction past 1e12 of its scale, and the run stops there, naming it.
+#[test]
+fn when_a_linear_graph_diverges_expect_the_first_step_with_flow_and_its_junction_named() {
+    let dir = scratch("structural_diverge_linear");
+    let g = graph_path("vowel_a_tract.ron");
+    let out = dir.join("out");
+    let (code, _, err) = cli(&["run", g.to_str().unwrap(), "--out", out.to_str().unwrap(), "--duration-s", "0.01", "--set", "glottis.amplitude_scale=1e300"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("diverged: the pressure at the junction of `glottis.out` and `tract.in`"), "{err}");
+    assert!(err.contains("at t = 0.000023 s"), "{err}");
+    assert!(!out.exists(), "nothing written");
+}
+
 /// A lung pressure of 1e306 cm H2O is 9.8e308 dyn/cm², beyond f64's largest
 /// value (1.8e308): the junction the source holds becomes infinite at the
 /// first step. The failure names that junction by its ports.

@@ -10,6 +10,7 @@
 //! ([`PhaseClock`]), so each pulse keeps its shape while F0 changes; f0·t
 //! would jump in phase at every change.
 
+use std::cell::Cell;
 use std::f64::consts::PI;
 
 use phonate_core::constants::DYN_CM2_PER_CMH2O;
@@ -276,7 +277,7 @@ impl BuildElement for FlowSourceSpec {
         c.into_result()?;
         let dt_s = 1.0 / ctx.sample_rate_hz;
         let clock = base_hz.map(|f| PhaseClock::new(f * self.f0_scale, dt_s));
-        Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s, spec: self.clone(), clock, amplitude_scale: self.amplitude_scale }))
+        Ok(Box::new(FlowSource { waveform: self.waveform.clone(), onset_s: self.onset_s, samples, out: Unknown::GROUND, dt_s, spec: self.clone(), clock, amplitude_scale: self.amplitude_scale, excited: Cell::new(None) }))
     }
 }
 
@@ -309,6 +310,11 @@ struct FlowSource {
     /// The phase of a PulseTrain or Sinusoid (None for the others).
     clock: Option<PhaseClock>,
     amplitude_scale: f64,
+    /// The last value `excite` computed, and its time's bits: the probe
+    /// reads the same t after the solve, with nothing between them that
+    /// moves the clock or the scale, so it takes this instead of a second
+    /// pulse (its cosine and divisions). Cleared whenever a field changes.
+    excited: Cell<Option<(u64, f64)>>,
 }
 
 /// A phase that advances at a frequency which may change between steps:
@@ -451,6 +457,7 @@ impl FlowSource {
 
 impl Element for FlowSource {
     fn set_param(&mut self, u: &ParamUpdate) -> Result<ParamEffect, String> {
+        self.excited.set(None);
         match (u.field(), self.clock.as_mut()) {
             ("amplitude_scale", _) => self.amplitude_scale = u.scalar(),
             ("f0_scale", Some(clock)) => {
@@ -468,6 +475,7 @@ impl Element for FlowSource {
         }
     }
     fn reset(&mut self) {
+        self.excited.set(None);
         self.amplitude_scale = self.spec.amplitude_scale;
         self.clock = base_frequency_hz(&self.waveform).map(|f| PhaseClock::new(f * self.spec.f0_scale, self.dt_s));
     }
@@ -476,13 +484,17 @@ impl Element for FlowSource {
     }
     fn excite(&self, ctx: &mut Excite) {
         let v = self.value(ctx.t_s(), ctx.dt_s());
+        self.excited.set((ctx.dt_s() == self.dt_s).then_some((ctx.t_s().to_bits(), v)));
         ctx.add(self.out, v);
     }
     fn outputs(&self) -> Vec<OutputInfo> {
         vec![OutputInfo::instant("flow", "cm3_s")]
     }
     fn output(&self, _idx: usize, v: &View) -> f64 {
-        self.value(v.t_s(), self.dt_s)
+        match self.excited.get() {
+            Some((t, value)) if t == v.t_s().to_bits() => value,
+            _ => self.value(v.t_s(), self.dt_s),
+        }
     }
     fn netlist(&self, w: &mut SpiceWriter) -> bool {
         let out = w.node(self.out);

@@ -141,6 +141,47 @@ impl<const W: usize> LaneLu<W> {
         }
     }
 
+    /// The right-hand sides of the lanes given (m unknowns each), in one
+    /// pass over the unknowns when all W are: each interleaved entry is
+    /// then written whole, instead of once per lane.
+    pub fn set_rhs_lanes(&mut self, rhs: &[Option<&[f64]>; W]) {
+        let m = self.b.len();
+        if rhs.iter().all(|r| r.is_some_and(|r| r.len() >= m)) {
+            let rows: [&[f64]; W] = std::array::from_fn(|l| &rhs[l].expect("checked")[..m]);
+            for (j, d) in self.b.iter_mut().enumerate() {
+                *d = std::array::from_fn(|l| rows[l][j]);
+            }
+        } else {
+            for (lane, r) in rhs.iter().enumerate() {
+                if let Some(r) = r {
+                    self.set_rhs(lane, r);
+                }
+            }
+        }
+    }
+
+    /// The solutions of the lanes given, as `set_rhs_lanes` reads them.
+    pub fn solutions_into(&self, x: &mut [Option<&mut [f64]>; W]) {
+        let m = self.x.len();
+        if x.iter().all(|r| r.as_ref().is_some_and(|r| r.len() >= m)) {
+            let mut rows: [&mut [f64]; W] = std::array::from_fn(|_| <&mut [f64]>::default());
+            for (d, s) in rows.iter_mut().zip(x.iter_mut()) {
+                *d = &mut s.as_mut().expect("checked")[..m];
+            }
+            for (j, s) in self.x.iter().enumerate() {
+                for l in 0..W {
+                    rows[l][j] = s[l];
+                }
+            }
+        } else {
+            for (lane, r) in x.iter_mut().enumerate() {
+                if let Some(r) = r {
+                    self.solution(lane, r);
+                }
+            }
+        }
+    }
+
     /// Solves every lane: x = A_lane⁻¹·b_lane.
     pub fn solve(&mut self) {
         let shared = self.all_shared();
@@ -217,8 +258,8 @@ impl<const W: usize> LaneLu<W> {
             for r in 0..m {
                 let t = *dst.get_unchecked(m - 1 - r) as usize;
                 let mut acc = *x.get_unchecked(t);
-                for l in 0..W {
-                    acc[l] *= val!(inv_diag, d_one, t, l);
+                for (l, a) in acc.iter_mut().enumerate() {
+                    *a *= val!(inv_diag, d_one, t, l);
                 }
                 for e in *u_ptr.get_unchecked(r) as usize..*u_ptr.get_unchecked(r + 1) as usize {
                     let xc = *x.get_unchecked(*u_col.get_unchecked(e) as usize);

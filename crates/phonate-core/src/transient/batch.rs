@@ -117,22 +117,28 @@ impl<const W: usize> Batch<W> {
             self.lane_solves += self.in_lanes[i] as u64;
         }
         if let Some(k) = self.kernel.as_mut().filter(|_| self.in_lanes.iter().any(|b| *b)) {
+            let mut rhs: [Option<&[f64]>; W] = [None; W];
+            for (i, t) in self.lanes.iter().enumerate().filter(|(i, _)| self.in_lanes[*i]) {
+                rhs[i] = Some(t.main_rhs());
+            }
+            k.set_rhs_lanes(&rhs);
             k.solve();
+            let mut targets: [Option<&mut [f64]>; W] = std::array::from_fn(|_| None);
+            for (i, t) in self.lanes.iter_mut().enumerate().filter(|(i, _)| self.in_lanes[*i]) {
+                targets[i] = Some(t.presolved_target());
+            }
+            k.solutions_into(&mut targets);
         }
         for i in 0..self.lanes.len() {
             let Some(plan) = self.plans[i] else { continue };
-            if self.in_lanes[i] {
-                let k = self.kernel.as_ref().expect("lanes loaded");
-                k.solution(i, self.lanes[i].presolved_target());
-            }
             if let Err(e) = self.lanes[i].finish_step(plan) {
                 self.states[i] = LaneState::Failed(e);
             }
         }
     }
 
-    /// Puts lane `i`'s factors (when they changed) and right-hand side into
-    /// the batch kernel; false when this step's main solve is the lane's own.
+    /// Puts lane `i`'s factors into the batch kernel when they changed;
+    /// false when this step's main solve is the lane's own.
     fn load_lane(&mut self, i: usize) -> bool {
         let plan = self.plans[i].expect("planned");
         let Some((k, generation)) = self.lanes[i].batchable_main_solve(&plan) else { return false };
@@ -157,8 +163,6 @@ impl<const W: usize> Batch<W> {
                 }
             },
         }
-        let rhs = self.lanes[i].main_rhs();
-        self.kernel.as_mut().expect("set above").set_rhs(i, rhs);
         true
     }
 }

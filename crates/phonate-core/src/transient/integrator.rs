@@ -62,8 +62,10 @@ impl Transient {
     }
 
     /// At the accepted point: the trapezoidal rule's next h (and −h as the
-    /// next right-hand side), or the Q the other methods build h from.
-    pub(super) fn store_history(&mut self, alpha: f64) {
+    /// next right-hand side), or the Q the other methods build h from; with
+    /// `check`, also the divergence test on x (`finite_and_bounded`), in the
+    /// trapezoidal pass itself: false when it fails.
+    pub(super) fn store_history(&mut self, alpha: f64, check: bool) -> bool {
         // Slices held in locals: a store through `self` would otherwise make
         // the compiler reload every pointer of `self` per entry.
         let (x, cd, h, rhs) = (&self.x[..], &self.c_split.diag[..], &mut self.hist[..], &mut self.base_rhs[..]);
@@ -73,12 +75,14 @@ impl Transient {
             // kept, and −h_{n+1} is the next right-hand side before its sources.
             let a2 = 2.0 * alpha;
             let q_nl = if self.circuit.is_linear() { None } else { Some(&self.q_nl[..]) };
-            simd::trapezoidal_history(h, rhs, x, cd, q_nl, a2);
+            let inv_scale = &self.inv_scale[..];
+            let ok = if check { simd::trapezoidal_history::<true>(h, rhs, x, cd, q_nl, a2, inv_scale) } else { simd::trapezoidal_history::<false>(h, rhs, x, cd, q_nl, a2, inv_scale) };
             for &(r, c, v) in &self.c_split.off {
                 h[r as usize] -= a2 * (v * x[c as usize]);
                 rhs[r as usize] = -h[r as usize];
             }
             self.rhs_is_minus_h = true;
+            ok
         } else {
             // Q_n = C·x + Q_nl(x), from which the next step builds its h.
             std::mem::swap(&mut self.q_prev2, &mut self.q_prev);
@@ -95,6 +99,7 @@ impl Transient {
             for &(r, c, v) in &self.c_split.off {
                 q[r as usize] += v * x[c as usize];
             }
+            !check || self.finite_and_bounded()
         }
     }
 }

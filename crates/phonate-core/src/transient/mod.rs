@@ -366,7 +366,11 @@ impl Transient {
         // A presolve is for this step's first main solve only.
         self.presolved = false;
         r?;
-        self.store_history(plan.alpha);
+        // A linear step's divergence test runs in the history pass, which
+        // reads x anyway; on failure the step's history is not used again.
+        if !self.store_history(plan.alpha, self.circuit.is_linear()) {
+            return Err(self.unbounded_error(plan.t_s));
+        }
         self.accept(plan.t_s);
         self.step_index += 1;
         Ok(())
@@ -478,7 +482,8 @@ impl Transient {
         }
         self.x[0] = 0.0;
         self.newton_iterations += 1;
-        self.check_finite(t_s)
+        // The divergence test follows in `store_history`'s pass.
+        Ok(())
     }
 
     /// G + α·C into `jac_lin` and its row copy, when α changed.

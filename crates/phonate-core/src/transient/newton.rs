@@ -181,15 +181,8 @@ impl Transient {
         super::simd::bounded(&self.x, &self.inv_scale)
     }
 
-    pub(super) fn check_finite(&self, t_s: f64) -> Result<(), SimError> {
-        if self.finite_and_bounded() {
-            return Ok(());
-        }
-        Err(self.unbounded_error(t_s))
-    }
-
     /// `x` failed the divergence test: the unknown that did, by node and name.
-    fn unbounded_error(&self, t_s: f64) -> SimError {
+    pub(super) fn unbounded_error(&self, t_s: f64) -> SimError {
         let i = unbounded_unknown(&self.x, &self.inv_scale);
         let (node, unknown) = self.circuit.describe(i);
         let value = self.x[i];

@@ -29,39 +29,53 @@ fn bounded_body(x: &[f64], inv_scale: &[f64]) -> bool {
 }
 
 /// The trapezoidal history pass on the diagonal storage: h ← −(2α·(Q_nl +
-/// c·x) + h) and rhs = −h, per unknown (`q_nl` None for a linear graph).
-/// AVX2 runs the same operations four lanes wide: identical to the bit.
-pub(super) fn trapezoidal_history(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+/// c·x) + h) and rhs = −h, per unknown (`q_nl` None for a linear graph);
+/// with `CHECK`, also the divergence test of `bounded` on x in the same
+/// pass (`inv_scale` unread otherwise), true when it passes. AVX2 runs the
+/// same operations four lanes wide: identical to the bit.
+pub(super) fn trapezoidal_history<const CHECK: bool>(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64, inv_scale: &[f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { trapezoidal_history_avx2(h, rhs, x, cd, q_nl, a2) };
+        return unsafe { trapezoidal_history_avx2::<CHECK>(h, rhs, x, cd, q_nl, a2, inv_scale) };
     }
-    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+    trapezoidal_history_body::<CHECK>(h, rhs, x, cd, q_nl, a2, inv_scale)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn trapezoidal_history_avx2(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
-    trapezoidal_history_body(h, rhs, x, cd, q_nl, a2)
+unsafe fn trapezoidal_history_avx2<const CHECK: bool>(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64, inv_scale: &[f64]) -> bool {
+    trapezoidal_history_body::<CHECK>(h, rhs, x, cd, q_nl, a2, inv_scale)
 }
 
 #[inline(always)]
-fn trapezoidal_history_body(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64) {
+fn trapezoidal_history_body<const CHECK: bool>(h: &mut [f64], rhs: &mut [f64], x: &[f64], cd: &[f64], q_nl: Option<&[f64]>, a2: f64, inv_scale: &[f64]) -> bool {
+    let n = h.len();
+    let (rhs, x, cd) = (&mut rhs[..n], &x[..n], &cd[..n]);
+    let inv_scale = if CHECK { &inv_scale[..n] } else { inv_scale };
+    let mut ok = true;
     match q_nl {
         None => {
-            for (((h, r), x), c) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd) {
-                *h = -(a2 * (c * x) + *h);
-                *r = -*h;
+            for i in 0..n {
+                h[i] = -(a2 * (cd[i] * x[i]) + h[i]);
+                rhs[i] = -h[i];
+                if CHECK {
+                    ok &= (x[i] * inv_scale[i]).abs() <= 1e12;
+                }
             }
         }
         Some(q_nl) => {
-            for ((((h, r), x), c), qn) in h.iter_mut().zip(rhs.iter_mut()).zip(x).zip(cd).zip(q_nl) {
-                *h = -(a2 * (qn + c * x) + *h);
-                *r = -*h;
+            let q_nl = &q_nl[..n];
+            for i in 0..n {
+                h[i] = -(a2 * (q_nl[i] + cd[i] * x[i]) + h[i]);
+                rhs[i] = -h[i];
+                if CHECK {
+                    ok &= (x[i] * inv_scale[i]).abs() <= 1e12;
+                }
             }
         }
     }
+    ok
 }
 
 /// x = y − Z·s over all n unknowns (Z in blocks of eight rows, as
