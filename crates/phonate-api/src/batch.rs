@@ -29,11 +29,13 @@ pub enum Lanes {
 
 impl Lanes {
     /// The widest batch this CPU runs in one or two vector registers: 8
-    /// with AVX-512, 4 with AVX2, else 1. The results do not depend on it.
+    /// with AVX-512 (one register) and with AVX2 (two: the halves are
+    /// independent chains, so a substitution's latency is hidden twice as
+    /// well: the `lanes` bench on an AVX2 machine runs 8 voices faster in
+    /// one batch of 8 than in two of 4), else 1. The results do not depend on it.
     pub fn widest() -> Lanes {
         match phonate_core::kernel::lanes::native_width() {
-            8 => Lanes::Eight,
-            4 => Lanes::Four,
+            8 | 4 => Lanes::Eight,
             _ => Lanes::One,
         }
     }
@@ -173,7 +175,7 @@ mod tests {
     fn when_a_grid_is_short_expect_auto_lanes_to_keep_every_thread_busy() {
         // 8 rows on 8 threads: one batch of 8 would leave 7 threads idle.
         assert_eq!(Lanes::Auto.resolve(8, 8), Lanes::One);
-        // 64 rows on 2 threads: the widest the CPU runs (8, 4 or 1).
+        // 64 rows on 2 threads: the widest the CPU runs (8 or 1).
         assert_eq!(Lanes::Auto.resolve(64, 2), Lanes::widest());
         // 12 rows on 2 threads: at most 4 lanes (8 would give one thread nothing).
         assert!(matches!(Lanes::Auto.resolve(12, 2), Lanes::Four | Lanes::One));

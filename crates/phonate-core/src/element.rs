@@ -181,6 +181,18 @@ pub struct Excite<'a> {
     pub(crate) t_s: f64,
     pub(crate) dt_s: f64,
     pub(crate) b: &'a mut [f64],
+    /// 1: `b` is indexed by unknown. W: `b` is a batch's interleaved
+    /// right-hand sides (unknowns 1..n, W values each) and this lane's
+    /// value of unknown i is at (i − 1)·W + `lane`; ground takes nothing.
+    pub(crate) stride: usize,
+    pub(crate) lane: usize,
+}
+
+impl<'a> Excite<'a> {
+    /// Sources into `b`, indexed by unknown (ground's entry is the caller's to clear).
+    pub(crate) fn new(t_s: f64, dt_s: f64, b: &'a mut [f64]) -> Excite<'a> {
+        Excite { t_s, dt_s, b, stride: 1, lane: 0 }
+    }
 }
 
 impl Excite<'_> {
@@ -191,7 +203,12 @@ impl Excite<'_> {
         self.dt_s
     }
     pub fn add(&mut self, row: Unknown, v: f64) {
-        self.b[row.index()] += v;
+        let i = row.index();
+        if self.stride == 1 {
+            self.b[i] += v;
+        } else if i > 0 {
+            self.b[(i - 1) * self.stride + self.lane] += v;
+        }
     }
 }
 

@@ -66,7 +66,7 @@ impl StampBuffers {
     /// Clears b, then calls `element`'s `excite` at `t_s`.
     pub fn excite(&mut self, circuit: &Circuit, element: usize, t_s: f64, dt_s: f64) {
         self.b.iter_mut().for_each(|v| *v = 0.0);
-        circuit.elements[element].excite(&mut Excite { t_s, dt_s, b: &mut self.b });
+        circuit.elements[element].excite(&mut Excite::new(t_s, dt_s, &mut self.b));
     }
 
     /// Clears the AC values, calls `element`'s `stamp_ac` at ω, and returns the

@@ -46,7 +46,7 @@ pub struct SweepArgs {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Runs stepped together per job, their solves in SIMD lanes: auto (8
-    /// with AVX-512, 4 with AVX2, else 1, narrower when the grid has too few
+    /// with AVX-512 or AVX2, else 1, narrower when the grid has too few
     /// rows to give every job a batch), 1, 4 or 8. Rows do not depend on it.
     #[arg(long, default_value = "auto", value_name = "auto|1|4|8")]
     pub lanes: String,

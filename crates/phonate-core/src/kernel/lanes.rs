@@ -182,6 +182,17 @@ impl<const W: usize> LaneLu<W> {
         }
     }
 
+    /// The unknowns each lane solves for (m).
+    pub fn rhs_len(&self) -> usize {
+        self.b.len()
+    }
+
+    /// The interleaved right-hand sides (written) and the solutions of the
+    /// last solve (read), unknowns 1..n: a batch's history pass runs on them.
+    pub fn rhs_and_solution(&mut self) -> (&mut [[f64; W]], &[[f64; W]]) {
+        (&mut self.b, &self.x)
+    }
+
     /// Solves every lane: x = A_lane⁻¹·b_lane.
     pub fn solve(&mut self) {
         let shared = self.all_shared();

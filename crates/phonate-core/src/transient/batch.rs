@@ -2,19 +2,24 @@
 //! their main sparse solves done in W SIMD lanes of one pattern walk
 //! (`kernel/lanes.rs`).
 //!
-//! Each lane is a whole [`Transient`]: its parameters, sources, history,
-//! Newton and probes are its own, and only the one solve per step that
-//! touches every stored entry (the linear graph's x = A⁻¹(b − h), the fast
-//! path's y = A0⁻¹(b − h)) runs in the lanes, with each lane's own factors.
-//! A lane solve is bit-identical to the lane's own (`LaneLu`), so every
-//! lane's samples are those of the same run alone, whatever the batch.
+//! Each lane is a whole [`Transient`]: its parameters, sources, Newton and
+//! probes are its own, and the one solve per step that touches every stored
+//! entry (the linear graph's x = A⁻¹(b − h), the fast path's y = A0⁻¹(b − h))
+//! runs in the lanes, with each lane's own factors. A linear lane under the
+//! trapezoidal rule keeps its history h in the batch too (`HistoryLanes`):
+//! the lanes' right-hand sides hold −h, each lane adds its sources there,
+//! and one pass across the lanes builds the next h and the divergence test
+//! from the lanes' solutions, so its step is the sources, the solve, that
+//! pass and its elements' accepted states. A lane solve and that pass run
+//! the lane's own operations in the lane's own order, so every lane's
+//! samples are those of the same run alone, whatever the batch, to the bit.
 //! A lane whose step needs anything else (new factors at a new α or after a
-//! contour, a refreshed reference point, the general path) does it by itself
-//! within its step, and a lane whose kernel has another structure solves by
-//! itself; a lane that fails leaves the batch with its error and the others
-//! go on. Allocation-free per step.
+//! contour, a refreshed reference point, the general path) takes its
+//! history back and does it by itself within its step, and a lane whose
+//! kernel has another structure solves by itself; a lane that fails leaves
+//! the batch with its error and the others go on. Allocation-free per step.
 
-use super::{StepPlan, Transient};
+use super::{simd, StepPlan, Transient};
 use crate::error::SimError;
 use crate::kernel::lanes::LaneLu;
 
@@ -39,11 +44,99 @@ pub enum LaneState {
     Failed(SimError),
 }
 
+/// The trapezoidal history of the lanes that keep it in the batch, by
+/// unknown (1..n) and lane, with what its pass reads: each lane's diagonal
+/// storage and divergence scales, copied when the lane hands its history
+/// over. While `owned[l]`, lane l's own h and b − h are stale and the batch
+/// kernel's right-hand side of lane l holds −h.
+struct HistoryLanes<const W: usize> {
+    h: Vec<[f64; W]>,
+    cd: Vec<[f64; W]>,
+    inv_scale: Vec<[f64; W]>,
+    owned: [bool; W],
+}
+
+impl<const W: usize> HistoryLanes<W> {
+    fn new(m: usize) -> HistoryLanes<W> {
+        HistoryLanes { h: vec![[0.0; W]; m], cd: vec![[0.0; W]; m], inv_scale: vec![[0.0; W]; m], owned: [false; W] }
+    }
+
+    /// Lane `l`'s history into the batch, with −h into `b`. Allocates nothing.
+    fn take(&mut self, l: usize, t: &Transient, b: &mut [[f64; W]]) {
+        if self.owned[l] {
+            return;
+        }
+        for j in 0..self.h.len() {
+            self.h[j][l] = t.hist[j + 1];
+            b[j][l] = t.base_rhs[j + 1];
+            self.cd[j][l] = t.c_split.diag[j + 1];
+            self.inv_scale[j][l] = t.inv_scale[j + 1];
+        }
+        self.owned[l] = true;
+    }
+
+    /// Lane `l`'s history back to it (h, and −h as its next right-hand side
+    /// before sources, as its own history pass leaves them).
+    fn give_back(&mut self, l: usize, t: &mut Transient, b: &[[f64; W]]) {
+        if !self.owned[l] {
+            return;
+        }
+        for j in 0..self.h.len() {
+            t.hist[j + 1] = self.h[j][l];
+            t.base_rhs[j + 1] = b[j][l];
+        }
+        t.rhs_is_minus_h = true;
+        self.owned[l] = false;
+    }
+
+    /// The trapezoidal history pass of `Transient::store_history` on every
+    /// lane at once, from the solutions `x`: h ← −(2α·c·x + h) and b = −h on
+    /// the diagonal storage, then each owned lane's other storage entries in
+    /// its own order; true in `bounded[l]` when lane l's x passes the
+    /// divergence test. A lane not owned gets numbers nobody reads.
+    fn pass(&mut self, lanes: &[Transient], a2: &[f64; W], b: &mut [[f64; W]], x: &[[f64; W]], bounded: &mut [bool; W]) {
+        let m = self.h.len();
+        let (h, b, x) = (&mut self.h[..m], &mut b[..m], &x[..m]);
+        *bounded = diagonal_history(h, b, x, &self.cd, &self.inv_scale, a2);
+        for (l, t) in lanes.iter().enumerate().filter(|(l, _)| self.owned[*l]) {
+            for &(r, c, v) in &t.c_split.off {
+                let (r, c) = (r as usize - 1, c as usize - 1);
+                h[r][l] -= a2[l] * (v * x[c][l]);
+                b[r][l] = -h[r][l];
+            }
+        }
+    }
+}
+
+/// The diagonal part of `HistoryLanes::pass`: lane l's divergence test in
+/// `[l]`. With one α in every lane (one graph's sample rate) the
+/// interleaved arrays are passed flat to the single voice's pass, which
+/// runs the same operations on every entry; its one answer for all lanes is
+/// taken apart lane by lane only when it fails.
+fn diagonal_history<const W: usize>(h: &mut [[f64; W]], b: &mut [[f64; W]], x: &[[f64; W]], cd: &[[f64; W]], inv_scale: &[[f64; W]], a2: &[f64; W]) -> [bool; W] {
+    let m = h.len();
+    let (b, x, cd, inv_scale) = (&mut b[..m], &x[..m], &cd[..m], &inv_scale[..m]);
+    if a2.iter().all(|a| a.to_bits() == a2[0].to_bits()) {
+        if simd::trapezoidal_history::<true>(h.as_flattened_mut(), b.as_flattened_mut(), x.as_flattened(), cd.as_flattened(), None, a2[0], inv_scale.as_flattened()) {
+            return [true; W];
+        }
+    } else {
+        for j in 0..m {
+            for l in 0..W {
+                h[j][l] = -(a2[l] * (cd[j][l] * x[j][l]) + h[j][l]);
+                b[j][l] = -h[j][l];
+            }
+        }
+    }
+    std::array::from_fn(|l| x.iter().zip(inv_scale).all(|(x, s)| (x[l] * s[l]).abs() <= 1e12))
+}
+
 /// Up to W transients stepped together.
 pub struct Batch<const W: usize> {
     lanes: Vec<Transient>,
     states: Vec<LaneState>,
     kernel: Option<LaneLu<W>>,
+    history: Option<HistoryLanes<W>>,
     slots: [Slot; W],
     plans: [Option<StepPlan>; W],
     in_lanes: [bool; W],
@@ -55,7 +148,7 @@ impl<const W: usize> Batch<W> {
     pub fn new(lanes: Vec<Transient>) -> Batch<W> {
         assert!(lanes.len() <= W && W > 0, "a batch holds 1..=W lanes");
         let states = lanes.iter().map(|_| LaneState::Running).collect();
-        Batch { lanes, states, kernel: None, slots: [Slot::Empty; W], plans: [None; W], in_lanes: [false; W], lane_solves: 0 }
+        Batch { lanes, states, kernel: None, history: None, slots: [Slot::Empty; W], plans: [None; W], in_lanes: [false; W], lane_solves: 0 }
     }
 
     pub fn len(&self) -> usize {
@@ -66,6 +159,7 @@ impl<const W: usize> Batch<W> {
         self.lanes.is_empty()
     }
 
+    /// Lane `i`, for its probes and solution (its history may be the batch's).
     pub fn lane(&self, i: usize) -> &Transient {
         &self.lanes[i]
     }
@@ -92,8 +186,15 @@ impl<const W: usize> Batch<W> {
         }
     }
 
-    /// The lanes, for the caller to take back when the batch is done.
-    pub fn into_lanes(self) -> (Vec<Transient>, Vec<LaneState>) {
+    /// The lanes, each with its history, for the caller to take back when
+    /// the batch is done.
+    pub fn into_lanes(mut self) -> (Vec<Transient>, Vec<LaneState>) {
+        if let (Some(hist), Some(k)) = (self.history.as_mut(), self.kernel.as_mut()) {
+            let (b, _) = k.rhs_and_solution();
+            for (l, t) in self.lanes.iter_mut().enumerate() {
+                hist.give_back(l, t, b);
+            }
+        }
         (self.lanes, self.states)
     }
 
@@ -101,39 +202,78 @@ impl<const W: usize> Batch<W> {
     /// batch (`LaneState::Failed`). Allocates nothing.
     pub fn step(&mut self) {
         self.in_lanes = [false; W];
+        let mut a2 = [0.0; W];
         for i in 0..self.lanes.len() {
             self.plans[i] = None;
             if !matches!(self.states[i], LaneState::Running) {
                 continue;
             }
-            match self.lanes[i].begin_step() {
-                Ok(plan) => self.plans[i] = Some(plan),
+            let whole = self.lanes[i].history_fits_lanes();
+            let plan = if whole { self.lanes[i].begin_params() } else { self.lanes[i].begin_step() };
+            let plan = match plan {
+                Ok(plan) => plan,
                 Err(e) => {
                     self.states[i] = LaneState::Failed(e);
                     continue;
                 }
-            }
+            };
+            self.plans[i] = Some(plan);
             self.in_lanes[i] = self.load_lane(i);
             self.lane_solves += self.in_lanes[i] as u64;
+            if whole {
+                self.place_history(i, plan);
+                a2[i] = 2.0 * plan.alpha;
+            }
         }
+        let mut bounded = [false; W];
         if let Some(k) = self.kernel.as_mut().filter(|_| self.in_lanes.iter().any(|b| *b)) {
+            let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
             let mut rhs: [Option<&[f64]>; W] = [None; W];
-            for (i, t) in self.lanes.iter().enumerate().filter(|(i, _)| self.in_lanes[*i]) {
+            for (i, t) in self.lanes.iter().enumerate().filter(|(i, _)| self.in_lanes[*i] && !owned[*i]) {
                 rhs[i] = Some(t.main_rhs());
             }
-            k.set_rhs_lanes(&rhs);
+            if rhs.iter().any(|r| r.is_some()) {
+                k.set_rhs_lanes(&rhs);
+            }
             k.solve();
+            if let Some(hist) = self.history.as_mut().filter(|h| h.owned.iter().any(|o| *o)) {
+                let (b, x) = k.rhs_and_solution();
+                hist.pass(&self.lanes, &a2, b, x, &mut bounded);
+            }
             let mut targets: [Option<&mut [f64]>; W] = std::array::from_fn(|_| None);
             for (i, t) in self.lanes.iter_mut().enumerate().filter(|(i, _)| self.in_lanes[*i]) {
                 targets[i] = Some(t.presolved_target());
             }
             k.solutions_into(&mut targets);
         }
+        let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
         for i in 0..self.lanes.len() {
             let Some(plan) = self.plans[i] else { continue };
-            if let Err(e) = self.lanes[i].finish_step(plan) {
+            let r = if owned[i] && self.in_lanes[i] { self.lanes[i].finish_in_lanes(plan, bounded[i]) } else { self.lanes[i].finish_step(plan) };
+            if let Err(e) = r {
                 self.states[i] = LaneState::Failed(e);
             }
+        }
+    }
+
+    /// For a lane that may keep its history in the batch: when its solve is
+    /// in the lanes this step, its history there (taken over if it was its
+    /// own) and its sources added to it; otherwise its history back and its
+    /// own sources, for a step by itself.
+    fn place_history(&mut self, i: usize, plan: StepPlan) {
+        let lane = &mut self.lanes[i];
+        match (self.kernel.as_mut(), self.history.as_mut()) {
+            (Some(k), Some(hist)) if self.in_lanes[i] => {
+                let (b, _) = k.rhs_and_solution();
+                hist.take(i, lane, b);
+                lane.excite_lane(plan.t_s, b.as_flattened_mut(), W, i);
+            }
+            (Some(k), Some(hist)) => {
+                let (b, _) = k.rhs_and_solution();
+                hist.give_back(i, lane, b);
+                lane.excite(plan.t_s);
+            }
+            _ => lane.excite(plan.t_s),
         }
     }
 
@@ -149,7 +289,9 @@ impl<const W: usize> Batch<W> {
                 None => {
                     // The first kernel sets the batch's structure; it fills
                     // every slot, which the other lanes then own no longer.
-                    self.kernel = Some(LaneLu::new(k));
+                    let lanes = LaneLu::new(k);
+                    self.history = Some(HistoryLanes::new(lanes.rhs_len()));
+                    self.kernel = Some(lanes);
                     self.slots = [Slot::Empty; W];
                     self.slots[i] = Slot::Copied(generation);
                 }

@@ -54,11 +54,21 @@ impl Transient {
             }
         }
         self.rhs_is_minus_h = false;
-        let mut ex = Excite { t_s, dt_s: self.dt, b: &mut self.base_rhs };
+        let mut ex = Excite::new(t_s, self.dt, &mut self.base_rhs);
         for e in &self.circuit.elements {
             e.excite(&mut ex);
         }
         self.base_rhs[0] = 0.0;
+    }
+
+    /// The sources of this step added into lane `lane` of a batch's
+    /// interleaved right-hand sides `b` (unknowns 1..n, W values each), which
+    /// hold −h there: the same additions in the same order as `excite`.
+    pub(super) fn excite_lane(&self, t_s: f64, b: &mut [f64], stride: usize, lane: usize) {
+        let mut ex = Excite { t_s, dt_s: self.dt, b, stride, lane };
+        for e in &self.circuit.elements {
+            e.excite(&mut ex);
+        }
     }
 
     /// At the accepted point: the trapezoidal rule's next h (and −h as the

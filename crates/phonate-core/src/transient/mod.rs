@@ -350,13 +350,41 @@ impl Transient {
     /// The first half of a step: the parameter phase, α and the history,
     /// and the sources, which leave b − h in `base_rhs`.
     pub fn begin_step(&mut self) -> Result<StepPlan, SimError> {
+        let plan = self.begin_params()?;
+        self.excite(plan.t_s);
+        Ok(plan)
+    }
+
+    /// `begin_step` before the sources: the parameter phase, α and the history.
+    pub(crate) fn begin_params(&mut self) -> Result<StepPlan, SimError> {
         let t_s = self.step_index as f64 * self.dt;
         if !self.params.is_empty() && self.params.apply(self.step_index, t_s, &mut self.circuit)? == ParamEffect::Linear {
             self.linear_values_changed();
         }
         let alpha = self.alpha_and_history();
-        self.excite(t_s);
         Ok(StepPlan { t_s, alpha })
+    }
+
+    /// Whether a batch may keep this transient's history in its lanes: a
+    /// linear graph under the trapezoidal rule, whose step is the main
+    /// solve and one history pass (`batch.rs`).
+    pub(crate) fn history_fits_lanes(&self) -> bool {
+        self.circuit.is_linear() && self.circuit.settings.integrator == crate::graph::Integrator::Trapezoidal
+    }
+
+    /// The end of a linear step whose solve and history pass a batch ran
+    /// (x written, `bounded` its divergence test): what `finish_step` does
+    /// after them.
+    pub(crate) fn finish_in_lanes(&mut self, plan: StepPlan, bounded: bool) -> Result<(), SimError> {
+        self.presolved = false;
+        self.x[0] = 0.0;
+        self.newton_iterations += 1;
+        if !bounded {
+            return Err(self.unbounded_error(plan.t_s));
+        }
+        self.accept(plan.t_s);
+        self.step_index += 1;
+        Ok(())
     }
 
     /// The second half: the solve (linear, or Newton on a nonlinear graph),
