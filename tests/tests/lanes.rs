@@ -148,6 +148,67 @@ fn when_variants_of_one_graph_share_a_batch_expect_their_solves_in_the_lanes() {
 }
 
 #[test]
+fn when_a_linear_lane_leaves_the_batch_expect_its_own_state_to_go_on_as_the_run_alone() {
+    // A linear lane keeps its history and solution in the batch while it
+    // steps there; retired early, failed, or taken back at the end, it gets
+    // them back: its x then equals the run alone's at the same step, and
+    // stepped on by itself its probes stay the run alone's, to the bit. Lane
+    // 2 diverges at its first step with flow (its source scaled by 1e300)
+    // and reports what the run alone reports.
+    use phonate_core::circuit::Circuit;
+    use phonate_core::transient::batch::{Batch, LaneState};
+    use phonate_core::transient::Transient;
+    let sets = |i: usize| -> Vec<(&'static str, String)> {
+        let mut v = vec![("glottis.f0_scale", format!("{:?}", 0.8 + 0.1 * i as f64))];
+        if i == 2 {
+            v.push(("glottis.amplitude_scale", "1e300".into()));
+        }
+        v
+    };
+    let make = |i: usize| {
+        let s = sets(i);
+        let s: Vec<(&str, &str)> = s.iter().map(|(a, b)| (*a, b.as_str())).collect();
+        Transient::new(Circuit::build(&graph("vowel_a_tract.ron", 0.2, &s)).unwrap()).unwrap()
+    };
+    let retire_at = [1000, 3000, 3000, 1500];
+    let mut batch = Batch::<4>::new((0..4).map(make).collect());
+    for k in 0..3000 {
+        batch.step();
+        for (i, &r) in retire_at.iter().enumerate() {
+            if k + 1 == r {
+                batch.retire(i);
+            }
+        }
+    }
+    let (lanes, states) = batch.into_lanes();
+    for (i, (mut lane, state)) in lanes.into_iter().zip(states).enumerate() {
+        let mut alone = make(i);
+        let mut failed = None;
+        for _ in 0..retire_at[i] {
+            if let Err(e) = alone.step() {
+                failed = Some(e.to_string());
+                break;
+            }
+        }
+        if i == 2 {
+            let LaneState::Failed(e) = state else { panic!("lane 2 diverges: {state:?}") };
+            assert_eq!(Some(e.to_string()), failed, "lane 2's error is the run alone's");
+            assert!(e.to_string().contains("`glottis.out` and `tract.in`"), "{e}");
+            continue;
+        }
+        assert!(failed.is_none() && !matches!(state, LaneState::Failed(_)), "lane {i}");
+        assert_eq!(lane.steps_done(), alone.steps_done(), "lane {i}");
+        assert!(lane.x().iter().zip(alone.x()).all(|(a, b)| a.to_bits() == b.to_bits()), "lane {i}: x at its last step");
+        for k in 0..500 {
+            lane.step().unwrap();
+            alone.step().unwrap();
+            let same = lane.probe_values().iter().zip(alone.probe_values()).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "lane {i}, {k} steps after the batch");
+        }
+    }
+}
+
+#[test]
 fn when_lanes_is_not_auto_1_4_or_8_expect_exit_2_naming_it() {
     let dir = scratch("lanes_bad");
     let g = graph_path("two_mass_a.ron");

@@ -252,14 +252,27 @@ impl Load<'_> {
 pub struct View<'a> {
     pub(crate) x: &'a [f64],
     pub(crate) t_s: f64,
+    /// 1: `x` is indexed by unknown. W: `x` is a batch's interleaved
+    /// solutions (unknowns 1..n, W values each), this lane's at `lane`.
+    pub(crate) stride: usize,
+    pub(crate) lane: usize,
 }
 
 impl<'a> View<'a> {
     pub fn new_for_tests(x: &'a [f64], t_s: f64) -> Self {
-        View { x, t_s }
+        View::new(x, t_s)
+    }
+    /// `x` indexed by unknown (ground at 0).
+    pub(crate) fn new(x: &'a [f64], t_s: f64) -> Self {
+        View { x, t_s, stride: 1, lane: 0 }
     }
     pub fn x(&self, u: Unknown) -> f64 {
-        self.x[u.index()]
+        let i = u.index();
+        match (self.stride, i) {
+            (1, _) => self.x[i],
+            (_, 0) => 0.0,
+            (w, _) => self.x[(i - 1) * w + self.lane],
+        }
     }
     pub fn t_s(&self) -> f64 {
         self.t_s

@@ -66,25 +66,28 @@ impl<const W: usize> HistoryLanes<W> {
         if self.owned[l] {
             return;
         }
-        for j in 0..self.h.len() {
-            self.h[j][l] = t.hist[j + 1];
-            b[j][l] = t.base_rhs[j + 1];
-            self.cd[j][l] = t.c_split.diag[j + 1];
-            self.inv_scale[j][l] = t.inv_scale[j + 1];
+        let m = self.h.len();
+        let own = t.hist[1..].iter().zip(&t.base_rhs[1..]).zip(&t.c_split.diag[1..]).zip(&t.inv_scale[1..]);
+        let here = self.h.iter_mut().zip(&mut b[..m]).zip(&mut self.cd).zip(&mut self.inv_scale);
+        for ((((h, b), c), s), (((th, tb), tc), ts)) in here.zip(own) {
+            (h[l], b[l], c[l], s[l]) = (*th, *tb, *tc, *ts);
         }
         self.owned[l] = true;
     }
 
     /// Lane `l`'s history back to it (h, and −h as its next right-hand side
-    /// before sources, as its own history pass leaves them).
-    fn give_back(&mut self, l: usize, t: &mut Transient, b: &[[f64; W]]) {
+    /// before sources, as its own history pass leaves them), with its last
+    /// solution, which its elements read in the batch (`x`).
+    fn give_back(&mut self, l: usize, t: &mut Transient, b: &[[f64; W]], x: &[[f64; W]]) {
         if !self.owned[l] {
             return;
         }
         for j in 0..self.h.len() {
             t.hist[j + 1] = self.h[j][l];
             t.base_rhs[j + 1] = b[j][l];
+            t.x[j + 1] = x[j][l];
         }
+        t.x[0] = 0.0;
         t.rhs_is_minus_h = true;
         self.owned[l] = false;
     }
@@ -159,7 +162,9 @@ impl<const W: usize> Batch<W> {
         self.lanes.is_empty()
     }
 
-    /// Lane `i`, for its probes and solution (its history may be the batch's).
+    /// Lane `i`, for its probes. A running linear lane's solution and
+    /// history may be the batch's: its `x()` is current again once it is
+    /// retired or taken back (`into_lanes`).
     pub fn lane(&self, i: usize) -> &Transient {
         &self.lanes[i]
     }
@@ -180,22 +185,30 @@ impl<const W: usize> Batch<W> {
     }
 
     /// Stops stepping lane `i` (its run is complete, or its caller failed it).
+    /// Its history and solution are its own again: the batch's lanes of a
+    /// retired run are solved on (with garbage) while the others go on.
     pub fn retire(&mut self, i: usize) {
         if matches!(self.states[i], LaneState::Running) {
             self.states[i] = LaneState::Done;
+            self.give_back(i);
         }
     }
 
     /// The lanes, each with its history, for the caller to take back when
     /// the batch is done.
     pub fn into_lanes(mut self) -> (Vec<Transient>, Vec<LaneState>) {
-        if let (Some(hist), Some(k)) = (self.history.as_mut(), self.kernel.as_mut()) {
-            let (b, _) = k.rhs_and_solution();
-            for (l, t) in self.lanes.iter_mut().enumerate() {
-                hist.give_back(l, t, b);
-            }
+        for l in 0..self.lanes.len() {
+            self.give_back(l);
         }
         (self.lanes, self.states)
+    }
+
+    /// Lane `l`'s history and solution back to it, when the batch holds them.
+    fn give_back(&mut self, l: usize) {
+        if let (Some(hist), Some(k)) = (self.history.as_mut(), self.kernel.as_mut()) {
+            let (b, x) = k.rhs_and_solution();
+            hist.give_back(l, &mut self.lanes[l], b, x);
+        }
     }
 
     /// One step of every running lane; a lane whose step fails leaves the
@@ -203,6 +216,8 @@ impl<const W: usize> Batch<W> {
     pub fn step(&mut self) {
         self.in_lanes = [false; W];
         let mut a2 = [0.0; W];
+        // Lanes, their states, plans and α are indexed together.
+        #[allow(clippy::needless_range_loop)]
         for i in 0..self.lanes.len() {
             self.plans[i] = None;
             if !matches!(self.states[i], LaneState::Running) {
@@ -240,18 +255,25 @@ impl<const W: usize> Batch<W> {
                 let (b, x) = k.rhs_and_solution();
                 hist.pass(&self.lanes, &a2, b, x, &mut bounded);
             }
+            // A lane whose history is here reads its solution here too.
             let mut targets: [Option<&mut [f64]>; W] = std::array::from_fn(|_| None);
-            for (i, t) in self.lanes.iter_mut().enumerate().filter(|(i, _)| self.in_lanes[*i]) {
+            for (i, t) in self.lanes.iter_mut().enumerate().filter(|(i, _)| self.in_lanes[*i] && !owned[*i]) {
                 targets[i] = Some(t.presolved_target());
             }
-            k.solutions_into(&mut targets);
+            if targets.iter().any(|t| t.is_some()) {
+                k.solutions_into(&mut targets);
+            }
         }
         let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
         for i in 0..self.lanes.len() {
             let Some(plan) = self.plans[i] else { continue };
-            let r = if owned[i] && self.in_lanes[i] { self.lanes[i].finish_in_lanes(plan, bounded[i]) } else { self.lanes[i].finish_step(plan) };
+            let r = match self.kernel.as_mut().filter(|_| owned[i] && self.in_lanes[i]) {
+                Some(k) => self.lanes[i].finish_in_lanes(plan, bounded[i], k.rhs_and_solution().1.as_flattened(), W, i),
+                None => self.lanes[i].finish_step(plan),
+            };
             if let Err(e) = r {
                 self.states[i] = LaneState::Failed(e);
+                self.give_back(i);
             }
         }
     }
@@ -269,8 +291,8 @@ impl<const W: usize> Batch<W> {
                 lane.excite_lane(plan.t_s, b.as_flattened_mut(), W, i);
             }
             (Some(k), Some(hist)) => {
-                let (b, _) = k.rhs_and_solution();
-                hist.give_back(i, lane, b);
+                let (b, x) = k.rhs_and_solution();
+                hist.give_back(i, lane, b, x);
                 lane.excite(plan.t_s);
             }
             _ => lane.excite(plan.t_s),

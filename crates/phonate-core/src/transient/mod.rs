@@ -335,7 +335,7 @@ impl Transient {
 
     /// Energy stored in all elements at the last step, erg.
     pub fn stored_energy(&self) -> f64 {
-        let view = View { x: &self.x, t_s: self.t_s() };
+        let view = View::new(&self.x, self.t_s());
         self.circuit.elements.iter().map(|e| e.stored_energy(&view)).sum()
     }
 
@@ -375,14 +375,21 @@ impl Transient {
     /// The end of a linear step whose solve and history pass a batch ran
     /// (x written, `bounded` its divergence test): what `finish_step` does
     /// after them.
-    pub(crate) fn finish_in_lanes(&mut self, plan: StepPlan, bounded: bool) -> Result<(), SimError> {
+    /// Its x stays as it was: the elements and probes read the solution in
+    /// the batch (`x_lanes`, W values per unknown 1..n, this lane's at
+    /// `lane`), which the batch copies back when it hands the history back
+    /// (and here, to name the unknown of a failed divergence test).
+    pub(crate) fn finish_in_lanes(&mut self, plan: StepPlan, bounded: bool, x_lanes: &[f64], stride: usize, lane: usize) -> Result<(), SimError> {
         self.presolved = false;
-        self.x[0] = 0.0;
         self.newton_iterations += 1;
         if !bounded {
+            for (j, x) in self.x.iter_mut().enumerate().skip(1) {
+                *x = x_lanes[(j - 1) * stride + lane];
+            }
+            self.x[0] = 0.0;
             return Err(self.unbounded_error(plan.t_s));
         }
-        self.accept(plan.t_s);
+        accept_at(&mut self.circuit, &mut self.probe_vals, &mut self.probe_base_prev, self.dt, &View { x: x_lanes, t_s: plan.t_s, stride, lane });
         self.step_index += 1;
         Ok(())
     }
@@ -529,20 +536,26 @@ impl Transient {
 
     /// The elements' accepted states and the probes at the accepted point.
     fn accept(&mut self, t_s: f64) {
-        let view = View { x: &self.x, t_s };
-        for e in &mut self.circuit.elements {
-            e.accept(&view);
-        }
-        for (k, p) in self.circuit.probes.iter().enumerate() {
-            self.probe_vals[k] = match p.info.kind {
-                OutputKind::Instant => self.circuit.elements[p.element].output(p.output, &view),
-                OutputKind::Derivative { of, scale } => {
-                    let v = self.circuit.elements[p.element].output(of, &view);
-                    let d = scale * (v - self.probe_base_prev[k]) / self.dt;
-                    self.probe_base_prev[k] = v;
-                    d
-                }
-            };
-        }
+        let view = View::new(&self.x, t_s);
+        accept_at(&mut self.circuit, &mut self.probe_vals, &mut self.probe_base_prev, self.dt, &view);
+    }
+}
+
+/// `Transient::accept` at the point `view` shows (the transient's own x, or
+/// its lane of a batch's solutions).
+fn accept_at(circuit: &mut Circuit, probe_vals: &mut [f64], probe_base_prev: &mut [f64], dt: f64, view: &View) {
+    for e in &mut circuit.elements {
+        e.accept(view);
+    }
+    for (k, p) in circuit.probes.iter().enumerate() {
+        probe_vals[k] = match p.info.kind {
+            OutputKind::Instant => circuit.elements[p.element].output(p.output, view),
+            OutputKind::Derivative { of, scale } => {
+                let v = circuit.elements[p.element].output(of, view);
+                let d = scale * (v - probe_base_prev[k]) / dt;
+                probe_base_prev[k] = v;
+                d
+            }
+        };
     }
 }
