@@ -4,9 +4,52 @@
 /// f(r, Σ_j m[r·k + j]·v[j]) for every row r of the row-major m (k = |v|
 /// columns), each sum accumulated from −0.0 in j order as `Iterator::sum`
 /// does, so the values are those of one `sum` per row to the bit; four rows
-/// at a time, so their chains of dependent additions overlap.
+/// at a time, so their chains of dependent additions overlap. The common
+/// port counts get a body of fixed width (unrolled, no bounds checks); the
+/// arithmetic is the same whatever the width.
 #[inline(always)]
-pub(super) fn for_row_dots(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
+pub(super) fn for_row_dots(m: &[f64], v: &[f64], f: impl FnMut(usize, f64)) {
+    match v.len() {
+        2 => row_dots_fixed::<2>(m, v, f),
+        3 => row_dots_fixed::<3>(m, v, f),
+        4 => row_dots_fixed::<4>(m, v, f),
+        5 => row_dots_fixed::<5>(m, v, f),
+        6 => row_dots_fixed::<6>(m, v, f),
+        7 => row_dots_fixed::<7>(m, v, f),
+        8 => row_dots_fixed::<8>(m, v, f),
+        _ => row_dots_any(m, v, f),
+    }
+}
+
+#[inline(always)]
+fn row_dots_fixed<const K: usize>(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
+    let v: &[f64; K] = v.try_into().expect("K columns");
+    let mut blocks = m.chunks_exact(4 * K);
+    let mut r = 0;
+    for block in &mut blocks {
+        let mut acc = [-0.0f64; 4];
+        for (j, &vj) in v.iter().enumerate() {
+            for (l, a) in acc.iter_mut().enumerate() {
+                *a += block[l * K + j] * vj;
+            }
+        }
+        for (l, &a) in acc.iter().enumerate() {
+            f(r + l, a);
+        }
+        r += 4;
+    }
+    for row in blocks.remainder().chunks_exact(K) {
+        let mut a = -0.0f64;
+        for (&mj, &vj) in row.iter().zip(v) {
+            a += mj * vj;
+        }
+        f(r, a);
+        r += 1;
+    }
+}
+
+#[inline(always)]
+fn row_dots_any(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
     let k = v.len();
     let rows = m.len().checked_div(k).unwrap_or(0);
     let mut r = 0;
