@@ -124,3 +124,44 @@ pub(super) fn dense_solve(m: &mut [f64], w: &mut [f64], k: usize) -> bool {
     true
 }
 
+
+/// [`dense_solve`] for a fixed k, on an array: the same operations in the
+/// same order (the row swap moves whole rows, as the element swaps do).
+#[inline(always)]
+pub(super) fn dense_solve_fixed<const K: usize>(m: &mut [[f64; K]; K], w: &mut [f64; K]) -> bool {
+    let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    for col in 0..K {
+        let mut best = col;
+        for r in col + 1..K {
+            if m[r][col].abs() > m[best][col].abs() {
+                best = r;
+            }
+        }
+        if !(m[best][col].abs() > 1e-14 * scale) {
+            return false;
+        }
+        if best != col {
+            m.swap(col, best);
+            w.swap(col, best);
+        }
+        let pivot = m[col];
+        let d = pivot[col];
+        for r in col + 1..K {
+            let f = m[r][col] / d;
+            if f != 0.0 {
+                for (mrj, &mcj) in m[r][col..].iter_mut().zip(&pivot[col..]) {
+                    *mrj -= f * mcj;
+                }
+                w[r] -= f * w[col];
+            }
+        }
+    }
+    for col in (0..K).rev() {
+        let mut v = w[col];
+        for j in col + 1..K {
+            v -= m[col][j] * w[j];
+        }
+        w[col] = v / m[col][col];
+    }
+    true
+}

@@ -59,7 +59,7 @@ use super::newton::Failure;
 use super::simd::y_minus_z_times;
 use super::Transient;
 use crate::circuit::Circuit;
-use dense::{dense_solve, for_row_dots, z_in_blocks};
+use dense::{dense_solve, dense_solve_fixed, for_row_dots, z_in_blocks};
 
 /// The precomputed part of the reduced (port-space) fast path.
 pub(super) struct LowRank {
@@ -169,17 +169,42 @@ impl LowRank {
     /// positions, a on C in `a_c`) and solves M·s = w into `w`; false when M
     /// is singular.
     fn solve_capacitance(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
-        // A constant k lets the compiler unroll the small loops (same arithmetic).
+        // The common k get M and w in fixed-size locals (registers, unrolled
+        // loops, no bounds checks); the arithmetic is the same for every k.
         match self.rows.len() {
-            1 => self.solve_capacitance_k(positions, df, dq, alpha, 1),
-            2 => self.solve_capacitance_k(positions, df, dq, alpha, 2),
-            3 => self.solve_capacitance_k(positions, df, dq, alpha, 3),
-            4 => self.solve_capacitance_k(positions, df, dq, alpha, 4),
+            1 => self.solve_capacitance_fixed::<1>(positions, df, dq, alpha),
+            2 => self.solve_capacitance_fixed::<2>(positions, df, dq, alpha),
+            3 => self.solve_capacitance_fixed::<3>(positions, df, dq, alpha),
+            4 => self.solve_capacitance_fixed::<4>(positions, df, dq, alpha),
             k => self.solve_capacitance_k(positions, df, dq, alpha, k),
         }
     }
 
     #[inline(always)]
+    fn solve_capacitance_fixed<const K: usize>(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
+        let mut m = [[0.0f64; K]; K];
+        for (i, row) in m.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        let mut w = [0.0f64; K];
+        let (a_c, zc) = (&self.a_c[..], &self.zc[..]);
+        for (((&p, &j0), &i), &ci) in positions.iter().zip(&self.j0).zip(&self.pos_row).zip(&self.pos_ci) {
+            let p = p as usize;
+            let e = df[p] + alpha * dq[p] - j0;
+            if e == 0.0 {
+                continue;
+            }
+            w[i] += e * a_c[ci];
+            let z: &[f64; K] = zc[ci * K..(ci + 1) * K].try_into().expect("k columns");
+            for (mij, z) in m[i].iter_mut().zip(z) {
+                *mij += e * z;
+            }
+        }
+        let ok = dense_solve_fixed(&mut m, &mut w);
+        self.w[..K].copy_from_slice(&w);
+        ok
+    }
+
     fn solve_capacitance_k(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
         // Locals, so the stores below need not reload `self`'s pointers.
         let (m, w, a_c, zc) = (&mut self.m[..k * k], &mut self.w[..k], &self.a_c[..], &self.zc[..]);
