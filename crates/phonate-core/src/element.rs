@@ -229,6 +229,13 @@ impl Load<'_> {
     pub fn dq(&mut self, e: Entry, v: f64) {
         self.dq[self.pos[e.0 as usize] as usize] += v;
     }
+    /// Adds `df` to dF/dx and `dq` to dQ/dx at `e`, as `df` then `dq` would,
+    /// with one look-up of the entry's position.
+    pub fn df_dq(&mut self, e: Entry, df: f64, dq: f64) {
+        let p = self.pos[e.0 as usize] as usize;
+        self.df[p] += df;
+        self.dq[p] += dq;
+    }
 }
 
 /// The state of the whole system at one instant, for outputs and step acceptance.

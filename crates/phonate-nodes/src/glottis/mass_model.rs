@@ -15,6 +15,7 @@ use phonate_glottogram::mass_panels::panel_contact_area_cm2;
 use phonate_glottogram::{ContactCorrection, EggParams};
 
 use super::gap::GlottalLeak;
+use super::mass_step::{StepTerms, ROW_SLOT};
 use super::orifice::{orifice_areas, orifice_terms_for, OrificeAreas, OrificeGeometry};
 
 pub(crate) const GLOTTIS_PORTS: &[PortInfo] = &[
@@ -183,9 +184,13 @@ pub struct MassGlottis {
     /// The orifice's area-dependent parts at `area_step_cm2` (as the air
     /// sees them, max(A, 0)).
     step_orifice: OrificeAreas,
+    /// The rest of what the predicted areas and flags fix (`mass_step.rs`).
+    pub(crate) step_terms: StepTerms,
     unknowns: [Unknown; N_LOCAL],
     /// Local (row, col) and handle of each nonlinear entry.
     entries: Vec<(usize, usize, Entry)>,
+    /// The same entries by their place in a `mass_step::RowLoad`'s flattened rows.
+    row_entries: Vec<(usize, Entry)>,
     /// The entries of the constant terms, with their dF and dQ.
     linear_entries: Vec<(Entry, f64, f64)>,
     kind: &'static str,
@@ -221,8 +226,10 @@ impl MassGlottis {
             lag_areas: true,
             predictor: MidpointPredictor::default(),
             step_orifice: OrificeAreas::default(),
+            step_terms: StepTerms::default(),
             unknowns: [Unknown::GROUND; N_LOCAL],
             entries: Vec::new(),
+            row_entries: Vec::new(),
             linear_entries: Vec::new(),
             kind,
             source: None,
@@ -266,6 +273,7 @@ impl MassGlottis {
         self.step_contact = [x_mid[0] <= self.params.x_min_cm(0), x_mid[1] <= self.params.x_min_cm(j2)];
         let [a1, a2] = self.area_step_cm2.map(|a| if a > 0.0 { a } else { 0.0 });
         self.step_orifice = orifice_areas(&self.geometry, a1, a2);
+        self.step_terms = StepTerms::with_orifice(self, self.step_orifice, self.step_contact);
     }
 
     /// Number of local unknowns (5 for one mass, 7 for two).
@@ -290,7 +298,7 @@ impl MassGlottis {
     }
 
     /// Restoring force s_j(x) and its slope.
-    fn spring(&self, j: usize, x: f64) -> (f64, f64) {
+    pub(crate) fn spring(&self, j: usize, x: f64) -> (f64, f64) {
         let p = &self.params;
         let k = p.k_dyn_cm[j];
         let mut s = k * (x + p.eta_k_per_cm2[j] * x * x * x);
@@ -468,13 +476,16 @@ impl Element for MassGlottis {
             self.unknowns[V2] = s.unknown("v2", Quantity::Velocity);
         }
         self.entries.clear();
+        self.row_entries.clear();
         self.linear_entries.clear();
         for (r, c) in self.pattern() {
             let (a, b) = (self.unknowns[r], self.unknowns[c]);
             if let Some(&(_, _, df, dq)) = self.linear_terms().iter().find(|t| (t.0, t.1) == (r, c)) {
                 self.linear_entries.push((s.linear_entry(a, b), df, dq));
             } else {
-                self.entries.push((r, c, s.entry(a, b)));
+                let e = s.entry(a, b);
+                self.entries.push((r, c, e));
+                self.row_entries.push((ROW_SLOT[r] * N_LOCAL + c, e));
             }
         }
         self.leak.setup(s, self.unknowns[IN], self.unknowns[OUT]);
@@ -493,6 +504,21 @@ impl Element for MassGlottis {
         let mut s = [0.0; N_LOCAL];
         for (v, &u) in s.iter_mut().zip(&self.unknowns).take(self.n_local()) {
             *v = ctx.x(u);
+        }
+        if self.lag_areas {
+            // The step's predicted areas: the nonlinear rows alone, from the
+            // terms computed once per step (`mass_step.rs`), the same values.
+            let l = self.lagged_rows(&s);
+            for &i in self.nonlinear_rows() {
+                ctx.f(self.unknowns[i], l.f[ROW_SLOT[i]]);
+                ctx.q(self.unknowns[i], l.q[ROW_SLOT[i]]);
+            }
+            let (df, dq) = (l.df.as_flattened(), l.dq.as_flattened());
+            for &(k, e) in &self.row_entries {
+                ctx.df_dq(e, df[k], dq[k]);
+            }
+            self.leak.load(ctx);
+            return;
         }
         let l = self.local_load(&s);
         // The other rows hold only the constant terms, stamped once.

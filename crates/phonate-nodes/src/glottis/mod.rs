@@ -6,6 +6,7 @@ pub mod body_cover_rules;
 pub mod fixed;
 pub mod gap;
 pub mod mass_model;
+mod mass_step;
 pub mod orifice;
 pub mod titze2002;
 pub mod ribbon;
