@@ -1,72 +1,113 @@
 //! The fast path's small dense kernels: the k×k capacitance solve, the
 //! row products of the delta-form steps, and Z' laid out for x = y − Z'·u.
 
-/// f(r, Σ_j m[r·k + j]·v[j]) for every row r of the row-major m (k = |v|
-/// columns), each sum accumulated from −0.0 in j order as `Iterator::sum`
-/// does, so the values are those of one `sum` per row to the bit; four rows
-/// at a time, so their chains of dependent additions overlap. The common
-/// port counts get a body of fixed width (unrolled, no bounds checks); the
-/// arithmetic is the same whatever the width.
+/// The place of row r, column j of a matrix with k columns stored as
+/// [`for_row_dots`] reads it: in blocks of four rows, column-major within a
+/// block (row 4b + l, column j at (b·k + j)·4 + l), rows past the end zero.
+pub(super) fn block_index(r: usize, j: usize, k: usize) -> usize {
+    ((r / 4) * k + j) * 4 + r % 4
+}
+
+/// The length of that storage for `rows` rows.
+pub(super) fn blocks_len(rows: usize, k: usize) -> usize {
+    rows.div_ceil(4) * 4 * k
+}
+
+/// f(r, Σ_j m_rj·v[j]) for every row r < `rows` of m (k = |v| columns, in
+/// blocks of four rows, see [`block_index`]), each sum accumulated from −0.0
+/// in j order as `Iterator::sum` does, so the values are those of one `sum`
+/// per row to the bit. A block's four rows are independent chains that run
+/// side by side in vector registers, each column one load of four values.
+/// The common port counts get a body of fixed width (unrolled, no bounds
+/// checks); the arithmetic is the same whatever the width.
 #[inline(always)]
-pub(super) fn for_row_dots(m: &[f64], v: &[f64], f: impl FnMut(usize, f64)) {
+pub(super) fn for_row_dots(m: &[f64], rows: usize, v: &[f64], f: impl FnMut(usize, f64)) {
     match v.len() {
-        2 => row_dots_fixed::<2>(m, v, f),
-        3 => row_dots_fixed::<3>(m, v, f),
-        4 => row_dots_fixed::<4>(m, v, f),
-        5 => row_dots_fixed::<5>(m, v, f),
-        6 => row_dots_fixed::<6>(m, v, f),
-        7 => row_dots_fixed::<7>(m, v, f),
-        8 => row_dots_fixed::<8>(m, v, f),
-        _ => row_dots_any(m, v, f),
+        2 => row_dots_fixed::<2>(m, rows, v, f),
+        3 => row_dots_fixed::<3>(m, rows, v, f),
+        4 => row_dots_fixed::<4>(m, rows, v, f),
+        5 => row_dots_fixed::<5>(m, rows, v, f),
+        6 => row_dots_fixed::<6>(m, rows, v, f),
+        7 => row_dots_fixed::<7>(m, rows, v, f),
+        8 => row_dots_fixed::<8>(m, rows, v, f),
+        _ => row_dots_any(m, rows, v, f),
     }
 }
 
 #[inline(always)]
-fn row_dots_fixed<const K: usize>(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
+fn row_dots_fixed<const K: usize>(m: &[f64], rows: usize, v: &[f64], f: impl FnMut(usize, f64)) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { row_dots_fixed_avx2::<K>(m, rows, v, f) };
+    }
+    row_dots_fixed_body::<K>(m, rows, v, f)
+}
+
+/// The body below with a block's four sums in one AVX register: each lane
+/// runs the same operations in the same order as the scalar chain (separate
+/// multiply and add, no fused multiply-add), so the sums are identical to the bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_dots_fixed_avx2<const K: usize>(m: &[f64], rows: usize, v: &[f64], mut f: impl FnMut(usize, f64)) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
     let v: &[f64; K] = v.try_into().expect("K columns");
-    let mut blocks = m.chunks_exact(4 * K);
-    let mut r = 0;
-    for block in &mut blocks {
-        let mut acc = [-0.0f64; 4];
+    for (b, block) in m.chunks_exact(4 * K).enumerate() {
+        let mut acc = _mm256_set1_pd(-0.0);
         for (j, &vj) in v.iter().enumerate() {
-            for (l, a) in acc.iter_mut().enumerate() {
-                *a += block[l * K + j] * vj;
+            // SAFETY: the block holds 4·K values, so 4j..4j + 4 is inside it.
+            let col = _mm256_loadu_pd(block.as_ptr().add(4 * j));
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(col, _mm256_set1_pd(vj)));
+        }
+        let mut sums = [0.0f64; 4];
+        // SAFETY: `sums` holds four values.
+        _mm256_storeu_pd(sums.as_mut_ptr(), acc);
+        for (l, &a) in sums.iter().enumerate() {
+            if 4 * b + l < rows {
+                f(4 * b + l, a);
             }
         }
-        for (l, &a) in acc.iter().enumerate() {
-            f(r + l, a);
-        }
-        r += 4;
-    }
-    for row in blocks.remainder().chunks_exact(K) {
-        let mut a = -0.0f64;
-        for (&mj, &vj) in row.iter().zip(v) {
-            a += mj * vj;
-        }
-        f(r, a);
-        r += 1;
     }
 }
 
 #[inline(always)]
-fn row_dots_any(m: &[f64], v: &[f64], mut f: impl FnMut(usize, f64)) {
-    let k = v.len();
-    let rows = m.len().checked_div(k).unwrap_or(0);
-    let mut r = 0;
-    while r + 4 <= rows {
+fn row_dots_fixed_body<const K: usize>(m: &[f64], rows: usize, v: &[f64], mut f: impl FnMut(usize, f64)) {
+    let v: &[f64; K] = v.try_into().expect("K columns");
+    for (b, block) in m.chunks_exact(4 * K).enumerate() {
         let mut acc = [-0.0f64; 4];
-        for (j, &vj) in v.iter().enumerate() {
-            for (l, a) in acc.iter_mut().enumerate() {
-                *a += m[(r + l) * k + j] * vj;
+        for j in 0..K {
+            let col: &[f64; 4] = block[4 * j..4 * j + 4].try_into().expect("four rows");
+            for (a, &z) in acc.iter_mut().zip(col) {
+                *a += z * v[j];
             }
         }
         for (l, &a) in acc.iter().enumerate() {
-            f(r + l, a);
+            if 4 * b + l < rows {
+                f(4 * b + l, a);
+            }
         }
-        r += 4;
     }
-    for r in r..rows {
-        f(r, m[r * k..(r + 1) * k].iter().zip(v).map(|(a, b)| a * b).sum::<f64>());
+}
+
+#[inline(always)]
+fn row_dots_any(m: &[f64], rows: usize, v: &[f64], mut f: impl FnMut(usize, f64)) {
+    if v.is_empty() {
+        (0..rows).for_each(|r| f(r, -0.0));
+        return;
+    }
+    for (b, block) in m.chunks_exact(4 * v.len()).enumerate() {
+        let mut acc = [-0.0f64; 4];
+        for (col, &vj) in block.chunks_exact(4).zip(v) {
+            let col: &[f64; 4] = col.try_into().expect("four rows");
+            for (a, &z) in acc.iter_mut().zip(col) {
+                *a += z * vj;
+            }
+        }
+        for (l, &a) in acc.iter().enumerate() {
+            if 4 * b + l < rows {
+                f(4 * b + l, a);
+            }
+        }
     }
 }
 
@@ -164,4 +205,63 @@ pub(super) fn dense_solve_fixed<const K: usize>(m: &mut [[f64; K]; K], w: &mut [
         w[col] = v / m[col][col];
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values of every magnitude and sign, and zeros of both signs.
+    fn values(len: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        (0..len)
+            .map(|i| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let mantissa = (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                match i % 7 {
+                    0 => 0.0,
+                    3 => -0.0,
+                    _ => mantissa * 10f64.powi((s % 40) as i32 - 20),
+                }
+            })
+            .collect()
+    }
+
+    fn check_row_dots<const K: usize>(rows: usize) {
+        let dense = values(rows * K, 7 + rows as u64);
+        let v = values(K, 11 * K as u64);
+        let mut blocks = vec![0.0; blocks_len(rows, K)];
+        for r in 0..rows {
+            for j in 0..K {
+                blocks[block_index(r, j, K)] = dense[r * K + j];
+            }
+        }
+        let expected: Vec<u64> = (0..rows).map(|r| dense[r * K..(r + 1) * K].iter().zip(&v).map(|(a, b)| a * b).sum::<f64>().to_bits()).collect();
+        let run = |f: &dyn Fn(&mut Vec<u64>)| {
+            let mut got = vec![u64::MAX; rows];
+            f(&mut got);
+            assert_eq!(got, expected, "K = {K}, {rows} rows");
+        };
+        run(&|got| for_row_dots(&blocks, rows, &v, |r, s| got[r] = s.to_bits()));
+        run(&|got| row_dots_fixed_body::<K>(&blocks, rows, &v, |r, s| got[r] = s.to_bits()));
+        run(&|got| row_dots_any(&blocks, rows, &v, |r, s| got[r] = s.to_bits()));
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            run(&|got| unsafe { row_dots_fixed_avx2::<K>(&blocks, rows, &v, |r, s| got[r] = s.to_bits()) });
+        }
+    }
+
+    #[test]
+    fn when_rows_are_blocked_expect_each_dot_equal_to_its_sum_to_the_bit() {
+        // Every body (fixed width scalar and AVX2, any width) against one
+        // `Iterator::sum` per row, for row counts that fill a block and not.
+        for rows in [1, 3, 4, 7, 10, 13] {
+            check_row_dots::<2>(rows);
+            check_row_dots::<3>(rows);
+            check_row_dots::<5>(rows);
+            check_row_dots::<7>(rows);
+            check_row_dots::<8>(rows);
+        }
+    }
 }

@@ -59,7 +59,7 @@ use super::newton::Failure;
 use super::simd::y_minus_z_times;
 use super::Transient;
 use crate::circuit::Circuit;
-use dense::{dense_solve, dense_solve_fixed, for_row_dots, z_in_blocks};
+use dense::{block_index, blocks_len, dense_solve, dense_solve_fixed, for_row_dots, z_in_blocks};
 
 /// The precomputed part of the reduced (port-space) fast path.
 pub(super) struct LowRank {
@@ -77,7 +77,8 @@ pub(super) struct LowRank {
     zc: Vec<f64>,
     /// The rows K' ⊇ K where the closing step computes the residual, each
     /// row of K's index in them, Z' = A0⁻¹·P_K' (n × k'), its rows C
-    /// (|C| × k') and the residual on K'.
+    /// (|C| × k', in blocks of four rows: `dense::block_index`) and the
+    /// residual on K'.
     check_rows: Vec<usize>,
     k_in_check: Vec<usize>,
     z_check: Vec<f64>,
@@ -85,7 +86,8 @@ pub(super) struct LowRank {
     z_blocks: Vec<f64>,
     zc_check: Vec<f64>,
     r_check: Vec<f64>,
-    /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k').
+    /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k', in
+    /// blocks of four rows).
     d_rows: Vec<usize>,
     zd_check: Vec<f64>,
     /// max_i |Z'_ij| / scale_i per column j of Z', for the convergence bound.
@@ -265,10 +267,10 @@ impl LowRank {
             k_in_check,
             z_check: vec![0.0; n * kr],
             z_blocks: vec![0.0; n.div_ceil(8) * 8 * kr],
-            zc_check: vec![0.0; nc * kr],
+            zc_check: vec![0.0; blocks_len(nc, kr)],
             r_check: vec![0.0; kr],
             d_rows,
-            zd_check: vec![0.0; nd * kr],
+            zd_check: vec![0.0; blocks_len(nd, kr)],
             zmax: vec![0.0; kr],
             u: vec![0.0; kr],
             u_prev: vec![0.0; kr],
@@ -356,12 +358,12 @@ impl Transient {
                 lr.zc[ci * k + j] = lr.z_check[lr.k_in_check[j] * n + lr.cols[ci]];
             }
             for j in 0..kr {
-                lr.zc_check[ci * kr + j] = lr.z_check[j * n + lr.cols[ci]];
+                lr.zc_check[block_index(ci, j, kr)] = lr.z_check[j * n + lr.cols[ci]];
             }
         }
         for (di, &d) in lr.d_rows.iter().enumerate() {
             for j in 0..kr {
-                lr.zd_check[di * kr + j] = lr.z_check[j * n + d];
+                lr.zd_check[block_index(di, j, kr)] = lr.z_check[j * n + d];
             }
         }
         z_in_blocks(&mut lr.z_blocks, &lr.z_check, n, kr);
@@ -572,7 +574,7 @@ impl Transient {
         for it in 0..max_it {
             if !whole {
                 let (x_iter, y, d_rows) = (&mut self.x_iter, &lr.y, &lr.d_rows);
-                for_row_dots(&lr.zd_check, &lr.u, |di, s| x_iter[d_rows[di]] = y[d_rows[di]] - s);
+                for_row_dots(&lr.zd_check, d_rows.len(), &lr.u, |di, s| x_iter[d_rows[di]] = y[d_rows[di]] - s);
             }
             self.load_nonlinear_on(t_s, &lr.check_rows);
             for (j, &r) in lr.check_rows.iter().enumerate() {
@@ -584,7 +586,7 @@ impl Transient {
                 lr.r_check[j] = acc;
             }
             let a_c = &mut lr.a_c;
-            for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
+            for_row_dots(&lr.zc_check, lr.cols.len(), &lr.r_check, |ci, s| a_c[ci] = s);
             if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
@@ -647,7 +649,7 @@ impl Transient {
                 // |Δ| ≤ rtol·(|x| + scale), so the remainder is below rounding.
                 // Q_nl lives on K and reads C, where Δ = Z'_C·t.
                 let a_c = &mut lr.a_c;
-                for_row_dots(&lr.zc_check, &lr.r_check, |ci, s| a_c[ci] = s);
+                for_row_dots(&lr.zc_check, lr.cols.len(), &lr.r_check, |ci, s| a_c[ci] = s);
                 for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
                     self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
                 }
