@@ -134,7 +134,8 @@ pub struct Transient {
     /// The solution two steps back, for the predictor; during a step, the
     /// previous one.
     x_prev2: Vec<f64>,
-    low_rank: Option<LowRank>,
+    /// Boxed: the step moves it out and back (`newton`), one pointer then.
+    low_rank: Option<Box<LowRank>>,
     /// The contours and what each element last received.
     params: ParamPhase,
     /// The linear storage C split for the history pass.
@@ -239,7 +240,7 @@ impl Transient {
             lin_alpha: f64::NAN,
             residual: vec![0.0; n],
             x_prev2: vec![0.0; n],
-            low_rank: LowRank::new(&circuit, n),
+            low_rank: LowRank::new(&circuit, n).map(Box::new),
             params,
             c_split,
             row_stores: vec![false; n],

@@ -67,9 +67,9 @@ pub(super) struct LowRank {
     rows: Vec<usize>,
     /// Unknowns the nonlinear entries' columns name (the set C): the ports.
     cols: Vec<usize>,
-    /// For each nonlinear value position: its row's index in `rows`, its column's in `cols`.
-    pos_row: Vec<usize>,
-    pos_ci: Vec<usize>,
+    /// Each nonlinear value position with its row's index in `rows` and
+    /// unknown, and its column's index in `cols` (in the circuit's order).
+    entries: Vec<PortEntry>,
     /// Nonlinear Jacobian values at the reference point, per nonlinear position (J0).
     j0: Vec<f64>,
     /// The rows C of Z = A0⁻¹·P_K (the columns K of Z' below), row-major
@@ -86,6 +86,11 @@ pub(super) struct LowRank {
     z_blocks: Vec<f64>,
     zc_check: Vec<f64>,
     r_check: Vec<f64>,
+    /// G + αC on the rows K' (their CSR entries, column and value, row after
+    /// row, and each row's count), copied at each new A0 from the circuit's
+    /// rows so the residual on K' reads one short array.
+    check_terms: Vec<(u32, f64)>,
+    check_len: Vec<u32>,
     /// The unknowns D the rows K' read, and the rows D of Z' (|D| × k', in
     /// blocks of four rows).
     d_rows: Vec<usize>,
@@ -126,6 +131,18 @@ pub(super) struct LowRank {
     checked: bool,
     ports_only: bool,
     snap: Vec<f64>,
+}
+
+/// A nonlinear value position of the fast path.
+#[derive(Clone, Copy, Debug)]
+struct PortEntry {
+    /// The position in the value arrays.
+    pos: usize,
+    /// Its row: index in K (`rows`), and the unknown.
+    row: usize,
+    row_unknown: usize,
+    /// Its column's index in C (`cols`).
+    ci: usize,
 }
 
 impl LowRank {
@@ -170,28 +187,27 @@ impl LowRank {
     /// Builds M = I + E·Z and w = E·a (E = J_nl − J0 on the nonlinear
     /// positions, a on C in `a_c`) and solves M·s = w into `w`; false when M
     /// is singular.
-    fn solve_capacitance(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
+    fn solve_capacitance(&mut self, df: &[f64], dq: &[f64], alpha: f64) -> bool {
         // The common k get M and w in fixed-size locals (registers, unrolled
         // loops, no bounds checks); the arithmetic is the same for every k.
         match self.rows.len() {
-            1 => self.solve_capacitance_fixed::<1>(positions, df, dq, alpha),
-            2 => self.solve_capacitance_fixed::<2>(positions, df, dq, alpha),
-            3 => self.solve_capacitance_fixed::<3>(positions, df, dq, alpha),
-            4 => self.solve_capacitance_fixed::<4>(positions, df, dq, alpha),
-            k => self.solve_capacitance_k(positions, df, dq, alpha, k),
+            1 => self.solve_capacitance_fixed::<1>(df, dq, alpha),
+            2 => self.solve_capacitance_fixed::<2>(df, dq, alpha),
+            3 => self.solve_capacitance_fixed::<3>(df, dq, alpha),
+            4 => self.solve_capacitance_fixed::<4>(df, dq, alpha),
+            k => self.solve_capacitance_k(df, dq, alpha, k),
         }
     }
 
     #[inline(always)]
-    fn solve_capacitance_fixed<const K: usize>(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64) -> bool {
+    fn solve_capacitance_fixed<const K: usize>(&mut self, df: &[f64], dq: &[f64], alpha: f64) -> bool {
         let mut m = [[0.0f64; K]; K];
         for (i, row) in m.iter_mut().enumerate() {
             row[i] = 1.0;
         }
         let mut w = [0.0f64; K];
         let (a_c, zc) = (&self.a_c[..], &self.zc[..]);
-        for (((&p, &j0), &i), &ci) in positions.iter().zip(&self.j0).zip(&self.pos_row).zip(&self.pos_ci) {
-            let p = p as usize;
+        for (&PortEntry { pos: p, row: i, ci, .. }, &j0) in self.entries.iter().zip(&self.j0) {
             let e = df[p] + alpha * dq[p] - j0;
             if e == 0.0 {
                 continue;
@@ -207,7 +223,7 @@ impl LowRank {
         ok
     }
 
-    fn solve_capacitance_k(&mut self, positions: &[u32], df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
+    fn solve_capacitance_k(&mut self, df: &[f64], dq: &[f64], alpha: f64, k: usize) -> bool {
         // Locals, so the stores below need not reload `self`'s pointers.
         let (m, w, a_c, zc) = (&mut self.m[..k * k], &mut self.w[..k], &self.a_c[..], &self.zc[..]);
         m.iter_mut().for_each(|v| *v = 0.0);
@@ -215,8 +231,7 @@ impl LowRank {
             m[i * k + i] = 1.0;
         }
         w.iter_mut().for_each(|v| *v = 0.0);
-        for (((&p, &j0), &i), &ci) in positions.iter().zip(&self.j0).zip(&self.pos_row).zip(&self.pos_ci) {
-            let p = p as usize;
+        for (&PortEntry { pos: p, row: i, ci, .. }, &j0) in self.entries.iter().zip(&self.j0) {
             let e = df[p] + alpha * dq[p] - j0;
             if e == 0.0 {
                 continue;
@@ -254,13 +269,18 @@ impl LowRank {
         d_rows.sort_unstable();
         d_rows.dedup();
         let nd = d_rows.len();
-        let pos_row = c.nonlinear_positions.iter().map(|p| rows.binary_search(&(rc(p).0 as usize)).unwrap()).collect();
-        let pos_ci = c.nonlinear_positions.iter().map(|p| cols.binary_search(&(rc(p).1 as usize)).unwrap()).collect();
+        let entries = c
+            .nonlinear_positions
+            .iter()
+            .map(|p| {
+                let (r, col) = (rc(p).0 as usize, rc(p).1 as usize);
+                PortEntry { pos: *p as usize, row: rows.binary_search(&r).unwrap(), row_unknown: r, ci: cols.binary_search(&col).unwrap() }
+            })
+            .collect();
         Some(LowRank {
             rows,
             cols,
-            pos_row,
-            pos_ci,
+            entries,
             j0: vec![0.0; c.nonlinear_positions.len()],
             zc: vec![0.0; nc * k],
             check_rows,
@@ -269,6 +289,8 @@ impl LowRank {
             z_blocks: vec![0.0; n.div_ceil(8) * 8 * kr],
             zc_check: vec![0.0; blocks_len(nc, kr)],
             r_check: vec![0.0; kr],
+            check_terms: Vec::with_capacity(c.nnz()),
+            check_len: vec![0; kr],
             d_rows,
             zd_check: vec![0.0; blocks_len(nd, kr)],
             zmax: vec![0.0; kr],
@@ -370,6 +392,13 @@ impl Transient {
         for j in 0..kr {
             let col = &lr.z_check[j * n..(j + 1) * n];
             lr.zmax[j] = (1..n).fold(0.0f64, |m, i| m.max(col[i].abs() / self.scale[i]));
+        }
+        // G + αC on K' (a new A0 follows every change of α or of G and C).
+        lr.check_terms.clear();
+        for (len, &r) in lr.check_len.iter_mut().zip(&lr.check_rows) {
+            let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
+            lr.check_terms.extend(self.csr_col[a..b].iter().zip(&self.csr_val[a..b]).map(|(&c, &v)| (c, v)));
+            *len = (b - a) as u32;
         }
         lr.ready = true;
         lr.u_history = 0;
@@ -483,8 +512,8 @@ impl Transient {
             *g = self.f_nl[r] + alpha * self.q_nl[r];
         }
         lr.gtp.copy_from_slice(&lr.gp);
-        for (idx, &j0) in lr.j0.iter().enumerate() {
-            lr.gtp[lr.pos_row[idx]] -= j0 * self.x[lr.cols[lr.pos_ci[idx]]];
+        for (e, &j0) in lr.entries.iter().zip(&lr.j0) {
+            lr.gtp[e.row] -= j0 * self.x[lr.cols[e.ci]];
         }
         for ci in 0..nc {
             let c = lr.cols[ci];
@@ -497,18 +526,17 @@ impl Transient {
             if it > 0 {
                 self.load_nonlinear_on(t_s, &lr.check_rows);
             }
-            let positions = &self.circuit.nonlinear_positions;
             for ((g, &r), gp) in lr.gt.iter_mut().zip(&lr.rows).zip(&lr.gp) {
                 *g = self.f_nl[r] + alpha * self.q_nl[r] - gp;
             }
-            for (idx, &j0) in lr.j0.iter().enumerate() {
-                lr.gt[lr.pos_row[idx]] -= j0 * lr.d_c[lr.pos_ci[idx]];
+            for (e, &j0) in lr.entries.iter().zip(&lr.j0) {
+                lr.gt[e.row] -= j0 * lr.d_c[e.ci];
             }
             for ci in 0..nc {
                 let zrow = &lr.zc[ci * k..(ci + 1) * k];
                 lr.a_c[ci] = lr.d_c[ci] + lr.v_c[ci] + zrow.iter().zip(&lr.gt).map(|(z, g)| z * g).sum::<f64>();
             }
-            if !lr.solve_capacitance(positions, &self.df_nl, &self.dq_nl, alpha) {
+            if !lr.solve_capacitance(&self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
             for ((s, g), w) in lr.s.iter_mut().zip(&lr.gt).zip(&lr.w) {
@@ -577,17 +605,19 @@ impl Transient {
                 for_row_dots(&lr.zd_check, d_rows.len(), &lr.u, |di, s| x_iter[d_rows[di]] = y[d_rows[di]] - s);
             }
             self.load_nonlinear_on(t_s, &lr.check_rows);
-            for (j, &r) in lr.check_rows.iter().enumerate() {
-                let (a, b) = (self.csr_ptr[r - 1] as usize, self.csr_ptr[r] as usize);
+            let mut terms = &lr.check_terms[..];
+            for ((rc, &r), &len) in lr.r_check.iter_mut().zip(&lr.check_rows).zip(&lr.check_len) {
+                let (row, rest) = terms.split_at(len as usize);
+                terms = rest;
                 let mut acc = self.f_nl[r] + alpha * self.q_nl[r] - self.base_rhs[r];
-                for (&c, &v) in self.csr_col[a..b].iter().zip(&self.csr_val[a..b]) {
+                for &(c, v) in row {
                     acc += v * self.x_iter[c as usize];
                 }
-                lr.r_check[j] = acc;
+                *rc = acc;
             }
             let a_c = &mut lr.a_c;
             for_row_dots(&lr.zc_check, lr.cols.len(), &lr.r_check, |ci, s| a_c[ci] = s);
-            if !lr.solve_capacitance(&self.circuit.nonlinear_positions, &self.df_nl, &self.dq_nl, alpha) {
+            if !lr.solve_capacitance(&self.df_nl, &self.dq_nl, alpha) {
                 return Err(Failure::Singular);
             }
             // t = r_K' − P_K·w: the step is Δ = Z'·t, and x − Δ = y − Z'·(u + t).
@@ -650,8 +680,8 @@ impl Transient {
                 // Q_nl lives on K and reads C, where Δ = Z'_C·t.
                 let a_c = &mut lr.a_c;
                 for_row_dots(&lr.zc_check, lr.cols.len(), &lr.r_check, |ci, s| a_c[ci] = s);
-                for (idx, &p) in self.circuit.nonlinear_positions.iter().enumerate() {
-                    self.q_nl[lr.rows[lr.pos_row[idx]]] -= self.dq_nl[p as usize] * lr.a_c[lr.pos_ci[idx]];
+                for e in &lr.entries {
+                    self.q_nl[e.row_unknown] -= self.dq_nl[e.pos] * lr.a_c[e.ci];
                 }
                 self.q_at_accepted = true;
                 lr.last_refine_steps = it + 1;
