@@ -564,24 +564,29 @@ impl Element for MassGlottis {
         ]
     }
     fn output(&self, idx: usize, view: &View) -> f64 {
-        let s = self.state(view);
-        let x2 = if self.params.n_masses == 2 { s[X2] } else { s[X1] };
+        // Each probe reads only the unknowns it needs (several are sampled every step).
+        let x = |i: usize| view.x(self.unknowns[i]);
+        let x2 = || if self.params.n_masses == 2 { x(X2) } else { x(X1) };
         // Areas as the air sees them: max(A, 0) (the displacement keeps its sign in x1, x2).
-        let (a1, a2) = self.areas(s[X1], x2);
+        let areas = || self.areas(x(X1), x2());
         match idx {
-            0 => a1.max(0.0),
-            1 => a2.max(0.0),
-            2 => a1.min(a2).max(0.0),
+            0 => areas().0.max(0.0),
+            1 => areas().1.max(0.0),
+            2 => {
+                let (a1, a2) = areas();
+                a1.min(a2).max(0.0)
+            }
             // The tract receives the membranous and the gap flow.
-            3 if self.leak.is_none() => s[U],
-            3 => s[U] + self.leak.gap_flow(view),
-            4 => s[X1],
-            5 => x2,
+            3 if self.leak.is_none() => x(U),
+            3 => x(U) + self.leak.gap_flow(view),
+            4 => x(X1),
+            5 => x2(),
             6 => f64::from(u8::from(self.contact[0])),
             7 => f64::from(u8::from(self.contact[1])),
             10 => self.leak.gap_flow(view),
-            11 => s[IN] - s[OUT],
+            11 => x(IN) - x(OUT),
             _ => {
+                let (a1, a2) = areas();
                 // The masses as two panels along the length (Childers A10.5.4), with
                 // the ribbon's incompressibility correction and EGG constants.
                 let p = &self.params;
