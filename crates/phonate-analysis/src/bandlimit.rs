@@ -4,7 +4,9 @@
 //! the sample rate the signal was simulated at.
 
 use rustfft::num_complex::Complex64;
-use rustfft::FftPlanner;
+use rustfft::FftDirection;
+
+use crate::fft_plans::plan;
 
 /// A band-limited, resampled signal and its exact time derivative.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,8 +34,7 @@ pub fn band_limit(x: &[f64], sample_rate_hz: f64, cutoff_hz: f64, min_rate_hz: f
     }
     let n_ext = 2 * n;
     let mut buf: Vec<Complex64> = x.iter().chain(x.iter().rev()).map(|&v| Complex64::new(v, 0.0)).collect();
-    let mut planner = FftPlanner::new();
-    planner.plan_fft_forward(n_ext).process(&mut buf);
+    plan(n_ext, FftDirection::Forward).process(&mut buf);
     let up = (min_rate_hz / sample_rate_hz).max(1.0);
     // Less a rounding margin, so asking for another signal's rate_hz gives its grid.
     let m_ext = ((n_ext as f64 * up - 1e-6).ceil() as usize).max(n_ext);
@@ -65,7 +66,7 @@ pub fn band_limit(x: &[f64], sample_rate_hz: f64, cutoff_hz: f64, min_rate_hz: f
             dspec[m_ext - k] = buf[n_ext - k] * g * w.conj();
         }
     }
-    let inverse = planner.plan_fft_inverse(m_ext);
+    let inverse = plan(m_ext, FftDirection::Inverse);
     inverse.process(&mut spec);
     inverse.process(&mut dspec);
     // The first half of the grid is the original span.

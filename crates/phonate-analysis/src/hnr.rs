@@ -15,7 +15,9 @@
 //! silence threshold: every frame counts).
 
 use rustfft::num_complex::Complex64;
-use rustfft::FftPlanner;
+use rustfft::FftDirection;
+
+use crate::fft_plans::plan;
 
 /// The analysis settings (Praat's `To Harmonicity (ac)` floor and step;
 /// 6 periods of a Hann window, Praat's suggestion for HNRs above 37 dB).
@@ -34,13 +36,13 @@ impl Default for HnrConfig {
 }
 
 /// Autocorrelation of `x` at lags 0..x.len() by FFT (zero-padded to avoid wrap-around).
-fn autocorrelation(x: &[f64], planner: &mut FftPlanner<f64>) -> Vec<f64> {
+fn autocorrelation(x: &[f64]) -> Vec<f64> {
     let n = (2 * x.len()).next_power_of_two();
     let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
     buf.resize(n, Complex64::new(0.0, 0.0));
-    planner.plan_fft_forward(n).process(&mut buf);
+    plan(n, FftDirection::Forward).process(&mut buf);
     buf.iter_mut().for_each(|c| *c = Complex64::new(c.norm_sqr(), 0.0));
-    planner.plan_fft_inverse(n).process(&mut buf);
+    plan(n, FftDirection::Inverse).process(&mut buf);
     buf[..x.len()].iter().map(|c| c.re / n as f64).collect()
 }
 
@@ -60,8 +62,7 @@ pub fn frame_hnrs_db(x: &[f64], sample_rate_hz: f64, cfg: &HnrConfig) -> Vec<f64
         return Vec::new();
     }
     let window: Vec<f64> = (0..n_window).map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * (i as f64 + 0.5) / n_window as f64).cos()).collect();
-    let mut planner = FftPlanner::new();
-    let r_w = autocorrelation(&window, &mut planner);
+    let r_w = autocorrelation(&window);
     let step = ((cfg.time_step_s * fs).round() as usize).max(1);
     let mut out = Vec::new();
     let mut start = 0;
@@ -69,7 +70,7 @@ pub fn frame_hnrs_db(x: &[f64], sample_rate_hz: f64, cfg: &HnrConfig) -> Vec<f64
         let frame = &x[start..start + n_window];
         let mean = frame.iter().sum::<f64>() / n_window as f64;
         let xw: Vec<f64> = frame.iter().zip(&window).map(|(v, w)| (v - mean) * w).collect();
-        let r_xw = autocorrelation(&xw, &mut planner);
+        let r_xw = autocorrelation(&xw);
         start += step;
         if !(r_xw[0] > 0.0) {
             continue;

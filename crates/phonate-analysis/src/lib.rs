@@ -5,6 +5,7 @@
 
 pub mod bandlimit;
 pub mod f0_track;
+pub mod fft_plans;
 pub mod hnr;
 pub mod per_second;
 pub mod perturbation;

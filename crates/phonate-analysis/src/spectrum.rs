@@ -1,14 +1,15 @@
 //! Spectra by FFT (rustfft).
 
 use rustfft::num_complex::Complex64;
-use rustfft::FftPlanner;
+use rustfft::FftDirection;
+
+use crate::fft_plans::plan;
 
 /// FFT of `x` zero-padded to `n_fft` (≥ x.len()): complex bins 0..n_fft.
 pub fn fft(x: &[f64], n_fft: usize) -> Vec<Complex64> {
     let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
     buf.resize(n_fft.max(x.len()), Complex64::new(0.0, 0.0));
-    let mut planner = FftPlanner::new();
-    planner.plan_fft_forward(buf.len()).process(&mut buf);
+    plan(buf.len(), FftDirection::Forward).process(&mut buf);
     buf
 }
 
