@@ -95,12 +95,12 @@ impl<const W: usize> HistoryLanes<W> {
     /// The trapezoidal history pass of `Transient::store_history` on every
     /// lane at once, from the solutions `x`: h ← −(2α·c·x + h) and b = −h on
     /// the diagonal storage, then each owned lane's other storage entries in
-    /// its own order; true in `bounded[l]` when lane l's x passes the
-    /// divergence test. A lane not owned gets numbers nobody reads.
-    fn pass(&mut self, lanes: &[Transient], a2: &[f64; W], b: &mut [[f64; W]], x: &[[f64; W]], bounded: &mut [bool; W]) {
+    /// its own order; true at `[l]` when lane l's x passes the divergence
+    /// test. A lane not owned gets numbers nobody reads.
+    fn pass(&mut self, lanes: &[Transient], a2: &[f64; W], b: &mut [[f64; W]], x: &[[f64; W]]) -> [bool; W] {
         let m = self.h.len();
         let (h, b, x) = (&mut self.h[..m], &mut b[..m], &x[..m]);
-        *bounded = diagonal_history(h, b, x, &self.cd, &self.inv_scale, a2);
+        let bounded = diagonal_history(h, b, x, &self.cd, &self.inv_scale, a2);
         for (l, t) in lanes.iter().enumerate().filter(|(l, _)| self.owned[*l]) {
             for &(r, c, v) in &t.c_split.off {
                 let (r, c) = (r as usize - 1, c as usize - 1);
@@ -108,6 +108,7 @@ impl<const W: usize> HistoryLanes<W> {
                 b[r][l] = -h[r][l];
             }
         }
+        bounded
     }
 }
 
@@ -241,8 +242,8 @@ impl<const W: usize> Batch<W> {
             }
         }
         let mut bounded = [false; W];
+        let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
         if let Some(k) = self.kernel.as_mut().filter(|_| self.in_lanes.iter().any(|b| *b)) {
-            let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
             let mut rhs: [Option<&[f64]>; W] = [None; W];
             for (i, t) in self.lanes.iter().enumerate().filter(|(i, _)| self.in_lanes[*i] && !owned[*i]) {
                 rhs[i] = Some(t.main_rhs());
@@ -253,7 +254,7 @@ impl<const W: usize> Batch<W> {
             k.solve();
             if let Some(hist) = self.history.as_mut().filter(|h| h.owned.iter().any(|o| *o)) {
                 let (b, x) = k.rhs_and_solution();
-                hist.pass(&self.lanes, &a2, b, x, &mut bounded);
+                bounded = hist.pass(&self.lanes, &a2, b, x);
             }
             // A lane whose history is here reads its solution here too.
             let mut targets: [Option<&mut [f64]>; W] = std::array::from_fn(|_| None);
@@ -264,10 +265,14 @@ impl<const W: usize> Batch<W> {
                 k.solutions_into(&mut targets);
             }
         }
-        let owned = self.history.as_ref().map_or([false; W], |h| h.owned);
         for i in 0..self.lanes.len() {
             let Some(plan) = self.plans[i] else { continue };
-            let r = match self.kernel.as_mut().filter(|_| owned[i] && self.in_lanes[i]) {
+            let whole_in_lanes = owned[i] && self.in_lanes[i];
+            if whole_in_lanes && !bounded[i] {
+                // The failed divergence test names its unknown from the lane's own x.
+                self.give_back(i);
+            }
+            let r = match self.kernel.as_mut().filter(|_| whole_in_lanes) {
                 Some(k) => self.lanes[i].finish_in_lanes(plan, bounded[i], k.rhs_and_solution().1.as_flattened(), W, i),
                 None => self.lanes[i].finish_step(plan),
             };

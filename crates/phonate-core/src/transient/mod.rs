@@ -374,20 +374,15 @@ impl Transient {
     }
 
     /// The end of a linear step whose solve and history pass a batch ran
-    /// (x written, `bounded` its divergence test): what `finish_step` does
-    /// after them.
+    /// (`bounded` its divergence test): what `finish_step` does after them.
     /// Its x stays as it was: the elements and probes read the solution in
     /// the batch (`x_lanes`, W values per unknown 1..n, this lane's at
-    /// `lane`), which the batch copies back when it hands the history back
-    /// (and here, to name the unknown of a failed divergence test).
+    /// `lane`), which the batch copies back when it hands the history back,
+    /// as it does before a failed divergence test, whose error names the
+    /// unknown from x.
     pub(crate) fn finish_in_lanes(&mut self, plan: StepPlan, bounded: bool, x_lanes: &[f64], stride: usize, lane: usize) -> Result<(), SimError> {
-        self.presolved = false;
         self.newton_iterations += 1;
         if !bounded {
-            for (j, x) in self.x.iter_mut().enumerate().skip(1) {
-                *x = x_lanes[(j - 1) * stride + lane];
-            }
-            self.x[0] = 0.0;
             return Err(self.unbounded_error(plan.t_s));
         }
         accept_at(&mut self.circuit, &mut self.probe_vals, &mut self.probe_base_prev, self.dt, &View { x: x_lanes, t_s: plan.t_s, stride, lane });
