@@ -11,6 +11,7 @@
 //! factors, whatever W and whatever instruction set runs it: AVX-512 for
 //! eight lanes, AVX2 for four, the portable body elsewhere.
 
+use super::interleave::{deinterleave, interleave};
 use super::CompiledLu;
 
 /// The instruction set a lane solve runs on, detected once.
@@ -148,9 +149,7 @@ impl<const W: usize> LaneLu<W> {
         let m = self.b.len();
         if rhs.iter().all(|r| r.is_some_and(|r| r.len() >= m)) {
             let rows: [&[f64]; W] = std::array::from_fn(|l| &rhs[l].expect("checked")[..m]);
-            for (j, d) in self.b.iter_mut().enumerate() {
-                *d = std::array::from_fn(|l| rows[l][j]);
-            }
+            interleave(&mut self.b, &rows, self.isa != Isa::Portable);
         } else {
             for (lane, r) in rhs.iter().enumerate() {
                 if let Some(r) = r {
@@ -168,11 +167,7 @@ impl<const W: usize> LaneLu<W> {
             for (d, s) in rows.iter_mut().zip(x.iter_mut()) {
                 *d = &mut s.as_mut().expect("checked")[..m];
             }
-            for (j, s) in self.x.iter().enumerate() {
-                for l in 0..W {
-                    rows[l][j] = s[l];
-                }
-            }
+            deinterleave(&mut rows, &self.x, self.isa != Isa::Portable);
         } else {
             for (lane, r) in x.iter_mut().enumerate() {
                 if let Some(r) = r {

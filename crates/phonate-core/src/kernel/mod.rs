@@ -25,6 +25,7 @@
 //! solve is used instead.
 
 mod elimination;
+mod interleave;
 pub mod lanes;
 
 use elimination::{Elimination, Structure};
