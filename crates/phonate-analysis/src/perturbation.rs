@@ -14,8 +14,8 @@
 //! [t_i − 0.2·T_{i−1}, t_i + 0.2·T_i]. The period and amplitude tests are
 //! Praat's, with its defaults ([`PraatLimits`]).
 
-use crate::bandlimit::{band_limit, refined_max};
-use crate::voice::{periods, VoiceConfig, VoiceSignals};
+use crate::bandlimit::refined_max;
+use crate::voice::{periods, LimitedSignals, VoiceConfig, VoiceSignals};
 
 /// Praat's period and amplitude tests (defaults of `Get jitter (local)…` and
 /// `Get shimmer (local)…`, `praat_Tiers.cpp`).
@@ -147,16 +147,18 @@ pub fn shimmer_local(a: &[(f64, f64)], lim: &PraatLimits) -> (Option<f64>, Optio
 
 /// Local jitter and shimmer of the flow of `s` (pulses as in the module doc).
 pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig, lim: &PraatLimits) -> Perturbation {
-    let fs = s.sample_rate_hz;
-    let u = band_limit(s.flow_cm3_s, fs, cfg.cutoff_hz, cfg.grid_rate_hz);
-    let fall: Vec<f64> = band_limit(s.flow_cm3_s, fs, cfg.mfdr_cutoff_hz, u.rate_hz).dx_dt.iter().map(|d| -d).collect();
+    measure_limited(lim, &LimitedSignals::of(s, cfg))
+}
+
+/// [`measure`], on the band-limited signals `l` of `s` (`LimitedSignals::of(s, cfg)`),
+/// which the voice measures of the same signals read too.
+pub fn measure_limited(lim: &PraatLimits, l: &LimitedSignals) -> Perturbation {
+    let u = &l.flow;
+    let fall: Vec<f64> = l.flow_dx_dt.iter().map(|d| -d).collect();
     let mut m = Perturbation::default();
     // The period starts as the voice measures find them: on the folds' area when there is one.
-    let (timing, min_pp) = match s.area_cm2 {
-        Some(a) => (band_limit(a, fs, cfg.cutoff_hz, cfg.grid_rate_hz).x, 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
-        None => (u.x.clone(), 0.05 * s.flow_cm3_s.iter().cloned().fold(0.0, f64::max).abs() + 1.0),
-    };
-    let Some(p) = periods(&timing, min_pp) else {
+    let (timing, min_pp) = (&l.timing.x, l.timing_min_peak_to_peak);
+    let Some(p) = periods(timing, min_pp) else {
         let why = "no sustained oscillation (see f0_hz)".to_string();
         m.null_reasons = KEYS.iter().map(|k| (*k, why.clone())).collect();
         return m;

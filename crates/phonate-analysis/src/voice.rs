@@ -10,7 +10,7 @@
 //! then depends on the waveform, not on where the simulation's samples fell:
 //! with a fixed cutoff the same pulse gives the same number at 16 and 96 kHz.
 
-use crate::bandlimit::{band_limit, level_crossings, refined_max, BandLimited};
+use crate::bandlimit::{level_crossings, refined_max, BandLimited, EvenSpectrum, Parts};
 
 /// Fractional sample positions of the upward crossings of the mean, with
 /// hysteresis (the signal must fall below mean − 10% of its half range before the
@@ -233,22 +233,57 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
+/// The band-limited signals the measures locate their instants on
+/// ([`crate::bandlimit`]), computed once for [`measure_limited`] and the
+/// perturbation measures of the same signals: the flow at the instants'
+/// cutoff, its derivative at the MFDR's cutoff on the same grid (from the
+/// same transform), and the signal that times the cycles with its
+/// threshold of a sustained oscillation.
+pub struct LimitedSignals {
+    /// The flow (its `x` only).
+    pub flow: BandLimited,
+    /// d(flow)/dt at [`VoiceConfig::mfdr_cutoff_hz`], on the flow's grid.
+    pub flow_dx_dt: Vec<f64>,
+    /// The folds' area where there is one, else the flow (`x` only).
+    pub timing: BandLimited,
+    /// The smallest peak-to-peak swing of `timing` that counts as a cycle.
+    pub timing_min_peak_to_peak: f64,
+}
+
+impl LimitedSignals {
+    pub fn of(s: &VoiceSignals, cfg: &VoiceConfig) -> LimitedSignals {
+        let fs = s.sample_rate_hz;
+        let spectrum = EvenSpectrum::of(s.flow_cm3_s, fs);
+        let flow = spectrum.band_limited(cfg.cutoff_hz, cfg.grid_rate_hz, Parts::Signal);
+        let flow_dx_dt = spectrum.band_limited(cfg.mfdr_cutoff_hz, flow.rate_hz, Parts::Derivative).dx_dt;
+        // The period comes from the folds' area where there is one: the flow
+        // carries the tract's ripple on top, and (two_mass_a at 16 to 32 kHz) can
+        // fall back almost to zero just after opening.
+        let (timing, timing_min_peak_to_peak) = match s.area_cm2 {
+            Some(a) => (band_limited_signal(a, fs, cfg), 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
+            // A sustained oscillation modulates the flow by 5% of its peak (+1 cm³/s):
+            // the decaying tract ripple over a static glottis stays far below that.
+            None => (flow.clone(), 0.05 * s.flow_cm3_s.iter().cloned().reduce(f64::max).unwrap_or(0.0).abs() + 1.0),
+        };
+        LimitedSignals { flow, flow_dx_dt, timing, timing_min_peak_to_peak }
+    }
+}
+
+/// `x` band-limited at the instants' cutoff, its samples only.
+fn band_limited_signal(x: &[f64], fs: f64, cfg: &VoiceConfig) -> BandLimited {
+    EvenSpectrum::of(x, fs).band_limited(cfg.cutoff_hz, cfg.grid_rate_hz, Parts::Signal)
+}
+
 /// All measures of `s` with the choices of `cfg` (docs/voice-measures.md).
 pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
+    measure_limited(s, cfg, &LimitedSignals::of(s, cfg))
+}
+
+/// [`measure`], on the band-limited signals `l` of `s` (`LimitedSignals::of(s, cfg)`).
+pub fn measure_limited(s: &VoiceSignals, cfg: &VoiceConfig, l: &LimitedSignals) -> VoiceMeasures {
     let fs = s.sample_rate_hz;
-    let bl = |x: &[f64]| band_limit(x, fs, cfg.cutoff_hz, cfg.grid_rate_hz);
-    let u = bl(s.flow_cm3_s);
-    let du = band_limit(s.flow_cm3_s, fs, cfg.mfdr_cutoff_hz, u.rate_hz);
+    let (u, timing, min_pp) = (&l.flow, &l.timing, l.timing_min_peak_to_peak);
     let mut m = VoiceMeasures { peak_flow_cm3_s: s.flow_cm3_s.iter().cloned().reduce(f64::max), ..Default::default() };
-    // The period comes from the folds' area where there is one: the flow
-    // carries the tract's ripple on top, and (two_mass_a at 16 to 32 kHz) can
-    // fall back almost to zero just after opening.
-    let (timing, min_pp) = match s.area_cm2 {
-        Some(a) => (bl(a), 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
-        // A sustained oscillation modulates the flow by 5% of its peak (+1 cm³/s):
-        // the decaying tract ripple over a static glottis stays far below that.
-        None => (u.clone(), 0.05 * m.peak_flow_cm3_s.unwrap_or(0.0).abs() + 1.0),
-    };
     let per_cycle = ["f0_hz", "open_quotient", "speed_quotient", "max_flow_declination", "phase_lag_deg"];
     let p = match periods_or_reason(&timing.x, min_pp) {
         Ok(p) => p,
@@ -273,7 +308,7 @@ pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
     };
     // Each fine-grid instant is closed when the raw sample it falls in is.
     let closed_at: Vec<bool> = (0..u.x.len()).map(|i| closure_signal.get((i as f64 * ratio) as usize).is_some_and(|&v| v <= closure_level)).collect();
-    let pulses = pulses(&u, &du.dx_dt, &p.starts, cfg.open_level, &closed_at, &closed);
+    let pulses = pulses(u, &l.flow_dx_dt, &p.starts, cfg.open_level, &closed_at, &closed);
     m.n_cycles = pulses.len();
     if pulses.is_empty() {
         let r = "no flow pulse rises and falls through its open level between two periods".to_string();
@@ -293,7 +328,7 @@ pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
         }
     }
     if let Some((lower, upper)) = s.edges_cm2 {
-        m.phase_lag_deg = Some(if lower == upper { 0.0 } else { phase_lag(&bl(lower), &bl(upper), p.period_samples) });
+        m.phase_lag_deg = Some(if lower == upper { 0.0 } else { phase_lag(&band_limited_signal(lower, fs, cfg), &band_limited_signal(upper, fs, cfg), p.period_samples) });
     }
     m
 }

@@ -107,7 +107,10 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
     };
     let has_edges = edges.is_some();
     let signals = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: &flow, area_cm2: area.as_deref(), edges_cm2: edges };
-    let m = voice::measure(&signals, &voice::VoiceConfig::default());
+    let cfg = voice::VoiceConfig::default();
+    // Band-limited once for the voice measures and the perturbation measures.
+    let limited = voice::LimitedSignals::of(&signals, &cfg);
+    let m = voice::measure_limited(&signals, &cfg, &limited);
     let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
     let mut reasons: Map<String, Value> = m.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
     if !has_edges {
@@ -126,7 +129,7 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
         (a, b) => a.clone().or(b.clone()),
     });
     let ws = voice::VoiceSignals { sample_rate_hz: fs, flow_cm3_s: flow_all, area_cm2: w_area.as_deref(), edges_cm2: w1.as_deref().zip(w2.as_deref()) };
-    let per_second = phonate_analysis::per_second::per_second(&ws, &track, t0_s, &voice::VoiceConfig::default());
+    let per_second = phonate_analysis::per_second::per_second(&ws, &track, t0_s, &cfg);
     // A measure that came out non-finite (a zero-length closing phase) is null with that reason.
     let measures = [("f0_hz", m.f0_hz), ("open_quotient", m.open_quotient), ("speed_quotient", m.speed_quotient), ("peak_flow_cm3_s", m.peak_flow_cm3_s), ("min_flow_cm3_s", m.min_flow_cm3_s), ("max_flow_declination", m.max_flow_declination), ("phase_lag_deg", m.phase_lag_deg)];
     // Measures of the radiated sound, on the same steady half (docs/voice-measures.md).
@@ -158,15 +161,15 @@ pub fn voice_summary<'a>(sample_rate_hz: f64, t0_s: f64, probe_of: impl Fn(&str)
         "null_reasons": reasons,
         "f0_track": f0_track,
         "per_second": serde_json::to_value(per_second).expect("measures serialize"),
-        "perturbation": perturbation_json(&signals),
+        "perturbation": perturbation_json(&limited),
     }))
 }
 
 /// `voice.perturbation`: local jitter and shimmer by Praat's definitions on
 /// the steady flow (docs/voice-measures.md), with its own null reasons.
-fn perturbation_json(signals: &phonate_analysis::voice::VoiceSignals) -> Value {
-    use phonate_analysis::perturbation::{measure, PraatLimits};
-    let p = measure(signals, &phonate_analysis::voice::VoiceConfig::default(), &PraatLimits::default());
+fn perturbation_json(limited: &phonate_analysis::voice::LimitedSignals) -> Value {
+    use phonate_analysis::perturbation::{measure_limited, PraatLimits};
+    let p = measure_limited(&PraatLimits::default(), limited);
     let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or(Value::Null, |x| json!(x));
     let reasons: Map<String, Value> = p.null_reasons.iter().map(|(k, why)| (k.to_string(), json!(why))).collect();
     json!({
