@@ -157,7 +157,7 @@ pub fn measure_limited(lim: &PraatLimits, l: &LimitedSignals) -> Perturbation {
     let fall: Vec<f64> = l.flow_dx_dt.iter().map(|d| -d).collect();
     let mut m = Perturbation::default();
     // The period starts as the voice measures find them: on the folds' area when there is one.
-    let (timing, min_pp) = (&l.timing.x, l.timing_min_peak_to_peak);
+    let (timing, min_pp) = (&l.timing().x, l.timing_min_peak_to_peak);
     let Some(p) = periods(timing, min_pp) else {
         let why = "no sustained oscillation (see f0_hz)".to_string();
         m.null_reasons = KEYS.iter().map(|k| (*k, why.clone())).collect();

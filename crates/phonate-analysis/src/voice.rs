@@ -237,16 +237,16 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 /// ([`crate::bandlimit`]), computed once for [`measure_limited`] and the
 /// perturbation measures of the same signals: the flow at the instants'
 /// cutoff, its derivative at the MFDR's cutoff on the same grid (from the
-/// same transform), and the signal that times the cycles with its
+/// same transform), and the folds' area, which times the cycles, with the
 /// threshold of a sustained oscillation.
 pub struct LimitedSignals {
     /// The flow (its `x` only).
     pub flow: BandLimited,
     /// d(flow)/dt at [`VoiceConfig::mfdr_cutoff_hz`], on the flow's grid.
     pub flow_dx_dt: Vec<f64>,
-    /// The folds' area where there is one, else the flow (`x` only).
-    pub timing: BandLimited,
-    /// The smallest peak-to-peak swing of `timing` that counts as a cycle.
+    /// The folds' area where there is one (`x` only); see [`LimitedSignals::timing`].
+    pub area: Option<BandLimited>,
+    /// The smallest peak-to-peak swing of the timing signal that counts as a cycle.
     pub timing_min_peak_to_peak: f64,
 }
 
@@ -259,13 +259,18 @@ impl LimitedSignals {
         // The period comes from the folds' area where there is one: the flow
         // carries the tract's ripple on top, and (two_mass_a at 16 to 32 kHz) can
         // fall back almost to zero just after opening.
-        let (timing, timing_min_peak_to_peak) = match s.area_cm2 {
-            Some(a) => (band_limited_signal(a, fs, cfg), 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
+        let (area, timing_min_peak_to_peak) = match s.area_cm2 {
+            Some(a) => (Some(band_limited_signal(a, fs, cfg)), 0.05 * a.iter().cloned().fold(0.0, f64::max) + 1e-6),
             // A sustained oscillation modulates the flow by 5% of its peak (+1 cm³/s):
             // the decaying tract ripple over a static glottis stays far below that.
-            None => (flow.clone(), 0.05 * s.flow_cm3_s.iter().cloned().reduce(f64::max).unwrap_or(0.0).abs() + 1.0),
+            None => (None, 0.05 * s.flow_cm3_s.iter().cloned().reduce(f64::max).unwrap_or(0.0).abs() + 1.0),
         };
-        LimitedSignals { flow, flow_dx_dt, timing, timing_min_peak_to_peak }
+        LimitedSignals { flow, flow_dx_dt, area, timing_min_peak_to_peak }
+    }
+
+    /// The signal that times the cycles: the folds' area, else the flow.
+    pub fn timing(&self) -> &BandLimited {
+        self.area.as_ref().unwrap_or(&self.flow)
     }
 }
 
@@ -282,7 +287,7 @@ pub fn measure(s: &VoiceSignals, cfg: &VoiceConfig) -> VoiceMeasures {
 /// [`measure`], on the band-limited signals `l` of `s` (`LimitedSignals::of(s, cfg)`).
 pub fn measure_limited(s: &VoiceSignals, cfg: &VoiceConfig, l: &LimitedSignals) -> VoiceMeasures {
     let fs = s.sample_rate_hz;
-    let (u, timing, min_pp) = (&l.flow, &l.timing, l.timing_min_peak_to_peak);
+    let (u, timing, min_pp) = (&l.flow, l.timing(), l.timing_min_peak_to_peak);
     let mut m = VoiceMeasures { peak_flow_cm3_s: s.flow_cm3_s.iter().cloned().reduce(f64::max), ..Default::default() };
     let per_cycle = ["f0_hz", "open_quotient", "speed_quotient", "max_flow_declination", "phase_lag_deg"];
     let p = match periods_or_reason(&timing.x, min_pp) {
