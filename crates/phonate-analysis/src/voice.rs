@@ -251,6 +251,7 @@ pub struct LimitedSignals {
 }
 
 impl LimitedSignals {
+    /// The band-limited signals of `s` at the cutoffs and grid of `cfg`.
     pub fn of(s: &VoiceSignals, cfg: &VoiceConfig) -> LimitedSignals {
         let fs = s.sample_rate_hz;
         let spectrum = EvenSpectrum::of(s.flow_cm3_s, fs);

@@ -5,39 +5,44 @@
 //! per sixteen values, instead of one bounds-checked scalar move each (a
 //! batch of eight two_mass_a voices spent 6% of its step on these moves).
 
-/// `dst[j][l] = rows[l][j]` for j < dst.len() (every row that long).
+/// How many of m unknowns the register transposes move: whole blocks of
+/// four, when AVX2 runs and the lanes come in groups of four; else none.
 // `is_multiple_of` is newer than the workspace's MSRV (1.86).
 #[allow(clippy::manual_is_multiple_of)]
+fn in_registers<const W: usize>(m: usize, avx2: bool) -> usize {
+    if cfg!(target_arch = "x86_64") && avx2 && W % 4 == 0 {
+        m - m % 4
+    } else {
+        0
+    }
+}
+
+/// `dst[j][l] = rows[l][j]` for j < dst.len() (every row that long).
 pub(super) fn interleave<const W: usize>(dst: &mut [[f64; W]], rows: &[&[f64]; W], avx2: bool) {
     let m = dst.len();
     assert!(rows.iter().all(|r| r.len() >= m), "every lane holds m values");
-    let mut done = 0;
+    let done = in_registers::<W>(m, avx2);
     #[cfg(target_arch = "x86_64")]
-    if avx2 && W % 4 == 0 {
+    if done > 0 {
         // SAFETY: AVX2 is present (the caller detected it) and every index
         // below is within `dst` (m × W) or a row (≥ m), as asserted.
         unsafe { interleave_avx2(dst, rows) };
-        done = m - m % 4;
     }
-    let _ = avx2;
     for (j, d) in dst.iter_mut().enumerate().skip(done) {
         *d = std::array::from_fn(|l| rows[l][j]);
     }
 }
 
 /// `rows[l][j] = src[j][l]` for j < src.len() (every row that long).
-#[allow(clippy::manual_is_multiple_of)]
 pub(super) fn deinterleave<const W: usize>(rows: &mut [&mut [f64]; W], src: &[[f64; W]], avx2: bool) {
     let m = src.len();
     assert!(rows.iter().all(|r| r.len() >= m), "every lane holds m values");
-    let mut done = 0;
+    let done = in_registers::<W>(m, avx2);
     #[cfg(target_arch = "x86_64")]
-    if avx2 && W % 4 == 0 {
+    if done > 0 {
         // SAFETY: as in `interleave`.
         unsafe { deinterleave_avx2(rows, src) };
-        done = m - m % 4;
     }
-    let _ = avx2;
     for (j, s) in src.iter().enumerate().skip(done) {
         for l in 0..W {
             rows[l][j] = s[l];
